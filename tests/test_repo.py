@@ -1,0 +1,46 @@
+"""House rules of the repository, checked mechanically."""
+
+from __future__ import annotations
+
+import ast
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def readme_commands() -> list[str]:
+    text = (ROOT / "README.md").read_text()
+    block = re.search(r"```sh\n(.*?)```", text, re.S)
+    assert block, "README.md must open with a ```sh block of the two commands"
+    return [line for line in block.group(1).splitlines() if line.strip()]
+
+
+def test_readme_opens_with_two_commands() -> None:
+    text = (ROOT / "README.md").read_text()
+    assert text.index("```sh") < 40, "the two commands must be the README's first lines"
+    assert len(readme_commands()) == 2
+
+
+def test_ci_runs_the_readme_test_command() -> None:
+    ci = (ROOT / ".ci" / "run").read_text()
+    assert readme_commands()[1] in ci.splitlines()
+
+
+def imports_of(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text())
+    names: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(alias.name.split(".")[0] for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.add(node.module.split(".")[0])
+    return names
+
+
+def test_layering() -> None:
+    forbidden = {"drivers": {"qbotd", "gains"}, "gains": {"qbotd", "drivers"}}
+    for package, banned in forbidden.items():
+        for path in (ROOT / package).rglob("*.py"):
+            bad = imports_of(path) & banned
+            assert not bad, f"{path.relative_to(ROOT)} imports {sorted(bad)}"
