@@ -1,0 +1,60 @@
+"""From a reference and weights to a GainTable: drivability check, Riccati solve, provenance."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from gains.reference import DEFAULT_LIMITS, Reference, WheelLimits
+from gains.riccati import DEFAULT_ATOL, DEFAULT_METHOD, DEFAULT_RTOL, solve_riccati
+from gains.table import GainTable
+from gains.weights import Weights
+
+__all__ = ["build_table"]
+
+
+def build_table(
+    reference: Reference,
+    weights: Weights | None = None,
+    *,
+    duration_s: float,
+    dt_s: float,
+    limits: WheelLimits = DEFAULT_LIMITS,
+    method: str = DEFAULT_METHOD,
+    rtol: float = DEFAULT_RTOL,
+    atol: float = DEFAULT_ATOL,
+    command: str = "",
+) -> GainTable:
+    """Check the reference is drivable over the horizon, solve the Riccati ODE, wrap the result."""
+    weights = weights or Weights()
+    reference.check_drivable(duration_s, limits)
+    sol = solve_riccati(
+        reference, weights, duration_s=duration_s, dt_s=dt_s, method=method, rtol=rtol, atol=atol
+    )
+    meta: dict[str, Any] = {
+        "reference": {"kind": reference.kind, "params": reference.params()},
+        "weights": {"Q": weights.q.tolist(), "R": weights.r.tolist(), "F": weights.f.tolist()},
+        "dt_s": dt_s,
+        "duration_s": float(sol.times_s[-1]),
+        "limits": {
+            "max_wheel_speed_mps": limits.max_wheel_speed_mps,
+            "wheel_base_m": limits.wheel_base_m,
+        },
+        "solver": {
+            "method": sol.method,
+            "rtol": sol.rtol,
+            "atol": sol.atol,
+            "rhs_evaluations": sol.rhs_evaluations,
+            "interpolation": "cubic Hermite on K with exact K' from the Riccati right-hand side",
+        },
+        "command": command,
+    }
+    return GainTable(
+        times=sol.times_s,
+        gains=sol.gains,
+        gains_dot=sol.gains_dot,
+        p=sol.p,
+        p_dot=sol.p_dot,
+        reference=reference,
+        weights=weights,
+        meta=meta,
+    )
