@@ -1,0 +1,352 @@
+"""NatNetClient: unicast or multicast NatNet receiver that keeps the newest sample per rigid body.
+
+A single background thread owns both sockets: it (re)sends NAT_CONNECT until server info
+arrives, sends keep-alives in unicast, fetches model definitions, drains every datagram
+that is waiting and keeps only the newest frame per rigid body. Callers read snapshots
+(``latest_body``, ``stats``, ``diagnose``) and are never blocked on the network.
+"""
+
+from __future__ import annotations
+
+import logging
+import selectors
+import socket
+import threading
+import time
+from collections.abc import Callable
+from typing import Final
+
+from drivers.errors import NotConnectedError
+from drivers.natnet.diagnosis import ClientSetup, diagnose
+from drivers.natnet.frame import FrameOfData
+from drivers.natnet.messages import (
+    ConnectForm,
+    ConnectRequest,
+    ServerInfo,
+    decode_packet,
+    encode_connect,
+    encode_packet,
+)
+from drivers.natnet.models import ModelDefinitions
+from drivers.natnet.protocol import (
+    DEFAULT_COMMAND_PORT,
+    DEFAULT_DATA_PORT,
+    MAX_PACKET_BYTES,
+    MessageId,
+    NatNetDecodeError,
+    NatNetVersion,
+)
+from drivers.natnet.samples import ClientStats, LatencySource, RigidBodySample
+from drivers.natnet.sockets import open_command_socket, open_data_socket
+
+__all__ = ["NatNetClient"]
+
+logger = logging.getLogger(__name__)
+
+CLIENT_NAME: Final = "qbotd"
+CLIENT_VERSION: Final = (4, 2, 0, 0)
+POLL_S: Final = 0.02
+MODEL_REQUEST_MIN_INTERVAL_S: Final = 0.5
+FRAME_RESET_WINDOW: Final = 1000  # a frame this far behind the newest means Motive restarted
+MAX_SERVER_LATENCY_S: Final = 1.0
+
+FrameCallback = Callable[[FrameOfData, float], None]
+
+
+class NatNetClient:
+    """A NatNet client for one Motive server.
+
+    server_host: Motive's address. command_port: its command port (1510).
+    data_port: the multicast data port (1511); in unicast also tried for the data socket.
+    multicast_group: join this group (multicast mode); None means unicast.
+    local_interface: address of this host's network card facing Motive (sockets bind and
+    the multicast group is joined on it).
+    fixed_latency_s: latency assumed when frames carry no usable server timestamps (e.g.
+    Flex 3 USB cameras, 2.x streams). network_latency_s: added to the server-side latency.
+    keepalive_period_s: unicast keep-alive period (<= 1 s). connect_retry_s: NAT_CONNECT
+    repeat period until server info arrives. version: force a bitstream version instead of
+    the server info's. on_frame: called on the receive thread for every accepted frame,
+    with its receive time; it must be quick and must not raise.
+    """
+
+    def __init__(
+        self,
+        server_host: str,
+        *,
+        command_port: int = DEFAULT_COMMAND_PORT,
+        data_port: int = DEFAULT_DATA_PORT,
+        multicast_group: str | None = None,
+        local_interface: str = "127.0.0.1",
+        fixed_latency_s: float = 0.010,
+        network_latency_s: float = 0.0005,
+        keepalive_period_s: float = 0.5,
+        connect_retry_s: float = 1.0,
+        version: NatNetVersion | None = None,
+        on_frame: FrameCallback | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        if not 0.0 < keepalive_period_s <= 1.0:
+            raise ValueError(f"keepalive_period_s must be in (0, 1], got {keepalive_period_s}")
+        if fixed_latency_s < 0.0 or network_latency_s < 0.0:
+            raise ValueError("latencies must be >= 0")
+        self._setup = ClientSetup(
+            server_host, command_port, data_port, multicast_group, local_interface
+        )
+        self._server = (socket.gethostbyname(server_host), command_port)
+        self._fixed_latency_s = fixed_latency_s
+        self._network_latency_s = network_latency_s
+        self._keepalive_period_s = keepalive_period_s
+        self._connect_retry_s = connect_retry_s
+        self._forced_version = version
+        self._on_frame = on_frame
+        self._clock = clock
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._sockets: list[socket.socket] = []
+        self._latest: dict[int, RigidBodySample] = {}
+        self._models: ModelDefinitions | None = None
+        self._info: ServerInfo | None = None
+        self._counts = dict.fromkeys(
+            ("packets", "frames", "gaps", "duplicates", "out_of_order", "garbled", "early",
+             "connects", "keepalives", "model_requests", "models"),
+            0,
+        )  # fmt: skip
+        self._last_frame: int | None = None
+        self._last_frame_s: float | None = None
+        self._started_s: float | None = None
+        self._last_connect_s = -1e9
+        self._last_keepalive_s = -1e9
+        self._last_model_request_s = -1e9
+        self._want_models = False
+
+    # ---- lifecycle -------------------------------------------------------------------------
+    def start(self) -> None:
+        """Open the sockets and start the receive thread (returns at once)."""
+        if self._thread is not None:
+            return
+        setup = self._setup
+        command = open_command_socket(setup.local_interface)
+        try:
+            data = open_data_socket(setup.local_interface, setup.data_port, setup.multicast_group)
+        except OSError:
+            command.close()
+            raise
+        self._sockets = [command, data]
+        self._started_s = self._clock()
+        self._thread = threading.Thread(target=self._run, name="natnet-client", daemon=True)
+        self._thread.start()
+
+    def close(self) -> None:
+        """Stop the thread, say goodbye (unicast) and close the sockets."""
+        thread, self._thread = self._thread, None
+        self._stop.set()
+        if thread is not None:
+            thread.join(timeout=2.0)
+        if self._sockets and self._setup.multicast_group is None:
+            self._send(encode_packet(MessageId.DISCONNECT))
+        for sock in self._sockets:
+            sock.close()
+        self._sockets = []
+
+    def __enter__(self) -> NatNetClient:
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def wait_for_server_info(self, timeout_s: float) -> bool:
+        """Block up to ``timeout_s`` for the server's answer (for CLIs; the loop never calls it)."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if self._info is not None:
+                return True
+            time.sleep(0.01)
+        return self._info is not None
+
+    # ---- snapshots -------------------------------------------------------------------------
+    def latest_body(self, rigid_body_id: int) -> RigidBodySample | None:
+        """The newest sample of this body, or None if it was never seen or left the frames."""
+        with self._lock:
+            return self._latest.get(rigid_body_id)
+
+    def server_info(self) -> ServerInfo | None:
+        """The server's NAT_SERVERINFO, once it has answered."""
+        return self._info
+
+    def model_definitions(self) -> ModelDefinitions | None:
+        """The newest model definitions, once received."""
+        return self._models
+
+    @property
+    def version(self) -> NatNetVersion | None:
+        """The bitstream version frames are decoded with."""
+        if self._forced_version is not None:
+            return self._forced_version
+        return self._info.version if self._info is not None else None
+
+    def stats(self) -> ClientStats:
+        """A snapshot of the counters."""
+        now = self._clock()
+        with self._lock:
+            c = dict(self._counts)
+            ids = tuple(sorted(self._latest))
+            last_s = self._last_frame_s
+        return ClientStats(
+            packets=c["packets"], frames=c["frames"], gaps=c["gaps"], duplicates=c["duplicates"],
+            out_of_order=c["out_of_order"], garbled=c["garbled"],
+            undecodable_before_server_info=c["early"], connects_sent=c["connects"],
+            keepalives_sent=c["keepalives"], model_definition_requests=c["model_requests"],
+            model_definitions_received=c["models"], server_info=self._info,
+            server_version=self.version, last_frame_number=self._last_frame,
+            last_frame_age_s=None if last_s is None else now - last_s, rigid_body_ids=ids,
+        )  # fmt: skip
+
+    def diagnose(self, rigid_body_id: int | None = None) -> list[str]:
+        """Likely causes when no server info or no frames arrive; empty when all is well."""
+        if self._started_s is None:
+            return ["the client is not started"]
+        running_s = self._clock() - self._started_s
+        return diagnose(self._setup, self.stats(), running_s=running_s, rigid_body_id=rigid_body_id)
+
+    # ---- the receive thread ----------------------------------------------------------------
+    def _send(self, packet: bytes) -> None:
+        if not self._sockets:
+            raise NotConnectedError("NatNet client is not started")
+        try:
+            self._sockets[0].sendto(packet, self._server)
+        except OSError as exc:  # e.g. no route yet: retried on the next period
+            logger.debug("send to %s failed: %s", self._server, exc)
+
+    def _run(self) -> None:
+        selector = selectors.DefaultSelector()
+        for sock in self._sockets:
+            selector.register(sock, selectors.EVENT_READ)
+        try:
+            while not self._stop.is_set():
+                for key, _ in selector.select(POLL_S):
+                    self._drain(key.fileobj)  # type: ignore[arg-type]
+                self._periodic(self._clock())
+        finally:
+            selector.close()
+
+    def _periodic(self, now: float) -> None:
+        if self._info is None and now - self._last_connect_s >= self._connect_retry_s:
+            request = ConnectRequest(
+                ConnectForm.SENDER_OPTIONS, CLIENT_NAME, CLIENT_VERSION, CLIENT_VERSION
+            )
+            self._send(encode_connect(request))
+            self._last_connect_s = now
+            self._counts["connects"] += 1
+        unicast = self._setup.multicast_group is None
+        if unicast and now - self._last_keepalive_s >= self._keepalive_period_s:
+            self._send(encode_packet(MessageId.KEEP_ALIVE))
+            self._last_keepalive_s = now
+            self._counts["keepalives"] += 1
+        if self._want_models and now - self._last_model_request_s >= MODEL_REQUEST_MIN_INTERVAL_S:
+            self._send(encode_packet(MessageId.REQUEST_MODEL_DEF))
+            self._last_model_request_s = now
+            self._want_models = False
+            self._counts["model_requests"] += 1
+
+    def _drain(self, sock: socket.socket) -> None:
+        newest: tuple[FrameOfData, float] | None = None
+        while True:
+            try:
+                data = sock.recv(MAX_PACKET_BYTES)
+            except (BlockingIOError, InterruptedError):
+                break
+            except OSError as exc:  # e.g. ICMP port unreachable surfaced as ECONNREFUSED
+                logger.debug("receive failed: %s", exc)
+                break
+            received_s = self._clock()
+            self._counts["packets"] += 1
+            frame = self._handle(data, received_s)
+            if frame is not None:
+                newest = (frame, received_s)
+        if newest is not None:
+            self._publish(*newest)
+
+    def _handle(self, data: bytes, received_s: float) -> FrameOfData | None:
+        is_frame = len(data) >= 2 and data[0] == MessageId.FRAME_OF_DATA and data[1] == 0
+        version = self.version
+        if version is None:
+            if is_frame:
+                self._counts["early"] += 1
+                return None
+            version = NatNetVersion(3, 0)  # only server info matters before we know
+        try:
+            message = decode_packet(data, version)
+        except NatNetDecodeError as exc:
+            self._counts["garbled"] += 1
+            logger.debug("dropped a garbled packet: %s", exc)
+            return None
+        if isinstance(message, FrameOfData):
+            return self._accept(message, received_s)
+        if isinstance(message, ServerInfo):
+            if self._info is None:
+                logger.info(
+                    "server %s %s streams NatNet %s",
+                    message.name,
+                    message.app_version,
+                    message.version,
+                )
+                self._want_models = True
+            self._info = message
+        elif isinstance(message, ModelDefinitions):
+            self._models = message
+            self._counts["models"] += 1
+        return None
+
+    def _accept(self, frame: FrameOfData, received_s: float) -> FrameOfData | None:
+        number, last = frame.frame_number, self._last_frame
+        if last is not None:
+            if number == last:
+                self._counts["duplicates"] += 1
+                return None
+            if last - FRAME_RESET_WINDOW < number < last:
+                self._counts["out_of_order"] += 1
+                return None
+            if number > last:
+                self._counts["gaps"] += number - last - 1
+        self._last_frame = number
+        self._counts["frames"] += 1
+        if frame.models_changed:
+            self._want_models = True
+        if self._on_frame is not None:
+            self._on_frame(frame, received_s)
+        return frame
+
+    def _latency(self, frame: FrameOfData) -> tuple[float, LatencySource]:
+        clock_hz = self._info.high_res_clock_hz if self._info is not None else None
+        mid, transmit = frame.mid_exposure_ticks, frame.transmit_ticks
+        if clock_hz and mid and transmit and transmit >= mid:
+            server_s = (transmit - mid) / clock_hz
+            if server_s < MAX_SERVER_LATENCY_S:
+                return server_s + self._network_latency_s, LatencySource.SERVER
+        return self._fixed_latency_s, LatencySource.FIXED
+
+    def _publish(self, frame: FrameOfData, received_s: float) -> None:
+        latency_s, source = self._latency(frame)
+        version = frame.version or NatNetVersion(0, 0)
+        samples = {
+            body.id: RigidBodySample(
+                body.id,
+                frame.frame_number,
+                received_s,
+                body.position,
+                body.orientation,
+                body.tracking_valid,
+                body.mean_error,
+                latency_s,
+                source,
+                frame.timestamp_s,
+                version,
+            )  # fmt: skip
+            for body in frame.rigid_bodies
+        }
+        with self._lock:
+            # Bodies missing from the newest frame were removed or disabled in Motive.
+            self._latest = samples
+            self._last_frame_s = received_s
