@@ -94,7 +94,8 @@ def test_handler_failure_is_an_error_reply() -> None:
         def handle(self, command: object) -> CommandReply:
             raise RuntimeError("boom")
 
-    reply = decode_reply(CommandDispatcher(RobotKeys(), Broken()).dispatch("qbot/qbot/cmd/stop", b""))
+    dispatcher = CommandDispatcher(RobotKeys(), Broken())
+    reply = decode_reply(dispatcher.dispatch("qbot/qbot/cmd/stop", b""))
     assert not reply.ok and reply.error is not None and "boom" in reply.error
 
 

@@ -1,8 +1,7 @@
-"""Telemetry over real zenoh sessions on loopback: rate, schema, slow subscribers, status, liveliness."""
+"""Telemetry over real zenoh sessions on loopback: rate, schema, slow subscribers, liveliness."""
 
 from __future__ import annotations
 
-import threading
 import time
 
 import msgpack
