@@ -1,0 +1,364 @@
+"""KobukiFirmware: a simulated Kobuki base on a pseudo-terminal, moving a DiffDrivePlant.
+
+It streams 50 Hz feedback in the real sub-payload order, executes base control with the
+firmware's semantics (outer wheel thresholded at 0.7 m/s, 0.230 m decode geometry),
+answers version, UDID and gain requests in the next packet, and takes injected faults.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import random
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass, replace
+from typing import Final
+
+from drivers.kobuki.commands import (
+    BaseControl,
+    Command,
+    GetControllerGain,
+    GpOutput,
+    RequestExtra,
+    SetControllerGain,
+    decode_commands,
+)
+from drivers.kobuki.convert import wheel_speeds_from_speed_radius
+from drivers.kobuki.feedback import (
+    ControllerInfo,
+    FeedbackPacket,
+    Udid,
+    Version,
+    encode_feedback,
+)
+from drivers.kobuki.parser import PacketParser, ParserStats
+from drivers.kobuki.protocol import (
+    FEEDBACK_PERIOD_S,
+    FIRMWARE_WHEEL_BASE_M,
+    HEADER,
+    MAX_WHEEL_SPEED_MPS,
+    ExtraFlag,
+    KobukiFrameError,
+    frame,
+)
+from drivers.kobuki.ptylink import PtyLink
+from drivers.kobuki.sensors import SensorState, SensorSynth, with_replies
+from drivers.plant import DiffDrivePlant
+
+__all__ = ["KobukiFirmware", "ReceivedCommand"]
+
+logger = logging.getLogger(__name__)
+
+# A typical base (the versions kobuki-version-info shows in the official docs).
+DEFAULT_HARDWARE_VERSION: Final = Version(1, 0, 4)
+DEFAULT_FIRMWARE_VERSION: Final = Version(1, 2, 0)
+DEFAULT_UDID: Final = Udid(97713968, 842422349, 1361404194)
+# Behind schedule by more than this, the firmware skips ahead instead of bursting.
+_MAX_LAG_S = 0.2
+
+
+@dataclass(frozen=True, slots=True)
+class ReceivedCommand:
+    """A command the firmware decoded, with the host monotonic time it was read."""
+
+    stamp_s: float
+    command: Command
+
+
+class KobukiFirmware:
+    """A simulated Kobuki firmware serving on a pty linked at ``link_path``.
+
+    plant: the robot it moves; step_plant: False when someone else (a world simulator)
+    steps the plant, then the firmware only commands and samples it.
+    command_latency_s: dead time between reading a command and driving the wheels (the
+    real base has about 0.2 s). firmware_watchdog_s: stop if no base control arrives for
+    this long (None: latch the last command, as the real firmware does).
+    wheel_base_m, max_wheel_speed_mps: the geometry and limit (speed, radius) is decoded with.
+    """
+
+    def __init__(  # noqa: PLR0913
+        self,
+        plant: DiffDrivePlant,
+        *,
+        link_path: str | os.PathLike[str],
+        step_plant: bool = True,
+        command_latency_s: float = 0.0,
+        firmware_watchdog_s: float | None = None,
+        seed: int = 0,
+        wheel_base_m: float = FIRMWARE_WHEEL_BASE_M,
+        max_wheel_speed_mps: float = MAX_WHEEL_SPEED_MPS,
+        period_s: float = FEEDBACK_PERIOD_S,
+        hardware_version: Version = DEFAULT_HARDWARE_VERSION,
+        firmware_version: Version = DEFAULT_FIRMWARE_VERSION,
+        udid: Udid = DEFAULT_UDID,
+        battery_v: float = 16.1,
+        charger: int = 0,
+    ) -> None:
+        if command_latency_s < 0.0 or not period_s > 0.0:
+            raise ValueError("command_latency_s must be >= 0 and period_s > 0")
+        if firmware_watchdog_s is not None and not firmware_watchdog_s > 0.0:
+            raise ValueError("firmware_watchdog_s must be > 0 or None")
+        self.plant = plant
+        self._link = PtyLink(link_path)
+        self._step_plant = step_plant
+        self._latency_s = command_latency_s
+        self._watchdog_s = firmware_watchdog_s
+        self._wheel_base_m = wheel_base_m
+        self._max_wheel_mps = max_wheel_speed_mps
+        self._period_s = period_s
+        self._versions = (hardware_version, firmware_version, udid)
+        self._gain = ControllerInfo(0, 100000, 100, 2000)
+        self._rng = random.Random(seed)
+        self._synth = SensorSynth(
+            plant.state(), seed=seed, plant_wheel_base_m=plant.params.wheel_base_m
+        )
+        self._sensors = SensorState(battery_v=battery_v, charger=charger)
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._parser = PacketParser()
+        self._received: deque[ReceivedCommand] = deque(maxlen=100_000)
+        self._pending: deque[tuple[float, BaseControl]] = deque()
+        self._active = BaseControl(0, 0)
+        self._last_base_s = time.monotonic()
+        self._reply_flags = ExtraFlag(0)
+        self._reply_gain = False
+        self._gp_out = 0
+        self._garbage = 0
+        self._corrupt = 0
+        self._false_headers = 0
+        self._inner_headers = 0
+        self._split = 0
+        self._silent_until_s = 0.0
+        self._replug_at_s: float | None = None
+        self._packets_sent = 0
+        self._first_device: str | None = None
+
+    # -- lifecycle -------------------------------------------------------------------
+
+    def start(self) -> str:
+        """Create the pty and the link and start serving; returns the pty device path."""
+        if self._thread is not None:
+            raise RuntimeError("firmware already started")
+        self._first_device = self._link.open()
+        self._thread = threading.Thread(target=self._run, name="kobuki-firmware", daemon=True)
+        self._thread.start()
+        return self._first_device
+
+    def stop(self) -> None:
+        """Stop serving, close the pty and remove the link."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+        self._link.close()
+
+    def __enter__(self) -> KobukiFirmware:
+        self.start()
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.stop()
+
+    @property
+    def device_path(self) -> str | None:
+        """The current pty device (None while unplugged)."""
+        return self._link.device_path if self._link.is_open else None
+
+    @property
+    def timestamp_ms(self) -> int:
+        with self._lock:
+            return self._synth.timestamp_ms
+
+    @property
+    def packets_sent(self) -> int:
+        with self._lock:
+            return self._packets_sent
+
+    def received(self) -> list[ReceivedCommand]:
+        with self._lock:
+            return list(self._received)
+
+    def active_command(self) -> BaseControl:
+        """The base control currently driving the wheels."""
+        with self._lock:
+            return self._active
+
+    def parser_stats(self) -> ParserStats:
+        with self._lock:
+            return self._parser.stats()
+
+    # -- faults and world events -----------------------------------------------------
+
+    def inject_garbage(self, n_bytes: int) -> None:
+        with self._lock:
+            self._garbage += max(0, n_bytes)
+
+    def corrupt_checksums(self, n_packets: int) -> None:
+        with self._lock:
+            self._corrupt += max(0, n_packets)
+
+    def inject_false_headers(self, n_packets: int) -> None:
+        """Precede the next packets with ``AA 55`` and a random length (a swallowing header)."""
+        with self._lock:
+            self._false_headers += max(0, n_packets)
+
+    def inject_inner_headers(self, n_packets: int) -> None:
+        """Put ``AA 55`` inside the next packets' payload (the GPI spare word)."""
+        with self._lock:
+            self._inner_headers += max(0, n_packets)
+
+    def split_writes(self, n_packets: int) -> None:
+        """Write the next packets in two parts a few ms apart (partial reads)."""
+        with self._lock:
+            self._split += max(0, n_packets)
+
+    def silence(self, duration_s: float) -> None:
+        with self._lock:
+            self._silent_until_s = time.monotonic() + max(0.0, duration_s)
+
+    def unplug(self, duration_s: float) -> None:
+        """Close the pty and remove the link; re-create both (a new pty) after duration_s."""
+        with self._lock:
+            self._link.close()
+            self._replug_at_s = time.monotonic() + max(0.0, duration_s)
+
+    def set_sensors(self, **changes: object) -> None:
+        """Change SensorState fields: bumper, wheel_drop, cliff, buttons, over_current,
+        charger (bit fields as on the wire), battery_v, digital_in."""
+        with self._lock:
+            self._sensors = replace(self._sensors, **changes)  # type: ignore[arg-type]
+            if self._sensors.over_current:
+                self.plant.command_wheels(0.0, 0.0)
+            else:
+                self._drive(self._active)
+
+    def sensors(self) -> SensorState:
+        with self._lock:
+            return self._sensors
+
+    # -- the firmware loop -----------------------------------------------------------
+
+    def _run(self) -> None:
+        next_s = last_s = time.monotonic()
+        while not self._stop.wait(max(0.0, next_s - time.monotonic())):
+            now = time.monotonic()
+            if now - next_s > _MAX_LAG_S:
+                dt_ms, next_s = round((now - last_s) * 1000.0), now
+            else:
+                dt_ms = round(self._period_s * 1000.0)
+            next_s += self._period_s
+            last_s = now
+            try:
+                self._tick(now, dt_ms)
+            except OSError as exc:
+                logger.warning("firmware tick failed: %s", exc)
+
+    def _tick(self, now: float, dt_ms: int) -> None:
+        with self._lock:
+            if self._replug_at_s is not None and now >= self._replug_at_s:
+                self._replug_at_s = None
+                self._parser.reset()
+                self._link.open()
+            self._serve_host(now)
+            state = self.plant.step(dt_ms / 1000.0) if self._step_plant else self.plant.state()
+            packet = self._synth.packet(state, self._sensors, dt_ms)
+            packet = self._add_replies(packet)
+            if now < self._silent_until_s or not self._link.is_open:
+                return
+            payload = encode_feedback(packet)
+            if self._inner_headers:
+                self._inner_headers -= 1
+                payload = payload.replace(b"\xf0\x0f\x00\x00\x00\x00", b"\xaa\x55\x00\x00\x00\x00")
+            chunks = self._decorate(frame(payload))
+            self._packets_sent += 1
+        for i, chunk in enumerate(chunks):
+            if i:
+                time.sleep(0.003)
+            with self._lock:
+                self._link.write(chunk)
+
+    def _decorate(self, packet: bytes) -> list[bytes]:
+        prefix = b""
+        if self._garbage:
+            prefix += bytes(self._rng.randrange(256) for _ in range(self._garbage))
+            self._garbage = 0
+        if self._false_headers:
+            self._false_headers -= 1
+            prefix += HEADER + bytes([self._rng.randrange(90, 256), 1, 15])
+        if self._corrupt:
+            self._corrupt -= 1
+            packet = packet[:-1] + bytes([packet[-1] ^ 0x5A])
+        data = prefix + packet
+        if self._split:
+            self._split -= 1
+            cut = self._rng.randrange(1, len(data))
+            return [data[:cut], data[cut:]]
+        return [data]
+
+    def _add_replies(self, packet: FeedbackPacket) -> FeedbackPacket:
+        hardware, firmware, udid = self._versions
+        flags, self._reply_flags = self._reply_flags, ExtraFlag(0)
+        gain, self._reply_gain = self._reply_gain, False
+        return with_replies(
+            packet,
+            hardware_version=hardware if flags & ExtraFlag.HARDWARE_VERSION else None,
+            firmware_version=firmware if flags & ExtraFlag.FIRMWARE_VERSION else None,
+            udid=udid if flags & ExtraFlag.UDID else None,
+            controller_info=self._gain if gain else None,
+        )
+
+    def _serve_host(self, now: float) -> None:
+        """Read and execute what the host sent; bad bytes are dropped by the parser."""
+        try:
+            data = self._link.read_available()
+        except OSError as exc:
+            logger.debug("host read: %s", exc)
+            data = b""
+        for payload in self._parser.feed(data):
+            try:
+                commands = decode_commands(payload)
+            except KobukiFrameError:
+                continue
+            for cmd in commands:
+                self._received.append(ReceivedCommand(now, cmd))
+                self._execute(cmd, now)
+        while self._pending and self._pending[0][0] <= now:
+            self._drive(self._pending.popleft()[1])
+        expired = self._watchdog_s is not None and now - self._last_base_s > self._watchdog_s
+        if expired and self._active != BaseControl(0, 0) and not self._pending:
+            logger.info("firmware watchdog: no base control for %s s", self._watchdog_s)
+            self._drive(BaseControl(0, 0))
+
+    def _execute(self, cmd: Command, now: float) -> None:
+        match cmd:
+            case BaseControl():
+                self._last_base_s = now
+                if self._latency_s > 0.0:
+                    self._pending.append((now + self._latency_s, cmd))
+                else:
+                    self._drive(cmd)
+            case RequestExtra(flags):
+                self._reply_flags |= flags
+            case GetControllerGain():
+                self._reply_gain = True
+            case SetControllerGain(gain_type, kp, ki, kd):
+                self._gain = ControllerInfo(gain_type, kp, ki, kd)
+                self._reply_gain = True
+            case GpOutput(bits):
+                self._gp_out = bits
+            case _:
+                logger.debug("firmware ignores %r", cmd)
+
+    def _drive(self, cmd: BaseControl) -> None:
+        self._active = cmd
+        if self._sensors.over_current:
+            return
+        left, right = wheel_speeds_from_speed_radius(
+            cmd.speed_mmps,
+            cmd.radius_mm,
+            wheel_base_m=self._wheel_base_m,
+            max_wheel_speed_mps=self._max_wheel_mps,
+        )
+        self.plant.command_wheels(left, right)
