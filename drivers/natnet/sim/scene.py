@@ -1,0 +1,95 @@
+"""What the simulated Motive sees: one rigid body, its descriptions and its frames."""
+
+from __future__ import annotations
+
+from typing import Final
+
+from drivers.hal import Pose2D
+from drivers.natnet.frame import FrameOfData, RigidBody
+from drivers.natnet.models import MarkerSetDescription, ModelDefinitions, RigidBodyDescription
+from drivers.natnet.protocol import FrameParams
+from drivers.natnet.sim.faults import Faults
+from drivers.natnet.sim.truth import motive_pose
+
+__all__ = ["Scene"]
+
+MODELS_CHANGED_FRAMES: Final = 3
+MARKERS_IN_BODY: Final = (
+    (0.08, 0.0, 0.0),
+    (-0.06, 0.0, 0.06),
+    (-0.06, 0.0, -0.06),
+    (0.0, 0.05, 0.0),
+)
+PRECISION_EPOCH_S: Final = 1_700_000_000
+MEAN_ERROR_M: Final = 0.0002
+
+
+class Scene:
+    """One tracked rigid body: builds its frames (with faults applied) and descriptions.
+
+    Frame times map to the wire as: timestamp = t_s; mid-exposure = (t_s + 1) * clock ticks;
+    transmit = mid-exposure + latency_s; the precision (PTP) clock = epoch + t_s.
+    """
+
+    def __init__(
+        self,
+        faults: Faults,
+        *,
+        rigid_body_id: int,
+        rigid_body_name: str,
+        height_m: float,
+        latency_s: float,
+        clock_hz: int,
+    ) -> None:
+        self.faults = faults
+        self.rigid_body_id, self.rigid_body_name = rigid_body_id, rigid_body_name
+        self._height_m, self._latency_s, self._clock_hz = height_m, latency_s, clock_hz
+        self._last_valid_pose: Pose2D | None = None
+        self._models_changed_left = 0
+
+    def set_removed(self, removed: bool) -> None:
+        """Take the body out of (or put it back into) frames and descriptions."""
+        self.faults.removed = removed
+        self._models_changed_left = MODELS_CHANGED_FRAMES
+
+    def model_definitions(self) -> ModelDefinitions:
+        """The data descriptions of the current scene."""
+        names = tuple(f"Marker{i + 1}" for i in range(len(MARKERS_IN_BODY)))
+        markers = MarkerSetDescription(self.rigid_body_name, names)
+        if self.faults.removed:
+            return ModelDefinitions((markers,))
+        body = RigidBodyDescription(
+            self.rigid_body_name, self.rigid_body_id, -1, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0),
+            MARKERS_IN_BODY, (0,) * len(names), names,
+        )  # fmt: skip
+        return ModelDefinitions((body, markers))
+
+    def frame(self, number: int, t_s: float, truth: Pose2D) -> FrameOfData:
+        """Frame ``number``, exposed at simulated time ``t_s`` with the body at ``truth``."""
+        bodies: tuple[RigidBody, ...] = ()
+        if not self.faults.removed:
+            valid = self.faults.tracking_valid(t_s)
+            if valid or self._last_valid_pose is None:
+                measured = self.faults.noisy(truth)
+                if valid:
+                    self._last_valid_pose = measured
+            else:
+                measured = self._last_valid_pose  # Motive passes a stale pose with the bit clear
+            position, orientation = motive_pose(measured, self._height_m)
+            bodies = (
+                RigidBody(self.rigid_body_id, position, orientation, MEAN_ERROR_M, int(valid)),
+            )
+        params = 0
+        if self._models_changed_left > 0:
+            params |= FrameParams.MODELS_CHANGED
+            self._models_changed_left -= 1
+        mid = int(round((t_s + 1.0) * self._clock_hz))
+        whole_s = int(t_s)
+        return FrameOfData(
+            number, rigid_bodies=bodies, timestamp_s=t_s, mid_exposure_ticks=mid,
+            data_received_ticks=mid + int(0.6 * self._latency_s * self._clock_hz),
+            transmit_ticks=mid + int(self._latency_s * self._clock_hz),
+            precision_s=PRECISION_EPOCH_S + whole_s,
+            precision_fraction=int((t_s - whole_s) * 2**32) & 0xFFFFFFFF,
+            params=int(params),
+        )  # fmt: skip

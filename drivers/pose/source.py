@@ -1,0 +1,84 @@
+"""MocapPoseSource: a drivers.hal.PoseSource over a mocap client's newest rigid-body samples."""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from typing import Protocol
+
+from drivers.hal import PoseSample
+from drivers.pose.pipeline import BodyObservation, PipelineStats, PosePipeline
+
+__all__ = ["BodySource", "MocapPoseSource"]
+
+
+class BodySource(Protocol):
+    """What the pose source needs from a mocap client (NatNetClient satisfies it)."""
+
+    def latest_body(self, rigid_body_id: int) -> BodyObservation | None: ...
+
+    def close(self) -> None: ...
+
+
+class MocapPoseSource:
+    """The robot's pose from one mocap rigid body, through a PosePipeline.
+
+    ``latest()`` runs each new frame through the pipeline once and returns the pose
+    (heading unwrapped, ``stamp_s = received_s - latency estimate``) or None when the body
+    is missing, invalid, gated or stale. Call ``set_reference_angle`` before each run so the
+    unwrapped heading starts on the nominal branch. owns_client: close() closes the client.
+    """
+
+    def __init__(
+        self,
+        client: BodySource,
+        rigid_body_id: int,
+        pipeline: PosePipeline | None = None,
+        *,
+        owns_client: bool = True,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self._client = client
+        self.rigid_body_id = rigid_body_id
+        self.pipeline = pipeline or PosePipeline()
+        self._owns_client = owns_client
+        self._clock = clock
+        self._lock = threading.Lock()
+        self._seen: tuple[int, float] | None = None
+        self._sample: PoseSample | None = None
+
+    def set_reference_angle(self, theta_rad: float) -> None:
+        """The next heading is unwrapped onto the branch nearest ``theta_rad``."""
+        with self._lock:
+            self.pipeline.reset(theta_rad)
+            self._seen = None
+            self._sample = None
+
+    def latest(self) -> PoseSample | None:
+        """The newest valid, plausible and fresh pose, or None."""
+        obs = self._client.latest_body(self.rigid_body_id)
+        now = self._clock()
+        with self._lock:
+            if obs is None:
+                self._sample = None
+                return None
+            key = (obs.frame_number, obs.received_s)
+            if key != self._seen:
+                self._seen = key
+                self._sample = self.pipeline.process(obs, now)
+            return self.pipeline.fresh(self._sample, now)
+
+    def age_s(self) -> float | None:
+        """Age of the newest accepted pose now, None if there is none."""
+        sample = self._sample
+        return None if sample is None else self._clock() - sample.stamp_s
+
+    def stats(self) -> PipelineStats:
+        """The pipeline's counters."""
+        return self.pipeline.stats()
+
+    def close(self) -> None:
+        """Close the client if this source owns it."""
+        if self._owns_client:
+            self._client.close()
