@@ -48,6 +48,7 @@ class KobukiBase:
     answered (again after each reconnect).
     wheel_base_m: used to build (speed, radius); the firmware decodes with 0.230.
     odometry_wheel_base_m, use_gyro_heading: see OdometryIntegrator.
+    on_feedback: called on the reception thread with every decoded packet; must not block.
     """
 
     def __init__(  # noqa: PLR0913
@@ -65,12 +66,14 @@ class KobukiBase:
         odometry_wheel_base_m: float = FIRMWARE_WHEEL_BASE_M,
         use_gyro_heading: bool = True,
         max_events: int = 1000,
+        on_feedback: Callable[[KobukiFeedback], None] | None = None,
     ) -> None:
         if not 0.0 < watchdog_s <= 0.5:
             raise ValueError(f"watchdog_s must be in (0, 0.5], got {watchdog_s}")
         if not (0.0 < reconnect_initial_s <= reconnect_max_s):
             raise ValueError("need 0 < reconnect_initial_s <= reconnect_max_s")
         self._opener = open_port
+        self._on_feedback = on_feedback
         self._watchdog_s = watchdog_s
         self._stream_timeout_s = stream_timeout_s
         self._reopen_silence_s = max(reopen_silence_s, stream_timeout_s)
@@ -244,7 +247,9 @@ class KobukiBase:
             now = time.monotonic()
             if data:
                 for payload in self._parser.feed(data):
-                    self._handle(payload, time.monotonic())
+                    feedback = self._handle(payload, time.monotonic())
+                    if feedback is not None and self._on_feedback is not None:
+                        self._on_feedback(feedback)
             self._check_stream(now)
 
     def _connect(self) -> bool:
@@ -304,20 +309,20 @@ class KobukiBase:
             self._online = False
             self._events.append(KobukiEvent(EventKind.OFFLINE, now, reason))
 
-    def _handle(self, payload: bytes, now: float) -> None:
+    def _handle(self, payload: bytes, now: float) -> KobukiFeedback | None:
         try:
             packet = decode_feedback(payload)
         except KobukiFrameError as exc:
             with self._lock:
                 self._undecodable += 1
             logger.debug("undecodable payload: %s", exc)
-            return
+            return None
         with self._lock:
             self._undecodable += len(packet.unknown_ids) + len(packet.bad_length_ids)
             self._absorb_replies(packet)
             basic = packet.basic
             if basic is None:
-                return
+                return None
             self._last_rx_s = now
             if not self._online:
                 self._online = True
@@ -326,6 +331,7 @@ class KobukiBase:
             self._latest = feedback_from_packet(basic, packet, now)
             self._odometry.update(basic, packet.inertial, now)
             self._events.extend(self._detector.update(basic, now))
+            return self._latest
 
     def _absorb_replies(self, packet: FeedbackPacket) -> None:
         if packet.hardware_version is not None:
@@ -357,10 +363,10 @@ class KobukiBase:
         if self._port is None or self._closing.is_set():
             return b""
         wanted = self._command if now - self._command_s <= self._watchdog_s else _STOP
-        fresh, self._fresh = self._fresh, False
+        self._fresh = False
         commands: list[Command] = []
         # Like the official driver, say nothing but "stop" until the base is alive.
-        due = fresh or wanted != self._sent or now - self._sent_s >= self._resend_period_s
+        due = wanted != self._sent or now - self._sent_s >= self._resend_period_s
         if due and (self._online or wanted == _STOP):
             if wanted == _STOP and self._sent not in (None, _STOP) and wanted != self._command:
                 logger.info("command watchdog: no command for %.2f s, stopping", self._watchdog_s)
