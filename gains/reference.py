@@ -121,10 +121,18 @@ class Reference(ABC):
                 f"{self.kind}: forward speed must stay > 0, but v = {p.v_mps[i]:.6g} m/s "
                 f"at t = {p.t_s[i]:.3f} s"
             )
+        reversal = np.abs(np.diff(p.theta_rad)) > 0.5 * np.pi
+        if reversal.any():
+            i = int(np.argmax(reversal))
+            i = i if p.v_mps[i] <= p.v_mps[i + 1] else i + 1
+            raise TrajectoryError(
+                f"{self.kind}: forward speed must stay > 0, but the path reverses "
+                f"(v = {p.v_mps[i]:.3g} m/s) at t = {p.t_s[i]:.3f} s"
+            )
         wheel = p.v_mps + 0.5 * limits.wheel_base_m * np.abs(p.omega_radps)
         fast = wheel > limits.max_wheel_speed_mps
         if fast.any():
-            i = int(np.argmax(wheel))
+            i = int(np.argmax(fast))
             raise TrajectoryError(
                 f"{self.kind}: outer wheel needs {wheel[i]:.4f} m/s at t = {p.t_s[i]:.3f} s, "
                 f"above the {limits.max_wheel_speed_mps} m/s limit"

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -15,7 +16,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from gains.errors import TrajectoryError
-from gains.reference import FloatArray, Reference
+from gains.reference import FloatArray, Profile, Reference
 
 __all__ = ["Circle", "FigureEight", "Line", "WaypointCurve", "load_waypoints", "make_reference"]
 
@@ -129,6 +130,15 @@ class Line(Reference):
     def heading(self, t_s: FloatArray, velocity: FloatArray) -> FloatArray:
         """Constant heading, even at zero speed (so the degenerate line stays defined)."""
         return np.full_like(t_s, self.heading_rad)
+
+    def profile(self, t_s: FloatArray | float) -> Profile:
+        """As for any path, but with the signed speed: a negative one drives backwards."""
+        p = super().profile(t_s)
+        return replace(p, v_mps=np.full_like(p.t_s, self.speed_mps))
+
+    def heading_speed(self, t_s: float) -> tuple[float, float]:
+        """Closed form: constant heading and signed speed."""
+        return self.heading_rad, self.speed_mps
 
     def params(self) -> dict[str, Any]:
         """Speed, heading and start point."""
