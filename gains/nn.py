@@ -143,8 +143,19 @@ class NetworkGains:
     normalisation; meta: the file's self-description (source table, training record).
     """
 
-    __slots__ = ("_b1", "_b2", "_b3", "_w1", "_w2", "_w3", "center", "duration_s", "meta",
-                 "params", "scale")
+    __slots__ = (
+        "_b1",
+        "_b2",
+        "_b3",
+        "_w1",
+        "_w2",
+        "_w3",
+        "center",
+        "duration_s",
+        "meta",
+        "params",
+        "scale",
+    )
 
     def __init__(
         self,
