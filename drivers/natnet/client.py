@@ -171,6 +171,14 @@ class NatNetClient:
         with self._lock:
             return self._latest.get(rigid_body_id)
 
+    @property
+    def command_address(self) -> tuple[str, int]:
+        """The local (host, port) of the command socket (where unicast frames arrive)."""
+        if not self._sockets:
+            raise NotConnectedError("NatNet client is not started")
+        host, port = self._sockets[0].getsockname()
+        return str(host), int(port)
+
     def server_info(self) -> ServerInfo | None:
         """The server's NAT_SERVERINFO, once it has answered."""
         return self._info

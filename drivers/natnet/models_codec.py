@@ -113,7 +113,7 @@ def _read_body(r: Reader, kind: int, v: NatNetVersion) -> Description:
         asset_type, asset_id = r.i32(), r.i32()
         bodies = tuple(_read_rigid_body(r, v) for _ in range(r.count(21)))
         markers = []
-        for _ in range(r.count(31)):
+        for _ in range(r.count(23)):
             marker_name = r.cstr()
             markers.append(AssetMarkerDescription(marker_name, r.i32(), r.vec3(), r.f32(), r.i16()))
         return AssetDescription(name, asset_type, asset_id, bodies, tuple(markers))

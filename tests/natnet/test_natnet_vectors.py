@@ -1,0 +1,234 @@
+"""Golden tests: every real Motive vector decodes to its reference, and re-serialises byte for byte."""
+
+from __future__ import annotations
+
+import math
+import socket
+import struct
+from typing import Any
+
+import pytest
+from conftest import VECTORS, vector_version
+
+from drivers.natnet.frame import FrameOfData, RigidBody
+from drivers.natnet.frame_codec import write_frame
+from drivers.natnet.messages import (
+    ConnectRequest,
+    EchoRequest,
+    EchoResponse,
+    RawMessage,
+    ServerInfo,
+    decode_packet,
+    encode_connect,
+    encode_echo_request,
+    encode_echo_response,
+    encode_packet,
+    encode_server_info,
+)
+from drivers.natnet.models import MarkerSetDescription, ModelDefinitions, RigidBodyDescription
+from drivers.natnet.models_codec import write_model_definitions
+from drivers.natnet.protocol import MessageId, NatNetVersion
+
+BIN_VECTORS = sorted(p.relative_to(VECTORS).as_posix() for p in VECTORS.glob("*/*.bin"))
+
+
+def close(a: Any, b: Any) -> bool:
+    """Deep equality with float32 tolerance."""
+    if isinstance(a, float) or isinstance(b, float):
+        return math.isclose(a, b, rel_tol=2e-6, abs_tol=1e-9)
+    if isinstance(a, list | tuple) and isinstance(b, list | tuple):
+        return len(a) == len(b) and all(close(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(close(a[k], b[k]) for k in a)
+    return bool(a == b)
+
+
+def body_as_reference(body: RigidBody, version: NatNetVersion) -> dict[str, Any]:
+    out: dict[str, Any] = {"id": body.id, "pos": body.position, "q": body.orientation}
+    if not version.at_least(3, 0):
+        out |= {"mpos": body.marker_positions, "mid": body.marker_ids, "msize": body.marker_sizes}
+    out["err"] = body.mean_error
+    if body.params is not None:
+        out["params"] = body.params
+    return out
+
+
+def frame_as_reference(frame: FrameOfData, version: NatNetVersion) -> dict[str, Any]:
+    """Our decode in the shape of decoded_reference.json."""
+    out: dict[str, Any] = {
+        "natnet_version": str(version),
+        "frame": frame.frame_number,
+        "markersets": [[m.name, list(m.markers)] for m in frame.marker_sets],
+        "other": list(frame.unlabeled_markers),
+        "rbs": [body_as_reference(b, version) for b in frame.rigid_bodies],
+        "skel": [[s.id, [body_as_reference(b, version) for b in s.bones]] for s in frame.skeletons],
+        "lm": [
+            [m.id, m.position, m.size, *([m.params] if m.params is not None else []),
+             *([m.residual] if m.residual is not None else [])]
+            for m in frame.labeled_markers
+        ],  # fmt: skip
+    }
+    if version.at_least(2, 9):
+        out["fp"] = [[d.id, d.channels] for d in frame.force_plates]
+    if version.at_least(3, 0):
+        out["dev"] = [[d.id, d.channels] for d in frame.devices]
+    if frame.latency is not None:
+        out["latency"] = frame.latency
+    out |= {"tc": frame.timecode, "tcsub": frame.timecode_subframe}
+    if frame.timestamp_s is not None:
+        out["ts"] = frame.timestamp_s
+    if frame.mid_exposure_ticks is not None:
+        out |= {"mid": frame.mid_exposure_ticks, "recv": frame.data_received_ticks, "tx": frame.transmit_ticks}
+    if frame.params is not None:
+        out["params"] = frame.params
+    out["eod"] = 0
+    return out
+
+
+def models_as_reference(models: ModelDefinitions) -> list[dict[str, Any]]:
+    out: list[dict[str, Any]] = []
+    for d in models.datasets:
+        if isinstance(d, RigidBodyDescription):
+            out.append({"type": 1, "name": d.name, "id": d.id, "parent_id": d.parent_id, "offset": d.offset,
+                        "marker_positions": d.marker_positions, "active_labels": d.marker_labels})  # fmt: skip
+        else:
+            assert isinstance(d, MarkerSetDescription)
+            out.append({"type": 0, "markerset": d.name, "marker_names": list(d.marker_names)})
+    return out
+
+
+@pytest.mark.parametrize("name", BIN_VECTORS)
+def test_vector_decodes_to_reference(name: str, reference: dict[str, Any]) -> None:
+    data = (VECTORS / name).read_bytes()
+    expected = reference[name]
+    version = vector_version(name)
+    message = decode_packet(data, version)
+    if isinstance(message, FrameOfData):
+        assert close(frame_as_reference(message, version), expected)
+        return
+    assert data[0] == expected["message_id"]
+    assert struct.unpack_from("<H", data, 2)[0] == expected["n_data_bytes"]
+    if isinstance(message, ServerInfo | ConnectRequest):
+        assert (message.name, list(message.app_version), list(message.natnet_version)) == (
+            expected["name"], expected["app_version"], expected["natnet_version"],
+        )  # fmt: skip
+    if isinstance(message, ServerInfo) and message.high_res_clock_hz is not None:
+        assert (message.high_res_clock_hz, message.data_port, message.is_multicast, message.multicast_group) == (
+            expected["high_res_clock_frequency"], expected["data_port"], expected["is_multicast"],
+            expected["multicast_group"],
+        )  # fmt: skip
+    elif isinstance(message, EchoRequest):
+        assert message.client_timestamp == expected["client_timestamp"]
+    elif isinstance(message, EchoResponse):
+        assert (message.client_timestamp, message.server_ticks) == (
+            expected["echoed_client_timestamp"], expected["server_high_res_ticks"],
+        )  # fmt: skip
+    elif isinstance(message, ModelDefinitions):
+        assert close(models_as_reference(message), expected["datasets"])
+    elif isinstance(message, RawMessage):
+        assert message.message_id == MessageId.REQUEST_MODEL_DEF
+
+
+@pytest.mark.parametrize("name", [n for n in BIN_VECTORS if "mocapframe" in n or n.endswith(("-001.bin", "-002.bin"))])
+def test_frames_reserialise_byte_for_byte(name: str) -> None:
+    data = (VECTORS / name).read_bytes()
+    version = vector_version(name)
+    frame = decode_packet(data, version)
+    assert isinstance(frame, FrameOfData)
+    assert encode_packet(MessageId.FRAME_OF_DATA, write_frame(frame, version)) == data
+
+
+def test_model_definitions_reserialise_byte_for_byte() -> None:
+    data = (VECTORS / "python_natnet_v3/modeldef_packet_v3.bin").read_bytes()
+    models = decode_packet(data, NatNetVersion(3, 0))
+    assert isinstance(models, ModelDefinitions)
+    assert encode_packet(MessageId.MODEL_DEF, write_model_definitions(models, NatNetVersion(3, 0))) == data
+
+
+@pytest.mark.parametrize("name", ["python_natnet_v3/serverinfo_packet_v3.bin", *(n for n in BIN_VECTORS if n.endswith("-000.bin"))])
+def test_server_info_reserialises_with_name_tail_zero_filled(name: str) -> None:
+    data = bytearray((VECTORS / name).read_bytes())
+    info = decode_packet(bytes(data), NatNetVersion(3, 0))
+    assert isinstance(info, ServerInfo)
+    name_end = 4 + data[4:260].index(0)
+    data[name_end:260] = bytes(260 - name_end)
+    assert encode_server_info(info) == bytes(data)
+
+
+def test_connect_discovery_and_echo_reserialise() -> None:
+    for name, message_id in (("connect_packet_v3.bin", MessageId.CONNECT), ("discovery_packet_v3.bin", MessageId.DISCOVERY)):
+        data = (VECTORS / "python_natnet_v3" / name).read_bytes()
+        request = decode_packet(data, NatNetVersion(3, 0))
+        assert isinstance(request, ConnectRequest)
+        assert encode_connect(request, message_id) == data
+    assert encode_echo_request(278554190) == (VECTORS / "python_natnet_v3/echorequest_packet_v3.bin").read_bytes()
+    assert encode_echo_response(278554190, 1416498545924) == (VECTORS / "python_natnet_v3/echoresponse_packet_v3.bin").read_bytes()
+
+
+def test_yaw_of_the_real_v3_frame() -> None:
+    from drivers.pose.projection import GroundProjection
+
+    frame = decode_packet((VECTORS / "python_natnet_v3/mocapframe_packet_v3.bin").read_bytes(), NatNetVersion(3, 0))
+    assert isinstance(frame, FrameOfData)
+    body = frame.rigid_body(2)
+    assert body is not None and body.tracking_valid
+    pose = GroundProjection().project(body.position, body.orientation)
+    assert pose is not None
+    assert math.degrees(pose.theta_rad) == pytest.approx(-61.3015, abs=1e-3)
+    assert (pose.x_m, pose.y_m) == pytest.approx((0.1744466, 0.7343040), abs=1e-6)
+
+
+def udp_payloads_of_pcapng(data: bytes) -> list[tuple[str, str, bytes]]:
+    """(source, destination, UDP payload) of every Ethernet/IPv4/UDP packet in a pcapng file."""
+    out = []
+    pos = 0
+    while pos + 8 <= len(data):
+        block_type, block_len = struct.unpack_from("<II", data, pos)
+        if block_type == 6:  # enhanced packet block
+            captured = struct.unpack_from("<I", data, pos + 20)[0]
+            frame = data[pos + 28 : pos + 28 + captured]
+            if struct.unpack_from("!H", frame, 12)[0] == 0x0800 and frame[23] == 17:
+                ihl = (frame[14] & 0x0F) * 4
+                udp = 14 + ihl
+                src_port, dst_port, length = struct.unpack_from("!HHH", frame, udp)
+                src = f"{socket.inet_ntoa(frame[26:30])}:{src_port}"
+                dst = f"{socket.inet_ntoa(frame[30:34])}:{dst_port}"
+                out.append((src, dst, frame[udp + 8 : udp + length]))
+        pos += block_len
+    return out
+
+
+def test_the_whole_pcap_session(reference: dict[str, Any]) -> None:
+    expected = reference["python_natnet_v3/traffic.pcapng"]
+    packets = udp_payloads_of_pcapng((VECTORS / "python_natnet_v3/traffic.pcapng").read_bytes())
+    assert len(packets) == 550
+    v3 = NatNetVersion(3, 0)
+    frames = [decode_packet(p, v3) for _, _, p in packets if p[0] == MessageId.FRAME_OF_DATA]
+    others = [(s, d, p) for s, d, p in packets if p[0] != MessageId.FRAME_OF_DATA]
+    assert all(isinstance(f, FrameOfData) for f in frames)
+    numbers = [f.frame_number for f in frames]  # type: ignore[union-attr]
+    assert (len(frames), numbers[0], numbers[-1]) == (expected["frame_count"], expected["first_frame"], expected["last_frame"])
+    assert numbers == list(range(numbers[0], numbers[-1] + 1))
+    assert {len(p) for _, _, p in packets if p[0] == MessageId.FRAME_OF_DATA} == {expected["frame_packet_bytes"]}
+    steps = {round(b.timestamp_s - a.timestamp_s, 6) for a, b in zip(frames, frames[1:])}  # type: ignore[union-attr, operator]
+    assert steps <= {round(expected["timestamp_step_s"], 6), round(expected["timestamp_step_s"], 6) + 1e-6, round(expected["timestamp_step_s"], 6) - 1e-6}
+    assert {b.id for f in frames for b in f.rigid_bodies} == set(expected["rigid_body_ids"])  # type: ignore[union-attr]
+    assert all(b.tracking_valid for f in frames for b in f.rigid_bodies)  # type: ignore[union-attr]
+    info = next(decode_packet(p, v3) for _, _, p in others if p[0] == MessageId.SERVER_INFO)
+    assert isinstance(info, ServerInfo) and info.high_res_clock_hz
+    latencies_ms = sorted(
+        1000.0 * (f.transmit_ticks - f.mid_exposure_ticks) / info.high_res_clock_hz for f in frames  # type: ignore[union-attr, operator]
+    )
+    stats = expected["mid_exposure_to_transmit_ms"]
+    assert latencies_ms[0] == pytest.approx(stats["min"], rel=1e-6)
+    assert latencies_ms[-1] == pytest.approx(stats["max"], rel=1e-6)
+    assert (VECTORS / "python_natnet_v3/mocapframe_packet_v3.bin").read_bytes() == next(
+        p for _, _, p in packets if p[0] == MessageId.FRAME_OF_DATA
+    )
+    listed = expected["non_frame_messages"]
+    assert len(others) == len(listed)
+    for (src, dst, payload), item in zip(others, listed, strict=True):
+        assert (src, dst, payload[0], struct.unpack_from("<H", payload, 2)[0]) == (
+            item["src"], item["dst"], item["message_id"], item["n_data_bytes"],
+        )  # fmt: skip
+        decode_packet(payload, v3)  # every message of the session decodes
