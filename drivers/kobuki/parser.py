@@ -7,8 +7,10 @@ packet hidden behind a false ``AA 55`` is never lost. A candidate is accepted on
 * its checksum passes and its sub-payload chain fills the declared length exactly, and
 * no ``AA 55`` that starts inside it begins another such complete packet: a false header
   in garbage that happens to swallow a real packet (and pass the checksum) loses to the
-  real packet. While such an inner candidate is still incomplete the parser waits for
-  more bytes (at most one maximal packet, about 260 bytes).
+  real packet. While such an inner candidate is still incomplete, and its first
+  sub-payload is one a real packet starts with (or not yet visible), the parser waits for
+  more bytes (at most one maximal packet, about 260 bytes). Random ``AA 55`` pairs inside
+  real data almost never look like that, so real packets are not delayed in practice.
 """
 
 from __future__ import annotations
@@ -26,6 +28,23 @@ logger = logging.getLogger(__name__)
 _HEAD = 0xAA
 # Keep the buffer bounded even if a caller feeds megabytes at once.
 _MAX_BUFFER = 64 * 1024
+# Sub-payload (id, length) pairs a real packet of either direction can start with.
+_FIRST_LENGTHS: dict[int, frozenset[int]] = {
+    1: frozenset({4, 15}),
+    3: frozenset({3}),
+    4: frozenset({1, 7}),
+    5: frozenset({6}),
+    6: frozenset({2}),
+    9: frozenset({2}),
+    10: frozenset({1, 2, 4}),
+    11: frozenset({1, 2, 4}),
+    12: frozenset({2}),
+    13: frozenset({13} | {2 + 6 * n for n in range(1, 9)}),
+    14: frozenset({1}),
+    16: frozenset({16}),
+    19: frozenset({12}),
+    21: frozenset({13}),
+}
 
 
 class _Verdict(Enum):
@@ -160,7 +179,16 @@ class PacketParser:
             verdict = self._verdict(i)
             if verdict is _Verdict.VALID:
                 return _Verdict.VALID
-            if verdict is _Verdict.INCOMPLETE:
+            if verdict is _Verdict.INCOMPLETE and self._plausible_start(i):
                 pending = True
             i = buf.find(HEADER, i + 1, span_end + 1)
         return _Verdict.INCOMPLETE if pending else None
+
+    def _plausible_start(self, i: int) -> bool:
+        """Whether the candidate at ``i`` starts as a real packet does (True if not yet known)."""
+        buf = self._buf
+        if i + 5 > len(buf):
+            return True
+        length, sub_id, sub_len = buf[i + 2], buf[i + 3], buf[i + 4]
+        lengths = _FIRST_LENGTHS.get(sub_id)
+        return lengths is not None and sub_len in lengths and sub_len + 2 <= length

@@ -48,6 +48,10 @@ class SensorState:
     digital_in: int = 0x000F
 
 
+def _i16(value: int) -> int:
+    return max(-32768, min(32767, value))
+
+
 class SensorSynth:
     """Keeps the firmware's counters (timestamp, gyro frame) and builds one packet per call."""
 
@@ -77,12 +81,12 @@ class SensorSynth:
         self._prev_theta = theta
         heading_deg = math.degrees(math.remainder(theta - self._theta0, 2.0 * math.pi))
         angle_cdeg = max(-18000, min(18000, round(heading_deg * 100.0)))
-        rate_cdeg = max(-32768, min(32767, round(math.degrees(rate_radps) * 100.0)))
+        rate_cdeg = _i16(round(math.degrees(rate_radps) * 100.0))
         n_gyro = 3 if self._packets % _GYRO_SAMPLES_EVERY == 0 else 2
-        z_raw = max(-32768, min(32767, round(math.degrees(rate_radps) / GYRO_DPS_PER_DIGIT)))
+        z_raw = round(math.degrees(rate_radps) / GYRO_DPS_PER_DIGIT)
         gyro = RawGyro(
             self._gyro_frame,
-            tuple((rng.randint(-8, 8), rng.randint(-8, 8), z_raw + rng.randint(-3, 3))
+            tuple((rng.randint(-8, 8), rng.randint(-8, 8), _i16(z_raw + rng.randint(-3, 3)))
                   for _ in range(n_gyro)),
         )
         self._gyro_frame = (self._gyro_frame + n_gyro) & 0xFF
