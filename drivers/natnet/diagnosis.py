@@ -106,7 +106,7 @@ def diagnose(
             f"{stats.garbled} datagrams did not decode as NatNet {version}: the stream's bitstream "
             "version may differ from the server info, or packets are truncated (IP fragments lost)."
         )
-    if stats.undecodable_before_server_info:
+    if stats.undecodable_before_server_info and stats.server_info is None:
         lines.append(
             f"{stats.undecodable_before_server_info} frames arrived before any server info, so "
             "their version was unknown: the command port may be wrong or blocked."

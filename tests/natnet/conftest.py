@@ -1,4 +1,4 @@
-"""Fixtures and helpers of the NatNet tests: vectors, seeded random content, free ports, processes."""
+"""NatNet test helpers: vectors, seeded random content, free ports, simulator processes."""
 
 from __future__ import annotations
 
@@ -69,24 +69,33 @@ class RandomContent:
         r = self.rng
         n = r.randint(0, 3) if not v.at_least(3, 0) else 0
         return RigidBody(
-            r.randint(-(2**31), 2**31 - 1), self.vec3(), (self.num(), self.num(), self.num(), self.num()),
-            self.num(), r.randint(-(2**15), 2**15 - 1) if v.at_least(2, 6) else None,
-            tuple(self.vec3() for _ in range(n)), tuple(r.randint(0, 99) for _ in range(n)),
+            r.randint(-(2**31), 2**31 - 1),
+            self.vec3(),
+            (self.num(), self.num(), self.num(), self.num()),
+            self.num(),
+            r.randint(-(2**15), 2**15 - 1) if v.at_least(2, 6) else None,
+            tuple(self.vec3() for _ in range(n)),
+            tuple(r.randint(0, 99) for _ in range(n)),
             tuple(self.num() for _ in range(n)),
-        )  # fmt: skip
+        )
 
     def marker(self, v: NatNetVersion) -> LabeledMarker:
         r = self.rng
         return LabeledMarker(
-            r.randint(0, 2**31 - 1), self.vec3(), self.num(),
+            r.randint(0, 2**31 - 1),
+            self.vec3(),
+            self.num(),
             r.randint(0, 255) if v.at_least(2, 6) else None,
             self.num() if v.at_least(3, 0) else None,
-        )  # fmt: skip
+        )
 
     def analog(self) -> AnalogDevice:
         r = self.rng
         return AnalogDevice(
-            r.randint(0, 9), tuple(tuple(self.num() for _ in range(r.randint(0, 3))) for _ in range(r.randint(0, 3)))
+            r.randint(0, 9),
+            tuple(
+                tuple(self.num() for _ in range(r.randint(0, 3))) for _ in range(r.randint(0, 3))
+            ),
         )
 
     def frame(self, v: NatNetVersion) -> FrameOfData:
@@ -100,25 +109,41 @@ class RandomContent:
         ticks = (lambda: r.randint(0, 2**64 - 1)) if v.at_least(3, 0) else (lambda: None)
         return FrameOfData(
             frame_number=r.randint(-(2**31), 2**31 - 1),
-            marker_sets=tuple(MarkerSet(self.name(), tuple(self.vec3() for _ in range(few()))) for _ in range(few())),
+            marker_sets=tuple(
+                MarkerSet(self.name(), tuple(self.vec3() for _ in range(few())))
+                for _ in range(few())
+            ),
             unlabeled_markers=tuple(self.vec3() for _ in range(few())),
             rigid_bodies=tuple(self.body(v) for _ in range(few())),
-            skeletons=tuple(Skeleton(r.randint(0, 9), tuple(self.body(v) for _ in range(few()))) for _ in range(r.randint(0, 2))),
-            assets=tuple(
-                Asset(r.randint(0, 9), tuple(self.body(v) for _ in range(few())), tuple(self.marker(v) for _ in range(few())))
+            skeletons=tuple(
+                Skeleton(r.randint(0, 9), tuple(self.body(v) for _ in range(few())))
                 for _ in range(r.randint(0, 2))
-            ) if v.at_least(4, 1) else (),
+            ),
+            assets=tuple(
+                Asset(
+                    r.randint(0, 9),
+                    tuple(self.body(v) for _ in range(few())),
+                    tuple(self.marker(v) for _ in range(few())),
+                )
+                for _ in range(r.randint(0, 2))
+            )
+            if v.at_least(4, 1)
+            else (),
             labeled_markers=tuple(self.marker(v) for _ in range(few())),
             force_plates=tuple(self.analog() for _ in range(few())) if v.at_least(2, 9) else (),
             devices=tuple(self.analog() for _ in range(few())) if v.at_least(2, 11) else (),
             latency=self.num() if not v.at_least(3, 0) else None,
-            timecode=r.randint(0, 2**32 - 1), timecode_subframe=r.randint(0, 2**32 - 1),
-            timestamp_s=ts, mid_exposure_ticks=ticks(), data_received_ticks=ticks(), transmit_ticks=ticks(),
+            timecode=r.randint(0, 2**32 - 1),
+            timecode_subframe=r.randint(0, 2**32 - 1),
+            timestamp_s=ts,
+            mid_exposure_ticks=ticks(),
+            data_received_ticks=ticks(),
+            transmit_ticks=ticks(),
             precision_s=r.randint(0, 2**32 - 1) if v.at_least(4, 1) else None,
             precision_fraction=r.randint(0, 2**32 - 1) if v.at_least(4, 1) else None,
             params=r.randint(-(2**15), 2**15 - 1) if v.at_least(2, 6) else None,
             version=v,
-        )  # fmt: skip
+        )
 
 
 def free_udp_port() -> int:
@@ -144,11 +169,17 @@ class SimProcess:
     def __init__(self, *args: str) -> None:
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "drivers.natnet.sim", *args],
-            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        )  # fmt: skip
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         assert self.proc.stdout is not None
         self.ready = self.proc.stdout.readline().strip()
-        assert self.ready.startswith("READY "), (self.ready, self.proc.stderr.read() if self.proc.stderr else "")
+        assert self.ready.startswith("READY "), (
+            self.ready,
+            self.proc.stderr.read() if self.proc.stderr else "",
+        )
         fields = dict(item.split("=", 1) for item in self.ready.split()[1:])
         self.command_port = int(fields["command"].rsplit(":", 1)[1])
         self.fields = fields

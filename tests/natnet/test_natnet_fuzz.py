@@ -24,10 +24,25 @@ def corpus() -> list[tuple[bytes, NatNetVersion]]:
     content = RandomContent(seed=99)
     for version in SUPPORTED_VERSIONS:
         for _ in range(8):
-            packets.append((encode_packet(MessageId.FRAME_OF_DATA, write_frame(content.frame(version), version)), version))
-        body = RigidBodyDescription("qbot", 1, -1, (0.0, 0.0, 0.0), marker_positions=((0.1, 0.0, 0.0),) if version.at_least(3, 0) else ())
+            packets.append(
+                (
+                    encode_packet(
+                        MessageId.FRAME_OF_DATA, write_frame(content.frame(version), version)
+                    ),
+                    version,
+                )
+            )
+        body = RigidBodyDescription(
+            "qbot",
+            1,
+            -1,
+            (0.0, 0.0, 0.0),
+            marker_positions=((0.1, 0.0, 0.0),) if version.at_least(3, 0) else (),
+        )
         models = ModelDefinitions((body, MarkerSetDescription("qbot", ("Marker1",))))
-        packets.append((encode_packet(MessageId.MODEL_DEF, write_model_definitions(models, version)), version))
+        packets.append(
+            (encode_packet(MessageId.MODEL_DEF, write_model_definitions(models, version)), version)
+        )
     return packets
 
 
@@ -47,9 +62,13 @@ def mutate(rng: random.Random, data: bytes) -> bytes:
         elif op == 4 and buf:  # delete a run
             del buf[pos : pos + rng.randint(1, 8)]
         elif op == 5 and len(buf) >= pos + 4:  # overwrite an int32 with an extreme value
-            buf[pos : pos + 4] = struct.pack("<i", rng.choice((-1, 0, 1, 2**31 - 1, -(2**31), rng.randint(0, 300))))
+            buf[pos : pos + 4] = struct.pack(
+                "<i", rng.choice((-1, 0, 1, 2**31 - 1, -(2**31), rng.randint(0, 300)))
+            )
         elif op == 6 and len(buf) >= 2:  # change the message id
-            buf[0:2] = struct.pack("<H", rng.choice((0, 1, 2, 3, 4, 5, 7, 8, 10, 12, 13, 14, 100, 999)))
+            buf[0:2] = struct.pack(
+                "<H", rng.choice((0, 1, 2, 3, 4, 5, 7, 8, 10, 12, 13, 14, 100, 999))
+            )
     if len(buf) >= 4 and rng.random() < 0.7:  # keep nDataBytes consistent so the parser goes deep
         struct.pack_into("<H", buf, 2, min(len(buf) - 4, 0xFFFF))
     return bytes(buf)
@@ -71,7 +90,10 @@ def test_mutated_packets_raise_only_the_codec_error(chunk: int) -> None:
         except NatNetDecodeError:
             rejected += 1
     elapsed = time.perf_counter() - started
-    print(f"chunk {chunk}: {PACKETS_PER_CHUNK} mutated packets in {elapsed:.2f} s, {rejected} rejected, {decoded} decoded")
+    print(
+        f"chunk {chunk}: {PACKETS_PER_CHUNK} mutated packets in {elapsed:.2f} s, "
+        f"{rejected} rejected, {decoded} decoded"
+    )
     assert rejected > PACKETS_PER_CHUNK // 4  # the mutations really do break packets
 
 

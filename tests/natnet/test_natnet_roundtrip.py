@@ -55,11 +55,15 @@ def test_round_trips_cover_ten_thousand_frames() -> None:
 def rigid_body_description(c: RandomContent, v: NatNetVersion) -> RigidBodyDescription:
     n = c.rng.randint(0, 4) if v.at_least(3, 0) else 0
     return RigidBodyDescription(
-        c.name(), c.rng.randint(0, 99), c.rng.randint(-1, 9), c.vec3(),
+        c.name(),
+        c.rng.randint(0, 99),
+        c.rng.randint(-1, 9),
+        c.vec3(),
         (c.num(), c.num(), c.num(), c.num()) if v.at_least(4, 2) else (0.0, 0.0, 0.0, 1.0),
-        tuple(c.vec3() for _ in range(n)), tuple(c.rng.randint(0, 9) for _ in range(n)),
+        tuple(c.vec3() for _ in range(n)),
+        tuple(c.rng.randint(0, 9) for _ in range(n)),
         tuple(c.name() for _ in range(n)) if v.at_least(4, 0) else (),
-    )  # fmt: skip
+    )
 
 
 def random_models(c: RandomContent, v: NatNetVersion) -> ModelDefinitions:
@@ -68,30 +72,52 @@ def random_models(c: RandomContent, v: NatNetVersion) -> ModelDefinitions:
     for _ in range(r.randint(0, 6)):
         kind = r.randint(0, 7 if v.at_least(4, 1) else 5)
         if kind == 0:
-            datasets.append(MarkerSetDescription(c.name(), tuple(c.name() for _ in range(r.randint(0, 3)))))
+            datasets.append(
+                MarkerSetDescription(c.name(), tuple(c.name() for _ in range(r.randint(0, 3))))
+            )
         elif kind == 1:
             datasets.append(rigid_body_description(c, v))
         elif kind == 2:
             bones = tuple(rigid_body_description(c, v) for _ in range(r.randint(0, 3)))
             datasets.append(SkeletonDescription(c.name(), r.randint(0, 9), bones))
         elif kind == 3:
-            datasets.append(ForcePlateDescription(
-                r.randint(0, 9), c.name(), c.num(), c.num(), c.vec3(), tuple(c.num() for _ in range(144)),
-                tuple(c.num() for _ in range(12)), r.randint(0, 3), r.randint(0, 3), (c.name(), c.name()),
-            ))  # fmt: skip
+            datasets.append(
+                ForcePlateDescription(
+                    r.randint(0, 9),
+                    c.name(),
+                    c.num(),
+                    c.num(),
+                    c.vec3(),
+                    tuple(c.num() for _ in range(144)),
+                    tuple(c.num() for _ in range(12)),
+                    r.randint(0, 3),
+                    r.randint(0, 3),
+                    (c.name(), c.name()),
+                )
+            )
         elif kind == 4:
-            datasets.append(DeviceDescription(r.randint(0, 9), c.name(), c.name(), 1, 2, (c.name(),)))
+            datasets.append(
+                DeviceDescription(r.randint(0, 9), c.name(), c.name(), 1, 2, (c.name(),))
+            )
         elif kind == 5:
-            datasets.append(CameraDescription(c.name(), c.vec3(), (c.num(), c.num(), c.num(), c.num())))
+            datasets.append(
+                CameraDescription(c.name(), c.vec3(), (c.num(), c.num(), c.num(), c.num()))
+            )
         elif kind == 6:
             markers = tuple(
-                AssetMarkerDescription(c.name(), r.randint(0, 9), c.vec3(), c.num(), r.randint(0, 255))
+                AssetMarkerDescription(
+                    c.name(), r.randint(0, 9), c.vec3(), c.num(), r.randint(0, 255)
+                )
                 for _ in range(r.randint(0, 3))
             )
             bodies = tuple(rigid_body_description(c, v) for _ in range(r.randint(0, 2)))
             datasets.append(AssetDescription(c.name(), 1, r.randint(0, 9), bodies, markers))
         else:
-            datasets.append(UnknownDescription(r.randint(7, 99), bytes(r.randint(0, 255) for _ in range(r.randint(0, 20)))))
+            datasets.append(
+                UnknownDescription(
+                    r.randint(7, 99), bytes(r.randint(0, 255) for _ in range(r.randint(0, 20)))
+                )
+            )
     return ModelDefinitions(tuple(datasets))
 
 
@@ -105,7 +131,9 @@ def test_random_model_definitions_round_trip(version: NatNetVersion) -> None:
 
 def test_unknown_description_is_skipped_by_its_size_in_4_1() -> None:
     v = NatNetVersion(4, 1)
-    models = ModelDefinitions((UnknownDescription(42, b"\x01\x02\x03"), MarkerSetDescription("m", ("a",))))
+    models = ModelDefinitions(
+        (UnknownDescription(42, b"\x01\x02\x03"), MarkerSetDescription("m", ("a",)))
+    )
     decoded = read_model_definitions(write_model_definitions(models, v), v)
     assert decoded.datasets[1] == MarkerSetDescription("m", ("a",))
 
@@ -120,12 +148,21 @@ def test_unknown_description_before_4_1_keeps_what_came_before() -> None:
 
 @pytest.mark.parametrize("version", [NatNetVersion(4, 1), NatNetVersion(4, 2)], ids=str)
 def test_precision_timestamp_does_not_swallow_frame_params(version: NatNetVersion) -> None:
-    """Research section 7: the official 4.3 sample and PyPI natnet read params from the precision seconds."""
+    """Research section 7: the official 4.3 sample and PyPI natnet read the params from the
+    precision seconds; ours must not."""
     body = RigidBody(1, (f32(0.5), 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), 0.0, 1)
     frame = FrameOfData(
-        77, rigid_bodies=(body,), timestamp_s=12.5, mid_exposure_ticks=1, data_received_ticks=2,
-        transmit_ticks=3, precision_s=123, precision_fraction=456, params=0x0002, version=version,
-    )  # fmt: skip
+        77,
+        rigid_bodies=(body,),
+        timestamp_s=12.5,
+        mid_exposure_ticks=1,
+        data_received_ticks=2,
+        transmit_ticks=3,
+        precision_s=123,
+        precision_fraction=456,
+        params=0x0002,
+        version=version,
+    )
     payload = write_frame(frame, version)
     # The tail is: ... 3 x u64, precision u32 u32, params i16, EOD i32.
     assert payload[-14:-6] == (123).to_bytes(4, "little") + (456).to_bytes(4, "little")
@@ -140,18 +177,36 @@ def test_4_0_has_no_precision_timestamp() -> None:
     payload = write_frame(frame, v40)
     decoded = read_frame(payload, v40)
     assert decoded.params == 3 and decoded.precision_s is None
-    assert len(write_frame(frame, v41)) - len(payload) == 4 + 8 * 4 + 8  # asset count, 8 size prefixes, precision
+    assert (
+        len(write_frame(frame, v41)) - len(payload) == 4 + 8 * 4 + 8
+    )  # asset count, 8 size prefixes, precision
 
 
 @pytest.mark.parametrize("form", list(ConnectForm))
 def test_connect_forms_round_trip(form: ConnectForm) -> None:
-    request = ConnectRequest(form, "Ping" if form in (ConnectForm.PING, ConnectForm.PYTHON) else "qbotd" if form is not ConnectForm.EMPTY else "",
-                             *(((4, 2, 0, 0), (4, 2, 0, 0), True, (4, 1, 0, 0)) if form in (ConnectForm.SENDER_OPTIONS, ConnectForm.PYTHON) else ()))  # fmt: skip
+    request = ConnectRequest(
+        form,
+        "Ping"
+        if form in (ConnectForm.PING, ConnectForm.PYTHON)
+        else "qbotd"
+        if form is not ConnectForm.EMPTY
+        else "",
+        *(
+            ((4, 2, 0, 0), (4, 2, 0, 0), True, (4, 1, 0, 0))
+            if form in (ConnectForm.SENDER_OPTIONS, ConnectForm.PYTHON)
+            else ()
+        ),
+    )
     if form is ConnectForm.SENDER:
         request = ConnectRequest(form, "NatNetLib", (3, 0, 0, 0), (3, 0, 0, 0))
     packet = encode_connect(request)
-    expected_size = {ConnectForm.EMPTY: 0, ConnectForm.PING: 5, ConnectForm.SENDER: 264,
-                     ConnectForm.SENDER_OPTIONS: 273, ConnectForm.PYTHON: 271}[form]  # fmt: skip
+    expected_size = {
+        ConnectForm.EMPTY: 0,
+        ConnectForm.PING: 5,
+        ConnectForm.SENDER: 264,
+        ConnectForm.SENDER_OPTIONS: 273,
+        ConnectForm.PYTHON: 271,
+    }[form]
     assert len(packet) - 4 == expected_size
     assert decode_packet(packet, NatNetVersion(4, 1)) == request
 
@@ -159,8 +214,15 @@ def test_connect_forms_round_trip(form: ConnectForm) -> None:
 def test_server_info_requests_and_responses_round_trip() -> None:
     rng = random.Random(3)
     for _ in range(200):
-        info = ServerInfo("Motive", (3, 1, 0, 0), (rng.randint(2, 4), rng.randint(0, 9), 0, 0),
-                          rng.randint(1, 2**63), rng.randint(0, 65535), rng.random() < 0.5, "239.255.42.99")  # fmt: skip
+        info = ServerInfo(
+            "Motive",
+            (3, 1, 0, 0),
+            (rng.randint(2, 4), rng.randint(0, 9), 0, 0),
+            rng.randint(1, 2**63),
+            rng.randint(0, 65535),
+            rng.random() < 0.5,
+            "239.255.42.99",
+        )
         assert decode_packet(encode_server_info(info), NatNetVersion(4, 1)) == info
     v = NatNetVersion(4, 1)
     assert decode_packet(encode_request("FrameRate"), v).command == "FrameRate"  # type: ignore[union-attr]

@@ -1,4 +1,4 @@
-"""Golden tests: every real Motive vector decodes to its reference, and re-serialises byte for byte."""
+"""Golden tests: every real Motive vector decodes to its reference and re-serialises exactly."""
 
 from __future__ import annotations
 
@@ -63,10 +63,15 @@ def frame_as_reference(frame: FrameOfData, version: NatNetVersion) -> dict[str, 
         "rbs": [body_as_reference(b, version) for b in frame.rigid_bodies],
         "skel": [[s.id, [body_as_reference(b, version) for b in s.bones]] for s in frame.skeletons],
         "lm": [
-            [m.id, m.position, m.size, *([m.params] if m.params is not None else []),
-             *([m.residual] if m.residual is not None else [])]
+            [
+                m.id,
+                m.position,
+                m.size,
+                *([m.params] if m.params is not None else []),
+                *([m.residual] if m.residual is not None else []),
+            ]
             for m in frame.labeled_markers
-        ],  # fmt: skip
+        ],
     }
     if version.at_least(2, 9):
         out["fp"] = [[d.id, d.channels] for d in frame.force_plates]
@@ -78,7 +83,11 @@ def frame_as_reference(frame: FrameOfData, version: NatNetVersion) -> dict[str, 
     if frame.timestamp_s is not None:
         out["ts"] = frame.timestamp_s
     if frame.mid_exposure_ticks is not None:
-        out |= {"mid": frame.mid_exposure_ticks, "recv": frame.data_received_ticks, "tx": frame.transmit_ticks}
+        out |= {
+            "mid": frame.mid_exposure_ticks,
+            "recv": frame.data_received_ticks,
+            "tx": frame.transmit_ticks,
+        }
     if frame.params is not None:
         out["params"] = frame.params
     out["eod"] = 0
@@ -89,8 +98,17 @@ def models_as_reference(models: ModelDefinitions) -> list[dict[str, Any]]:
     out: list[dict[str, Any]] = []
     for d in models.datasets:
         if isinstance(d, RigidBodyDescription):
-            out.append({"type": 1, "name": d.name, "id": d.id, "parent_id": d.parent_id, "offset": d.offset,
-                        "marker_positions": d.marker_positions, "active_labels": d.marker_labels})  # fmt: skip
+            out.append(
+                {
+                    "type": 1,
+                    "name": d.name,
+                    "id": d.id,
+                    "parent_id": d.parent_id,
+                    "offset": d.offset,
+                    "marker_positions": d.marker_positions,
+                    "active_labels": d.marker_labels,
+                }
+            )
         else:
             assert isinstance(d, MarkerSetDescription)
             out.append({"type": 0, "markerset": d.name, "marker_names": list(d.marker_names)})
@@ -110,26 +128,38 @@ def test_vector_decodes_to_reference(name: str, reference: dict[str, Any]) -> No
     assert struct.unpack_from("<H", data, 2)[0] == expected["n_data_bytes"]
     if isinstance(message, ServerInfo | ConnectRequest):
         assert (message.name, list(message.app_version), list(message.natnet_version)) == (
-            expected["name"], expected["app_version"], expected["natnet_version"],
-        )  # fmt: skip
+            expected["name"],
+            expected["app_version"],
+            expected["natnet_version"],
+        )
     if isinstance(message, ServerInfo) and message.high_res_clock_hz is not None:
-        assert (message.high_res_clock_hz, message.data_port, message.is_multicast, message.multicast_group) == (
-            expected["high_res_clock_frequency"], expected["data_port"], expected["is_multicast"],
+        assert (
+            message.high_res_clock_hz,
+            message.data_port,
+            message.is_multicast,
+            message.multicast_group,
+        ) == (
+            expected["high_res_clock_frequency"],
+            expected["data_port"],
+            expected["is_multicast"],
             expected["multicast_group"],
-        )  # fmt: skip
+        )
     elif isinstance(message, EchoRequest):
         assert message.client_timestamp == expected["client_timestamp"]
     elif isinstance(message, EchoResponse):
         assert (message.client_timestamp, message.server_ticks) == (
-            expected["echoed_client_timestamp"], expected["server_high_res_ticks"],
-        )  # fmt: skip
+            expected["echoed_client_timestamp"],
+            expected["server_high_res_ticks"],
+        )
     elif isinstance(message, ModelDefinitions):
         assert close(models_as_reference(message), expected["datasets"])
     elif isinstance(message, RawMessage):
         assert message.message_id == MessageId.REQUEST_MODEL_DEF
 
 
-@pytest.mark.parametrize("name", [n for n in BIN_VECTORS if "mocapframe" in n or n.endswith(("-001.bin", "-002.bin"))])
+@pytest.mark.parametrize(
+    "name", [n for n in BIN_VECTORS if "mocapframe" in n or n.endswith(("-001.bin", "-002.bin"))]
+)
 def test_frames_reserialise_byte_for_byte(name: str) -> None:
     data = (VECTORS / name).read_bytes()
     version = vector_version(name)
@@ -142,10 +172,19 @@ def test_model_definitions_reserialise_byte_for_byte() -> None:
     data = (VECTORS / "python_natnet_v3/modeldef_packet_v3.bin").read_bytes()
     models = decode_packet(data, NatNetVersion(3, 0))
     assert isinstance(models, ModelDefinitions)
-    assert encode_packet(MessageId.MODEL_DEF, write_model_definitions(models, NatNetVersion(3, 0))) == data
+    assert (
+        encode_packet(MessageId.MODEL_DEF, write_model_definitions(models, NatNetVersion(3, 0)))
+        == data
+    )
 
 
-@pytest.mark.parametrize("name", ["python_natnet_v3/serverinfo_packet_v3.bin", *(n for n in BIN_VECTORS if n.endswith("-000.bin"))])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "python_natnet_v3/serverinfo_packet_v3.bin",
+        *(n for n in BIN_VECTORS if n.endswith("-000.bin")),
+    ],
+)
 def test_server_info_reserialises_with_name_tail_zero_filled(name: str) -> None:
     data = bytearray((VECTORS / name).read_bytes())
     info = decode_packet(bytes(data), NatNetVersion(3, 0))
@@ -156,19 +195,30 @@ def test_server_info_reserialises_with_name_tail_zero_filled(name: str) -> None:
 
 
 def test_connect_discovery_and_echo_reserialise() -> None:
-    for name, message_id in (("connect_packet_v3.bin", MessageId.CONNECT), ("discovery_packet_v3.bin", MessageId.DISCOVERY)):
+    for name, message_id in (
+        ("connect_packet_v3.bin", MessageId.CONNECT),
+        ("discovery_packet_v3.bin", MessageId.DISCOVERY),
+    ):
         data = (VECTORS / "python_natnet_v3" / name).read_bytes()
         request = decode_packet(data, NatNetVersion(3, 0))
         assert isinstance(request, ConnectRequest)
         assert encode_connect(request, message_id) == data
-    assert encode_echo_request(278554190) == (VECTORS / "python_natnet_v3/echorequest_packet_v3.bin").read_bytes()
-    assert encode_echo_response(278554190, 1416498545924) == (VECTORS / "python_natnet_v3/echoresponse_packet_v3.bin").read_bytes()
+    assert (
+        encode_echo_request(278554190)
+        == (VECTORS / "python_natnet_v3/echorequest_packet_v3.bin").read_bytes()
+    )
+    assert (
+        encode_echo_response(278554190, 1416498545924)
+        == (VECTORS / "python_natnet_v3/echoresponse_packet_v3.bin").read_bytes()
+    )
 
 
 def test_yaw_of_the_real_v3_frame() -> None:
     from drivers.pose.projection import GroundProjection
 
-    frame = decode_packet((VECTORS / "python_natnet_v3/mocapframe_packet_v3.bin").read_bytes(), NatNetVersion(3, 0))
+    frame = decode_packet(
+        (VECTORS / "python_natnet_v3/mocapframe_packet_v3.bin").read_bytes(), NatNetVersion(3, 0)
+    )
     assert isinstance(frame, FrameOfData)
     body = frame.rigid_body(2)
     assert body is not None and body.tracking_valid
@@ -207,17 +257,25 @@ def test_the_whole_pcap_session(reference: dict[str, Any]) -> None:
     others = [(s, d, p) for s, d, p in packets if p[0] != MessageId.FRAME_OF_DATA]
     assert all(isinstance(f, FrameOfData) for f in frames)
     numbers = [f.frame_number for f in frames]  # type: ignore[union-attr]
-    assert (len(frames), numbers[0], numbers[-1]) == (expected["frame_count"], expected["first_frame"], expected["last_frame"])
+    assert (len(frames), numbers[0], numbers[-1]) == (
+        expected["frame_count"],
+        expected["first_frame"],
+        expected["last_frame"],
+    )
     assert numbers == list(range(numbers[0], numbers[-1] + 1))
-    assert {len(p) for _, _, p in packets if p[0] == MessageId.FRAME_OF_DATA} == {expected["frame_packet_bytes"]}
-    steps = {round(b.timestamp_s - a.timestamp_s, 6) for a, b in zip(frames, frames[1:])}  # type: ignore[union-attr, operator]
-    assert steps <= {round(expected["timestamp_step_s"], 6), round(expected["timestamp_step_s"], 6) + 1e-6, round(expected["timestamp_step_s"], 6) - 1e-6}
+    assert {len(p) for _, _, p in packets if p[0] == MessageId.FRAME_OF_DATA} == {
+        expected["frame_packet_bytes"]
+    }
+    stamps = [f.timestamp_s or 0.0 for f in frames]  # type: ignore[union-attr]
+    steps = [later - earlier for earlier, later in zip(stamps, stamps[1:], strict=False)]
+    assert max(abs(step - expected["timestamp_step_s"]) for step in steps) < 1e-6
     assert {b.id for f in frames for b in f.rigid_bodies} == set(expected["rigid_body_ids"])  # type: ignore[union-attr]
     assert all(b.tracking_valid for f in frames for b in f.rigid_bodies)  # type: ignore[union-attr]
     info = next(decode_packet(p, v3) for _, _, p in others if p[0] == MessageId.SERVER_INFO)
     assert isinstance(info, ServerInfo) and info.high_res_clock_hz
     latencies_ms = sorted(
-        1000.0 * (f.transmit_ticks - f.mid_exposure_ticks) / info.high_res_clock_hz for f in frames  # type: ignore[union-attr, operator]
+        1000.0 * (f.transmit_ticks - f.mid_exposure_ticks) / info.high_res_clock_hz
+        for f in frames  # type: ignore[union-attr, operator]
     )
     stats = expected["mid_exposure_to_transmit_ms"]
     assert latencies_ms[0] == pytest.approx(stats["min"], rel=1e-6)
@@ -229,6 +287,9 @@ def test_the_whole_pcap_session(reference: dict[str, Any]) -> None:
     assert len(others) == len(listed)
     for (src, dst, payload), item in zip(others, listed, strict=True):
         assert (src, dst, payload[0], struct.unpack_from("<H", payload, 2)[0]) == (
-            item["src"], item["dst"], item["message_id"], item["n_data_bytes"],
-        )  # fmt: skip
+            item["src"],
+            item["dst"],
+            item["message_id"],
+            item["n_data_bytes"],
+        )
         decode_packet(payload, v3)  # every message of the session decodes
