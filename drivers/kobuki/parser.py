@@ -5,9 +5,9 @@ needs, and a rejected candidate restarts the search one byte after its header, s
 packet hidden behind a false ``AA 55`` is never lost. A candidate is accepted only when
 
 * its checksum passes and its sub-payload chain fills the declared length exactly, and
-* no ``AA 55`` that starts inside it begins another such complete packet: a false header
-  in garbage that happens to swallow a real packet (and pass the checksum) loses to the
-  real packet. While such an inner candidate is still incomplete, and its first
+* no ``AA 55`` that starts inside it begins another such complete packet whose first
+  sub-payload is one real packets start with: a false header in garbage that happens to
+  swallow a real packet (and pass the checksum) loses to the real packet. While such an inner candidate is still incomplete, and its first
   sub-payload is one a real packet starts with (or not yet visible), the parser waits for
   more bytes (at most one maximal packet, about 260 bytes). Random ``AA 55`` pairs inside
   real data almost never look like that, so real packets are not delayed in practice.
@@ -176,11 +176,13 @@ class PacketParser:
         pending = False
         i = buf.find(HEADER, h + 1, span_end + 1)
         while 0 <= i < span_end:
-            verdict = self._verdict(i)
-            if verdict is _Verdict.VALID:
-                return _Verdict.VALID
-            if verdict is _Verdict.INCOMPLETE and self._plausible_start(i):
-                pending = True
+            # Only a candidate that starts the way real packets start can be a rival: a
+            # random AA 55 inside real data that passes the checksum by chance cannot.
+            if self._plausible_start(i):
+                verdict = self._verdict(i)
+                if verdict is _Verdict.VALID:
+                    return _Verdict.VALID
+                pending = pending or verdict is _Verdict.INCOMPLETE
             i = buf.find(HEADER, i + 1, span_end + 1)
         return _Verdict.INCOMPLETE if pending else None
 
