@@ -11,9 +11,9 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from conftest import free_udp_port
 
 from drivers.pose.projection import wrap_angle
+from tests.natnet.conftest import free_udp_port
 
 
 def run_probe(*args: str, timeout_s: float = 20.0) -> subprocess.CompletedProcess[str]:

@@ -9,7 +9,6 @@ import time
 from collections.abc import Iterator
 
 import pytest
-from conftest import free_udp_port, wait_until
 
 from drivers.hal import Pose2D
 from drivers.natnet.client import NatNetClient
@@ -19,6 +18,7 @@ from drivers.natnet.protocol import MessageId, NatNetVersion
 from drivers.natnet.samples import LatencySource
 from drivers.natnet.sim import CircleTruth, FaultOptions, MotiveServer
 from drivers.plant import DiffDrivePlant
+from tests.natnet.conftest import free_udp_port, wait_until
 
 
 def group_for_test() -> str:

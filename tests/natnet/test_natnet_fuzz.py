@@ -7,13 +7,13 @@ import struct
 import time
 
 import pytest
-from conftest import VECTORS, RandomContent, vector_version
 
 from drivers.natnet.frame_codec import write_frame
 from drivers.natnet.messages import decode_packet, encode_packet
 from drivers.natnet.models import MarkerSetDescription, ModelDefinitions, RigidBodyDescription
 from drivers.natnet.models_codec import write_model_definitions
 from drivers.natnet.protocol import SUPPORTED_VERSIONS, MessageId, NatNetDecodeError, NatNetVersion
+from tests.natnet.conftest import VECTORS, RandomContent, vector_version
 
 CHUNKS = 4
 PACKETS_PER_CHUNK = 25_000  # 100,000 in all

@@ -5,7 +5,6 @@ from __future__ import annotations
 import random
 
 import pytest
-from conftest import RandomContent, f32
 
 from drivers.natnet.frame import FrameOfData, RigidBody
 from drivers.natnet.frame_codec import read_frame, write_frame
@@ -35,6 +34,7 @@ from drivers.natnet.models import (
 )
 from drivers.natnet.models_codec import read_model_definitions, write_model_definitions
 from drivers.natnet.protocol import SUPPORTED_VERSIONS, MessageId, NatNetVersion
+from tests.natnet.conftest import RandomContent, f32
 
 FRAMES_PER_VERSION = 900  # x 12 versions = 10,800 frames
 

@@ -8,7 +8,6 @@ import struct
 from typing import Any
 
 import pytest
-from conftest import VECTORS, vector_version
 
 from drivers.natnet.frame import FrameOfData, RigidBody
 from drivers.natnet.frame_codec import write_frame
@@ -28,6 +27,7 @@ from drivers.natnet.messages import (
 from drivers.natnet.models import MarkerSetDescription, ModelDefinitions, RigidBodyDescription
 from drivers.natnet.models_codec import write_model_definitions
 from drivers.natnet.protocol import MessageId, NatNetVersion
+from tests.natnet.conftest import VECTORS, vector_version
 
 BIN_VECTORS = sorted(p.relative_to(VECTORS).as_posix() for p in VECTORS.glob("*/*.bin"))
 
