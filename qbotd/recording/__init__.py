@@ -1,0 +1,22 @@
+"""Rerun recordings of qbotd runs: the recorder thread, the blueprint, repair of cut-short files."""
+
+from __future__ import annotations
+
+from qbotd.recording.blueprint import TIMELINE, make_blueprint
+from qbotd.recording.errors import RecordingError, RepairError
+from qbotd.recording.recorder import Recorder, RecorderCounters, default_recording_path
+from qbotd.recording.repair import has_footer, repair_incomplete, repair_rrd, verify_rrd
+
+__all__ = [
+    "TIMELINE",
+    "Recorder",
+    "RecorderCounters",
+    "RecordingError",
+    "RepairError",
+    "default_recording_path",
+    "has_footer",
+    "make_blueprint",
+    "repair_incomplete",
+    "repair_rrd",
+    "verify_rrd",
+]
