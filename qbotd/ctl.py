@@ -1,0 +1,241 @@
+"""qbotctl: a command-line client for qbotd over zenoh (list, status, start, stop, load, watch).
+
+Exit status: 0 done, 1 no daemon answered / command refused / no data, 2 bad arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+from qbotd.telemetry import (
+    DEFAULT_ENDPOINT,
+    DEFAULT_ROBOT_ID,
+    CommandReply,
+    QbotClient,
+    RobotKeys,
+    StateSample,
+    TelemetryError,
+    ZenohSettings,
+    decode_state,
+    to_json,
+)
+
+__all__ = ["main"]
+
+EPILOG = """examples:
+  qbotctl list
+  qbotctl status --json
+  qbotctl load /var/lib/qbotd/tables/circle_r0.5_T9.npz
+  qbotctl start --x0 0.4,0,1.5708
+  qbotctl watch --interval-ms 200
+  qbotctl --config deploy/zenoh/operator.json5 --connect tcp/192.168.1.20:7447 stop
+"""
+
+
+def _pose(text: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not X,Y,THETA") from None
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"{text!r} must be three finite numbers X,Y,THETA")
+    return values
+
+
+def _endpoint(text: str) -> str:
+    try:
+        ZenohSettings(connect=(text,))
+    except TelemetryError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="qbotctl",
+        description="Talk to qbotd daemons over zenoh: find them, read their status, "
+        "command them, and watch their state live.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--connect", action="append", metavar="ENDPOINT", type=_endpoint,
+                        help=f"zenoh endpoint of the daemon or router (default {DEFAULT_ENDPOINT}; "
+                        "repeatable; overrides the config file's)")  # fmt: skip
+    parser.add_argument("--config", type=Path, metavar="JSON5",
+                        help="zenoh config file, e.g. with credentials "
+                        "(deploy/zenoh/operator.json5)")  # fmt: skip
+    parser.add_argument("--id", default=DEFAULT_ROBOT_ID, help="robot id (default qbot)")
+    parser.add_argument("--timeout", type=_positive, default=2.0, metavar="S",
+                        help="seconds to wait for a daemon to answer (default 2)")  # fmt: skip
+    parser.add_argument("--json", action="store_true", help="print JSON (one object per line)")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    sub.add_parser("list", help="robots alive (their liveliness tokens)")
+    sub.add_parser("status", help="mode, loop statistics, driver health, pose age, table")
+    start = sub.add_parser("start", help="start a run")
+    start.add_argument("--table", help="gain table path on the robot to load first")
+    start.add_argument("--x0", type=_pose, metavar="X,Y,THETA", help="expected initial pose")
+    start.add_argument("--no-check-x0", action="store_true",
+                       help="do not refuse to start outside the safe start region")  # fmt: skip
+    sub.add_parser("stop", help="stop the run now")
+    load = sub.add_parser("load", help="load a gain table (a path on the robot)")
+    load.add_argument("table", metavar="PATH")
+    watch = sub.add_parser("watch", help="print the live state: t, pose, error, u, mode")
+    watch.add_argument("--interval-ms", type=_positive, default=100.0, metavar="MS",
+                       help="one line every MS milliseconds (default 100)")  # fmt: skip
+    watch.add_argument("--seconds", type=_positive, metavar="S", help="stop after S seconds")
+    watch.add_argument("--count", type=int, metavar="N", help="stop after N lines")
+    return parser
+
+
+def _fail(message: str) -> int:
+    print(f"qbotctl: error: {message}", file=sys.stderr)
+    return 1
+
+
+def _print_reply(reply: CommandReply, verb: str, *, as_json: bool) -> int:
+    if as_json:
+        body = {"ok": reply.ok, "error": reply.error, "mode": reply.mode, "detail": reply.detail}
+        print(to_json({"verb": verb, **body}))
+    elif reply.ok:
+        print(f"{verb}: ok" + (f" (mode {reply.mode})" if reply.mode else ""))
+    else:
+        print(f"qbotctl: {verb} refused: {reply.error}", file=sys.stderr)
+    return 0 if reply.ok else 1
+
+
+def _format_status(status: dict[str, Any]) -> str:
+    lines = [f"robot {status.get('robot')}: mode {status.get('mode')}"]
+    age = status.get("pose_age")
+    lines.append(f"  pose age: {'none' if age is None else f'{age * 1e3:.1f} ms'}")
+    lines.append(f"  table: {status.get('table') or 'none'}")
+    for group in ("loop", "drivers", "telemetry"):
+        values = status.get(group) or {}
+        if isinstance(values, dict) and values:
+            shown = ", ".join(f"{k}={v}" for k, v in values.items())
+            lines.append(f"  {group}: {shown}")
+    return "\n".join(lines)
+
+
+def _format_sample(s: StateSample) -> str:
+    x, y, th = s.pose
+    ex, ey, eth = s.error
+    return (f"t={s.t_s:7.2f}s  pose=({x:+.3f}, {y:+.3f}, {th:+.3f})  "
+            f"err=({ex:+.4f}, {ey:+.4f}, {eth:+.4f})  "
+            f"u=({s.u[0]:+.3f}, {s.u[1]:+.3f})  {s.mode}")  # fmt: skip
+
+
+def _watch(client: QbotClient, args: argparse.Namespace) -> int:
+    latest: list[StateSample] = []
+    bad = [0]
+    lock = threading.Lock()
+
+    def on_state(payload: bytes) -> None:
+        try:
+            sample = decode_state(payload)
+        except TelemetryError:
+            bad[0] += 1
+            return
+        with lock:
+            latest[:] = [sample]
+
+    sub = client.subscribe(RobotKeys(args.id).state, on_state)
+    interval_s = args.interval_ms / 1000.0
+    start = time.monotonic()
+    last_seq, lines, last_data = -1, 0, start
+    try:
+        while args.seconds is None or time.monotonic() - start < args.seconds:
+            time.sleep(interval_s)
+            with lock:
+                sample = latest[0] if latest else None
+            if sample is None or sample.seq == last_seq:
+                if time.monotonic() - last_data > client.timeout_s:
+                    return _fail(f"no state from robot {args.id!r} for {client.timeout_s:g} s")
+                continue
+            last_seq, last_data = sample.seq, time.monotonic()
+            if args.json:
+                row = {"seq": sample.seq, "t": sample.t_s, "pose": sample.pose,
+                       "error": sample.error, "u": sample.u, "mode": sample.mode}  # fmt: skip
+                print(to_json(row))
+            else:
+                print(_format_sample(sample))
+            sys.stdout.flush()
+            lines += 1
+            if args.count is not None and lines >= args.count:
+                break
+    except KeyboardInterrupt:
+        pass
+    finally:
+        sub.undeclare()  # type: ignore[no-untyped-call]
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    settings = ZenohSettings(
+        connect=tuple(args.connect) if args.connect else None, config_path=args.config
+    )
+    with QbotClient(settings=settings, timeout_s=args.timeout) as client:
+        match args.command:
+            case "list":
+                robots = client.alive()
+                if args.json:
+                    print(to_json({"robots": robots}))
+                else:
+                    print("\n".join(robots) if robots else "no robots alive")
+                return 0 if robots else 1
+            case "status":
+                status = client.status(args.id)
+                print(to_json(status) if args.json else _format_status(status))
+                return 0
+            case "start":
+                fields: dict[str, object] = {}
+                if args.table:
+                    fields["table"] = args.table
+                if args.x0:
+                    fields["x0"] = args.x0
+                if args.no_check_x0:
+                    fields["check_x0"] = False
+                return _print_reply(client.command(args.id, "start", fields), "start",
+                                    as_json=args.json)  # fmt: skip
+            case "stop":
+                return _print_reply(client.command(args.id, "stop"), "stop", as_json=args.json)
+            case "load":
+                reply = client.command(args.id, "load", {"table": args.table})
+                return _print_reply(reply, "load", as_json=args.json)
+            case "watch":
+                return _watch(client, args)
+    return 2
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command == "watch" and args.count is not None and args.count < 1:
+        parser.error("--count must be at least 1")
+    if args.config is not None and not args.config.is_file():
+        parser.error(f"--config {args.config}: no such file")
+    try:
+        return run(args)
+    except TelemetryError as exc:  # includes NoReplyError and bad configs/endpoints
+        return _fail(str(exc))
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
