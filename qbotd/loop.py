@@ -48,6 +48,9 @@ class Clock(Protocol):
     def sleep_until(self, deadline_s: float) -> None:
         """Return at or after ``deadline_s`` (at once if it has passed)."""
 
+    def relax(self) -> None:
+        """Called on every busy-wait iteration (let other threads run; may do nothing)."""
+
 
 class MonotonicClock:
     """The real clock: ``time.monotonic`` (CLOCK_MONOTONIC), slept on with ``time.sleep``.
@@ -66,6 +69,11 @@ class MonotonicClock:
         remaining_s = deadline_s - time.monotonic()
         if remaining_s > 0.0:
             time.sleep(remaining_s)
+
+    def relax(self) -> None:
+        # sleep(0) releases the GIL for one expired clock_nanosleep: a spin that kept the GIL
+        # would starve the driver and telemetry threads for up to the 5 ms switch interval.
+        time.sleep(0.0)
 
 
 class VirtualClock:
@@ -89,6 +97,9 @@ class VirtualClock:
     def now(self) -> float:
         self._now_s += self.read_cost_s
         return self._now_s
+
+    def relax(self) -> None:
+        pass
 
     def sleep_until(self, deadline_s: float) -> None:
         self.sleeps += 1
@@ -147,7 +158,10 @@ class FixedRateLoop:
     overrun_streak_fault: consecutive overruns that trip ``streak_tripped``.
     on_overrun_streak: called once (with the streak length) when the streak trips; it runs
         on the loop thread and must be quick.
-    stats: if given, every tick's lateness and compute time are recorded into it (O(1)).
+    stats: if given, every tick's lateness and compute time are recorded into it (O(1));
+        the lateness recorded is against the deadline the loop slept for, before skipping,
+        so a 25 ms stall shows as 25 ms there even though the tick's own ``lateness_s`` is
+        against the latest due deadline.
     """
 
     def __init__(
@@ -223,13 +237,14 @@ class FixedRateLoop:
                 clock.sleep_until(deadline_s - busy_s)
                 woke_s = clock.now()
                 while woke_s < deadline_s:
+                    clock.relax()
                     woke_s = clock.now()
             else:
                 clock.sleep_until(deadline_s)
                 woke_s = clock.now()
             if stop.is_set():
                 break
-            late_s = woke_s - deadline_s
+            late_s = raw_late_s = woke_s - deadline_s
             if late_s >= period_s:
                 missed = int(late_s // period_s)
                 k += missed
@@ -255,7 +270,7 @@ class FixedRateLoop:
                 streak = 0
             self.overrun_streak = streak
             if stats is not None:
-                stats.record(late_s, compute_s, woke_s, skipped, overruns)
+                stats.record(raw_late_s, compute_s, woke_s, skipped, overruns)
             if not keep_going:
                 break
         return LoopResult(

@@ -59,3 +59,29 @@ def test_request_stop_from_a_signal_handler_ends_within_a_period() -> None:
         signal.signal(signal.SIGUSR1, previous)
     assert result.stop_requested and 5 < result.ticks < 1000
     assert stopped_at and end - stopped_at[0] < 0.25
+
+
+def test_busy_wait_spin_lets_other_threads_run() -> None:
+    """The spin releases the GIL: a thread woken during it runs at once, not after the 5 ms
+    switch interval (a serial reader or a zenoh callback in the daemon)."""
+    lags_s: list[float] = []
+    stop = threading.Event()
+
+    def partner() -> None:
+        while not stop.is_set() and len(lags_s) < 10_000:
+            t0 = time.monotonic()
+            time.sleep(0.001)
+            lags_s.append(time.monotonic() - t0 - 0.001)
+
+    thread = threading.Thread(target=partner, daemon=True)
+    thread.start()
+    try:
+        FixedRateLoop(100.0, lambda t: t.seq < 100, busy_wait_s=8e-3).run()
+    finally:
+        stop.set()
+        thread.join(5)
+    lags_s.sort()
+    # Measured: about 950 wake-ups with p90 lag 65 us; a spin holding the GIL allows about
+    # 250 (the partner only runs while the loop sleeps) with p90 near 8 ms.
+    assert len(lags_s) > 500
+    assert lags_s[int(len(lags_s) * 0.9)] < 4e-3

@@ -97,7 +97,10 @@ def test_late_by_more_than_a_period_skips_keeps_phase_and_never_bursts() -> None
 def test_late_wake_from_preemption_is_skipped_too() -> None:
     clock = PreemptedClock(4, 0.0251)  # descheduled for 25 ms during the 4th sleep
     rec = Recorder(clock, 10)
-    result = FixedRateLoop(100.0, rec, clock=clock).run()
+    stats = LoopStats(100.0)
+    result = FixedRateLoop(100.0, rec, clock=clock, stats=stats).run()
+    # The statistics see the whole stall, the tick sees lateness against its own slot.
+    assert stats.snapshot().lateness_max_s == pytest.approx(0.0251)
     t = rec.timings[3]
     assert round(t.deadline_s, 9) == 0.05 and t.lateness_s == pytest.approx(0.0051)
     assert t.skipped == 2 and result.skipped == 2
