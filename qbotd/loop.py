@@ -11,7 +11,6 @@ flag and call ``on_overrun_streak`` once, which the daemon turns into a fault.
 from __future__ import annotations
 
 import math
-import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -194,7 +193,9 @@ class FixedRateLoop:
         self._clock: Clock = clock if clock is not None else MonotonicClock()
         self._on_streak = on_overrun_streak
         self._stats = stats
-        self._stop = threading.Event()
+        # A plain attribute, not a threading.Event: setting it takes no lock, so it is safe
+        # from a signal handler that interrupts the loop thread itself.
+        self._stop = False
         self.overrun_streak = 0
         self.streak_tripped = False
 
@@ -207,18 +208,21 @@ class FixedRateLoop:
 
         The loop notices at its next wake-up, so within one period.
         """
-        self._stop.set()
+        self._stop = True
 
     @property
     def stop_requested(self) -> bool:
-        return self._stop.is_set()
+        return self._stop
+
+    def _stopping(self) -> bool:
+        # A call, so type checkers do not narrow the flag across the loop body.
+        return self._stop
 
     def run(self) -> LoopResult:
         """Run ticks until ``tick`` returns False or a stop is requested."""
         clock = self._clock
         period_s = self.period_s
         busy_s = self.busy_wait_s
-        stop = self._stop
         stats = self._stats
         start_s = clock.now()
         if stats is not None:
@@ -231,7 +235,7 @@ class FixedRateLoop:
         longest = 0
         compute_s = 0.0
         end_s = start_s
-        while not stop.is_set():
+        while not self._stopping():
             deadline_s = start_s + k * period_s
             if busy_s > 0.0:
                 clock.sleep_until(deadline_s - busy_s)
@@ -242,7 +246,7 @@ class FixedRateLoop:
             else:
                 clock.sleep_until(deadline_s)
                 woke_s = clock.now()
-            if stop.is_set():
+            if self._stopping():  # requested while asleep
                 break
             late_s = raw_late_s = woke_s - deadline_s
             if late_s >= period_s:
@@ -278,7 +282,7 @@ class FixedRateLoop:
             skipped=skipped,
             overruns=overruns,
             longest_overrun_streak=longest,
-            stop_requested=stop.is_set(),
+            stop_requested=self._stop,
             start_s=start_s,
             end_s=end_s,
         )
