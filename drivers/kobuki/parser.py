@@ -5,12 +5,14 @@ needs, and a rejected candidate restarts the search one byte after its header, s
 packet hidden behind a false ``AA 55`` is never lost. A candidate is accepted only when
 
 * its checksum passes and its sub-payload chain fills the declared length exactly, and
-* no ``AA 55`` that starts inside it begins another such complete packet whose first
-  sub-payload is one real packets start with: a false header in garbage that happens to
-  swallow a real packet (and pass the checksum) loses to the real packet. While such an inner candidate is still incomplete, and its first
-  sub-payload is one a real packet starts with (or not yet visible), the parser waits for
-  more bytes (at most one maximal packet, about 260 bytes). Random ``AA 55`` pairs inside
-  real data almost never look like that, so real packets are not delayed in practice.
+* no ``AA 55`` that starts inside it begins a rival: a complete, valid packet whose first
+  sub-payload is one real packets start with. A false header in garbage that happens to
+  swallow a real packet (and pass the checksum) thus loses to the real packet.
+
+While such a rival is still incomplete (or its first sub-payload not yet visible) the
+parser waits for more bytes, at most one maximal packet (about 260 bytes). Random
+``AA 55`` pairs inside real data almost never look like a packet start, so real packets
+are not delayed in practice.
 """
 
 from __future__ import annotations

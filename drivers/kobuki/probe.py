@@ -50,7 +50,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--port", required=True, help="device path or pyserial URL (/dev/kobuki)")
     parser.add_argument("--drive", type=_drive, default=None, metavar="V,OMEGA",
-                        help="body velocity to command, m/s and rad/s")
+                        help="body velocity to command, m/s and rad/s (negative: --drive=-0.1,0)")
     parser.add_argument("--seconds", type=_seconds, default=2.0,
                         help="how long to print (and drive), default 2")
     parser.add_argument("--connect-timeout", type=_seconds, default=3.0,

@@ -79,7 +79,7 @@ def test_legacy_two_byte_versions() -> None:
 
 
 def test_version_and_udid_from_the_docs() -> None:
-    payload = bytes.fromhex("0A04040001000B0400020100130C30FFD2054D583632226125 51".replace(" ", ""))
+    payload = bytes.fromhex("0A04 04000100 0B04 00020100 130C 30FFD205 4D583632 22612551")
     packet = decode_feedback(payload)
     assert str(packet.hardware_version) == "1.0.4"
     assert str(packet.firmware_version) == "1.2.0"
