@@ -45,7 +45,6 @@ class DriveCommand:
     omega_radps: float
 
 
-
 @runtime_checkable
 class Port(Protocol):
     """A byte stream, as pyserial's ``Serial`` (``serial_for_url``) provides."""

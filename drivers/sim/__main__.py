@@ -1,0 +1,171 @@
+"""``python -m drivers.sim``: the world simulator as a process, for the daemon and for tests.
+
+It prints one line ``READY <pty device> <natnet command port>`` on stdout when serving,
+reads fault commands from stdin, and exits cleanly on SIGTERM, SIGINT or ``quit``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import signal
+import sys
+import threading
+from types import FrameType
+
+from drivers.hal import Pose2D
+from drivers.kobuki.mock.control import ControlError, apply_line
+from drivers.sim.world import WorldParams, WorldSim
+
+COMMANDS = """\
+stdin commands (one per line; answered "OK ..." or "ERROR ..." on stdout):
+  kobuki <line>        a Kobuki firmware command (see python -m drivers.kobuki.mock --help),
+                       e.g. "kobuki bumper press", "kobuki unplug 1.0", "kobuki silence 0.5"
+  mocap dropout S      tracking lost (valid bit cleared) for S seconds
+  mocap silence S      no mocap frames at all for S seconds
+  mocap remove|restore the rigid body disappears from / returns to the stream
+  truth                print the plant's true pose as JSON
+  quit                 stop and exit
+"""
+
+
+def _pose(text: str) -> Pose2D:
+    try:
+        x, y, theta = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y,THETA, got {text!r}") from None
+    if not all(math.isfinite(v) for v in (x, y, theta)):
+        raise argparse.ArgumentTypeError("pose values must be finite")
+    return Pose2D(x, y, theta)
+
+
+def _non_negative(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(value) and value >= 0.0):
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}")
+    return value
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    """The command line."""
+    p = argparse.ArgumentParser(
+        prog="python -m drivers.sim",
+        description="World simulator: one plant behind a simulated Kobuki firmware (pty) and "
+        "a simulated Motive server (UDP on loopback).",
+        epilog=COMMANDS,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--link", required=True, help="path of the Kobuki pty symlink to create")
+    p.add_argument("--command-port", type=int, default=0, help="NatNet command port (0: free)")
+    p.add_argument("--data-port", type=int, default=1511, help="NatNet data port (multicast)")
+    p.add_argument("--multicast", help="multicast group (default: unicast)")
+    p.add_argument("--version", default="4.1", choices=["3.0", "4.0", "4.1", "4.2"])
+    p.add_argument("--mocap-rate", type=float, default=120.0, help="mocap frames per second")
+    p.add_argument("--rigid-body-id", type=int, default=1)
+    p.add_argument("--x0", type=_pose, default=Pose2D(0.4, 0.0, math.pi / 2), help="X,Y,THETA")
+    p.add_argument("--speed-scale", type=_non_negative, default=1.0, help="forward-speed error")
+    p.add_argument("--actuation-latency", type=_non_negative, default=0.0, help="plant, s")
+    p.add_argument("--start-delay", type=_non_negative, default=0.0, help="late start, s")
+    p.add_argument("--kobuki-latency", type=_non_negative, default=0.0, help="firmware, s")
+    p.add_argument("--pose-noise", type=_non_negative, default=0.0, help="mocap noise, m")
+    p.add_argument("--angle-noise", type=_non_negative, default=0.0, help="mocap noise, rad")
+    p.add_argument("--bump-period", type=_non_negative, default=0.0, help="floor bumps, s")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("-v", "--verbose", action="store_true", help="log to stderr")
+    args = p.parse_args(argv)
+    if args.speed_scale <= 0.0:
+        p.error("--speed-scale must be > 0")
+    return args
+
+
+def _command(world: WorldSim, line: str, stop: threading.Event) -> str:
+    words = line.split()
+    if not words:
+        return ""
+    head, rest = words[0], words[1:]
+    try:
+        if head == "kobuki":
+            out = apply_line(world.firmware, " ".join(rest))
+            return out if out is not None else f"OK {line.strip()}"
+        if head == "mocap" and len(rest) == 2 and rest[0] in ("dropout", "silence"):
+            seconds = _non_negative(rest[1])
+            (world.motive.dropout if rest[0] == "dropout" else world.motive.silence)(seconds)
+        elif head == "mocap" and rest in (["remove"], ["restore"]):
+            (world.motive.remove_body if rest == ["remove"] else world.motive.restore_body)()
+        elif head == "truth" and not rest:
+            p = world.truth()
+            return json.dumps({"x": p.x_m, "y": p.y_m, "theta": p.theta_rad})
+        elif head == "quit" and not rest:
+            stop.set()
+        else:
+            return f"ERROR unknown command: {line.strip()}"
+    except (ControlError, ValueError, argparse.ArgumentTypeError) as exc:
+        return f"ERROR {exc}"
+    return f"OK {line.strip()}"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run until SIGTERM, SIGINT or ``quit``."""
+    args = parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, stream=sys.stderr)
+    major, minor = (int(v) for v in args.version.split("."))
+    world = WorldSim(
+        WorldParams(
+            link_path=args.link,
+            command_port=args.command_port,
+            data_port=args.data_port,
+            multicast_group=args.multicast,
+            natnet_version=(major, minor),
+            mocap_rate_hz=args.mocap_rate,
+            rigid_body_id=args.rigid_body_id,
+            start_pose=args.x0,
+            forward_speed_scale=args.speed_scale,
+            actuation_latency_s=args.actuation_latency,
+            start_delay_s=args.start_delay,
+            kobuki_latency_s=args.kobuki_latency,
+            pose_noise_m=args.pose_noise,
+            pose_noise_rad=args.angle_noise,
+            bump_period_s=args.bump_period,
+            seed=args.seed,
+        )
+    )
+    stop = threading.Event()
+
+    def on_signal(_sig: int, _frame: FrameType | None) -> None:
+        stop.set()
+
+    signal.signal(signal.SIGTERM, on_signal)
+    signal.signal(signal.SIGINT, on_signal)
+    try:
+        world.start()
+    except OSError as exc:
+        print(f"python -m drivers.sim: cannot start: {exc}", file=sys.stderr)
+        return 1
+    lock = threading.Lock()
+    print(f"READY {world.device_path} {world.command_port}", flush=True)
+
+    def read_commands() -> None:
+        for line in sys.stdin:
+            reply = _command(world, line, stop)
+            if reply:
+                with lock:
+                    print(reply, flush=True)
+            if stop.is_set():
+                return
+
+    threading.Thread(target=read_commands, name="world-stdin", daemon=True).start()
+    try:
+        while not stop.wait(0.2):
+            pass
+    finally:
+        world.stop()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

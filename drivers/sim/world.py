@@ -1,0 +1,171 @@
+"""WorldSim: one DiffDrivePlant stepped in real time, driven through a simulated Kobuki
+firmware on a pseudo-terminal and observed through a simulated Motive server on UDP.
+
+The daemon under test talks to it only through bytes: the Kobuki serial protocol on the
+pty and NatNet on loopback. The plant carries the lab's imperfections on request: a
+forward-speed scale error (the thesis's robot drove wider circles than commanded),
+actuation latency, a late start, pose noise, and periodic floor bumps that kick the
+measured pose for a moment.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from dataclasses import dataclass
+
+from drivers.hal import Pose2D
+from drivers.kobuki.firmware import KobukiFirmware
+from drivers.natnet.sim.faults import FaultOptions
+from drivers.natnet.sim.server import MotiveServer
+from drivers.plant import DiffDrivePlant, PlantParams
+
+__all__ = ["WorldParams", "WorldSim"]
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True, slots=True)
+class WorldParams:
+    """Everything the world simulator can be asked to model.
+
+    link_path: where the Kobuki pty symlink goes. command_port/data_port: the Motive
+    server's UDP ports on ``host`` (0 picks free ports). natnet_version, mocap_rate_hz,
+    rigid_body_id: the stream. start_pose: where the robot stands. wheel_base_m: the
+    plant's real axle (the firmware decodes commands with 0.230 m; 0.235 is Quanser's figure).
+    forward_speed_scale,
+    actuation_latency_s, start_delay_s: plant imperfections. kobuki_latency_s: firmware
+    command latency (the real one has about 0.2 s). pose_noise_m, pose_noise_rad: mocap
+    noise. bump_period_s, bump_duration_s, bump_m, bump_rad: every period the measured
+    pose jumps sideways and turns for a moment (floor steps, marker wobble).
+    step_hz: how often the plant is stepped. seed: for every random choice.
+    """
+
+    link_path: str
+    command_port: int = 0
+    data_port: int = 0
+    host: str = "127.0.0.1"
+    multicast_group: str | None = None
+    natnet_version: tuple[int, int] = (4, 1)
+    mocap_rate_hz: float = 120.0
+    mocap_latency_s: float = 0.005
+    rigid_body_id: int = 1
+    start_pose: Pose2D = Pose2D(0.4, 0.0, math.pi / 2)
+    wheel_base_m: float = 0.230
+    forward_speed_scale: float = 1.0
+    actuation_latency_s: float = 0.0
+    start_delay_s: float = 0.0
+    kobuki_latency_s: float = 0.0
+    pose_noise_m: float = 0.0
+    pose_noise_rad: float = 0.0
+    bump_period_s: float = 0.0
+    bump_duration_s: float = 0.03
+    bump_m: float = 0.005
+    bump_rad: float = 0.02
+    step_hz: float = 500.0
+    seed: int = 0
+
+
+class WorldSim:
+    """Start, fault and stop the simulated world; see :class:`WorldParams`."""
+
+    def __init__(self, params: WorldParams) -> None:
+        self.params = params
+        self.plant = DiffDrivePlant(
+            PlantParams(
+                wheel_base_m=params.wheel_base_m,
+                forward_speed_scale=params.forward_speed_scale,
+                actuation_latency_s=params.actuation_latency_s,
+                start_delay_s=params.start_delay_s,
+            ),
+            pose=params.start_pose,
+        )
+        self.firmware = KobukiFirmware(
+            self.plant,
+            link_path=params.link_path,
+            step_plant=False,
+            command_latency_s=params.kobuki_latency_s,
+            seed=params.seed,
+        )
+        self.motive = MotiveServer(
+            self._measured_pose,
+            command_port=params.command_port,
+            data_port=params.data_port,
+            multicast_group=params.multicast_group,
+            host=params.host,
+            version=params.natnet_version,
+            rate_hz=params.mocap_rate_hz,
+            rigid_body_id=params.rigid_body_id,
+            latency_s=params.mocap_latency_s,
+            seed=params.seed,
+            faults=FaultOptions(
+                position_noise_m=params.pose_noise_m, angle_noise_rad=params.pose_noise_rad
+            ),
+        )
+        self._stop = threading.Event()
+        self._stepper: threading.Thread | None = None
+        self._start_s = 0.0
+
+    def start(self) -> None:
+        """Start the plant clock, the firmware's pty and the Motive server."""
+        self._start_s = time.monotonic()
+        self._stepper = threading.Thread(target=self._step_loop, name="world-plant", daemon=True)
+        self._stepper.start()
+        self.firmware.start()
+        self.motive.start()
+
+    def stop(self) -> None:
+        """Stop everything and remove the pty link."""
+        self._stop.set()
+        self.motive.stop()
+        self.firmware.stop()
+        if self._stepper is not None:
+            self._stepper.join(timeout=2.0)
+
+    def __enter__(self) -> WorldSim:
+        self.start()
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.stop()
+
+    @property
+    def device_path(self) -> str | None:
+        """The pty device the firmware serves."""
+        return self.firmware.device_path
+
+    @property
+    def command_port(self) -> int:
+        """The Motive server's bound command port."""
+        return self.motive.command_address[1]
+
+    def truth(self) -> Pose2D:
+        """The plant's true pose now."""
+        return self.plant.state().pose
+
+    def _measured_pose(self) -> Pose2D:
+        p = self.plant.state().pose
+        params = self.params
+        if params.bump_period_s > 0.0:
+            phase_s = (time.monotonic() - self._start_s) % params.bump_period_s
+            if phase_s < params.bump_duration_s:
+                c, s = math.cos(p.theta_rad), math.sin(p.theta_rad)
+                return Pose2D(
+                    p.x_m - s * params.bump_m,
+                    p.y_m + c * params.bump_m,
+                    p.theta_rad + params.bump_rad,
+                )
+        return p
+
+    def _step_loop(self) -> None:
+        period_s = 1.0 / self.params.step_hz
+        last_s = time.monotonic()
+        next_s = last_s + period_s
+        while not self._stop.is_set():
+            self._stop.wait(max(0.0, next_s - time.monotonic()))
+            now_s = time.monotonic()
+            self.plant.step(now_s - last_s)
+            last_s = now_s
+            next_s = max(next_s + period_s, now_s)

@@ -1,0 +1,9 @@
+"""``python -m qbotd``: the same as the ``qbotd`` command."""
+
+from __future__ import annotations
+
+import sys
+
+from qbotd.cli import main
+
+sys.exit(main())

@@ -1,0 +1,295 @@
+"""``qbotd``: run the service, the simulated main job, batch simulations, and stop the base.
+
+    qbotd run --config PATH         the service (what systemd starts)
+    qbotd sim [...]                 the thesis's default case against the world simulator
+    qbotd simulate --table --x0     the controller against the in-process plant, fast
+    qbotd stop-base --config PATH   command the base to stop (systemd's ExecStopPost)
+
+Exit status: 0 success, 1 a run or start-up failed, 2 bad arguments or configuration.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from drivers.hal import Pose2D
+from gains import GainsError
+from qbotd.config import Config, ConfigError, load_config
+from qbotd.factory import StartupError
+from qbotd.tables import builtin_names, open_table
+
+__all__ = ["main"]
+
+logger = logging.getLogger("qbotd")
+
+DEFAULT_TABLE = "builtin:circle_r0.5_T9"
+DEFAULT_X0 = "0.4,0,1.5707963267948966"
+
+
+def _pose(text: str) -> Pose2D:
+    try:
+        x, y, theta = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y,THETA (m, m, rad), got {text!r}") from None
+    if not all(math.isfinite(v) for v in (x, y, theta)):
+        raise argparse.ArgumentTypeError(f"pose values must be finite, got {text!r}")
+    return Pose2D(x, y, theta)
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+    return value
+
+
+def _non_negative(text: str) -> float:
+    value = _positive(text) if text.strip() not in ("0", "0.0") else 0.0
+    return value
+
+
+def _print_summary(result: dict[str, Any], as_json: bool) -> None:
+    if as_json:
+        print(json.dumps(result))
+        return
+
+    def fmt(v: Any) -> str:
+        if isinstance(v, float):
+            return f"{v:.4g}"
+        if isinstance(v, list):
+            return "[" + ", ".join(fmt(x) for x in v) + "]"
+        return "none" if v is None else str(v)
+
+    width = max(len(k) for k in result)
+    for key, value in result.items():
+        print(f"{key:<{width}}  {fmt(value)}")
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    """Batch simulation against the in-process plant."""
+    from qbotd.simulate import simulate
+
+    table = open_table(args.table)
+    config = load_config(args.config) if args.config else Config()
+    if args.v_correction is not None:
+        config = config.replace(run__v_correction=args.v_correction)
+    result = simulate(table, args.x0, dt_s=args.dt, config=config, check_gate=not args.no_gate)
+    if result.refused is not None:
+        print(f"qbotd simulate: start refused: {result.refused}", file=sys.stderr)
+        return 1
+    summary = result.summary.to_dict() if result.summary else {}
+    summary.pop("samples", None)
+    _print_summary({**summary, "mode": result.mode, "reason": result.reason}, args.json)
+    return 0 if result.mode == "finished" else 1
+
+
+def cmd_sim(args: argparse.Namespace) -> int:
+    """The main job: daemon + world simulator over a pty and loopback UDP."""
+    from qbotd.service import Service
+    from qbotd.simjob import sim_config, world_process
+
+    table = open_table(args.table)
+    base = load_config(args.config) if args.config else Config()
+    world_args = ["--x0", f"{args.x0.x_m},{args.x0.y_m},{args.x0.theta_rad}"]
+    world_args += ["--speed-scale", str(args.speed_scale), "--start-delay", str(args.start_delay)]
+    world_args += ["--pose-noise", str(args.pose_noise), "--bump-period", str(args.bump_period)]
+    world_args += ["--kobuki-latency", str(args.kobuki_latency), "--version", args.natnet_version]
+    with world_process(world_args) as world:
+        config = sim_config(
+            world,
+            base=base,
+            zenoh_listen=args.zenoh_listen,
+            telemetry=not args.no_telemetry,
+            record=not args.no_record,
+            duration_s=args.duration or 0.0,
+        )
+        if args.v_correction is not None:
+            config = config.replace(run__v_correction=args.v_correction)
+        if args.rate is not None:
+            config = config.replace(daemon__rate_hz=args.rate)
+        service = Service(
+            config, table, table_name=args.table, record_path=args.record, exit_after_run=True
+        )
+        result = service.run()
+    summary = result.summary.to_dict() if result.summary else {"settle_time_s": None}
+    summary.pop("samples", None)
+    loop = result.loop
+    out = {
+        **summary,
+        "mode": result.mode,
+        "reason": result.reason,
+        "loop_rate_hz": loop.rate_hz_measured,
+        "lateness_p50_s": loop.lateness_p50_s,
+        "lateness_p99_s": loop.lateness_p99_s,
+        "compute_p99_s": loop.compute_p99_s,
+        "overruns": loop.overruns,
+        "faults": result.faults,
+        "recording": result.recordings[0] if result.recordings else None,
+    }
+    _print_summary(out, args.json)
+    if result.recordings and not args.json:
+        print(
+            f"\nrecording written to {result.recordings[0]}\n"
+            f"open it with: rerun {result.recordings[0]}"
+        )
+    return 0 if result.mode == "finished" else 1
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """The service, until SIGTERM or SIGINT."""
+    from qbotd.service import Service
+
+    config = load_config(args.config)
+    table = open_table(config.run.table, config.base_dir)
+    result = Service(config, table, table_name=config.run.table).run()
+    logger.info("stopped in mode %s (%s)", result.mode, result.reason)
+    return 0
+
+
+def cmd_stop_base(args: argparse.Namespace) -> int:
+    """Send stop packets straight to the base, without the daemon."""
+    from qbotd.stopbase import stop_base
+
+    config = load_config(args.config)
+    return stop_base(config)
+
+
+def make_parser() -> argparse.ArgumentParser:
+    """The command line."""
+    parser = argparse.ArgumentParser(
+        prog="qbotd",
+        description="Time-varying LQR trajectory tracking for the Quanser QBot 2 (Kobuki base) "
+        "with OptiTrack pose.",
+    )
+    parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    run = sub.add_parser(
+        "run", help="run the service (what systemd starts)", description=cmd_run.__doc__
+    )
+    run.add_argument(
+        "--config", type=Path, required=True, help="TOML config (see deploy/qbotd.toml)"
+    )
+    run.set_defaults(func=cmd_run)
+
+    sim = sub.add_parser(
+        "sim",
+        help="the thesis's default case against the world simulator (the main job)",
+        description="Start the world simulator (simulated Kobuki firmware on a pty, simulated "
+        "Motive server on loopback UDP), run the daemon against it through the real drivers on "
+        "r = 0.5 m, T = 9 s, 3 laps from (0.4, 0, pi/2), and print the run summary.",
+    )
+    sim.add_argument(
+        "--table",
+        default=DEFAULT_TABLE,
+        help=f"gain table (default {DEFAULT_TABLE}; builtins: {', '.join(builtin_names())})",
+    )
+    sim.add_argument(
+        "--x0",
+        type=_pose,
+        default=_pose(DEFAULT_X0),
+        help="start pose X,Y,THETA (default 0.4,0,pi/2)",
+    )
+    sim.add_argument(
+        "--duration",
+        type=_positive,
+        help="stop after this much trajectory time, s (default: the whole table)",
+    )
+    sim.add_argument(
+        "--record", type=Path, help="recording file (default: runs/qbotd-<id>-<time>.rrd)"
+    )
+    sim.add_argument("--no-record", action="store_true", help="do not write a recording")
+    sim.add_argument(
+        "--zenoh-listen", help="zenoh endpoint to listen on (default tcp/127.0.0.1:7447)"
+    )
+    sim.add_argument("--no-telemetry", action="store_true", help="no zenoh session")
+    sim.add_argument(
+        "--config", type=Path, help="base config to start from (drivers are overridden)"
+    )
+    sim.add_argument("--rate", type=_positive, help="loop rate, Hz (default 100)")
+    sim.add_argument(
+        "--v-correction", type=_positive, help="nominal forward-speed correction (thesis Table 3)"
+    )
+    world = sim.add_argument_group("world simulator")
+    world.add_argument(
+        "--speed-scale", type=_positive, default=1.0, help="plant forward-speed error (1: none)"
+    )
+    world.add_argument(
+        "--start-delay", type=_non_negative, default=0.0, help="base starts late by this, s"
+    )
+    world.add_argument(
+        "--pose-noise", type=_non_negative, default=0.0, help="mocap position noise, m"
+    )
+    world.add_argument(
+        "--bump-period", type=_non_negative, default=0.0, help="periodic floor bumps, s (0: none)"
+    )
+    world.add_argument(
+        "--kobuki-latency", type=_non_negative, default=0.0, help="firmware command latency, s"
+    )
+    world.add_argument("--natnet-version", default="4.1", choices=["3.0", "4.0", "4.1", "4.2"])
+    sim.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    sim.set_defaults(func=cmd_sim)
+
+    simulate = sub.add_parser(
+        "simulate",
+        help="the controller against the in-process plant, faster than real time",
+        description="Run the daemon's controller on a gain table from an initial pose against the "
+        "noise-free in-process plant, and print the run summary.",
+    )
+    simulate.add_argument("--table", required=True, help="gain table path or builtin:NAME")
+    simulate.add_argument(
+        "--x0", type=_pose, required=True, help="initial pose X,Y,THETA (m, m, rad)"
+    )
+    simulate.add_argument(
+        "--dt", type=_positive, default=0.01, help="control period, s (default 0.01)"
+    )
+    simulate.add_argument("--no-gate", action="store_true", help="skip the safe-start-region check")
+    simulate.add_argument("--v-correction", type=_positive, help="nominal forward-speed correction")
+    simulate.add_argument("--config", type=Path, help="config for the controller and limits")
+    simulate.add_argument(
+        "--json", action="store_true", help="print the summary as one JSON object"
+    )
+    simulate.set_defaults(func=cmd_simulate)
+
+    stop = sub.add_parser(
+        "stop-base",
+        help="command the base to stop (ExecStopPost)",
+        description=cmd_stop_base.__doc__,
+    )
+    stop.add_argument("--config", type=Path, required=True, help="the service's TOML config")
+    stop.set_defaults(func=cmd_stop_base)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``qbotd`` console script."""
+    parser = make_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(
+        level=logging.DEBUG
+        if args.verbose
+        else logging.WARNING
+        if getattr(args, "json", False)
+        else logging.INFO,
+        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
+        stream=sys.stderr,
+    )
+    try:
+        status: int = args.func(args)
+    except (ConfigError, GainsError) as exc:
+        print(f"qbotd {args.command}: {exc}", file=sys.stderr)
+        return 2
+    except StartupError as exc:
+        print(f"qbotd {args.command}: cannot start: {exc}", file=sys.stderr)
+        return 1
+    return status

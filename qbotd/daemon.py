@@ -1,0 +1,325 @@
+"""The daemon's per-tick work: pose, safety, run lifecycle, control law, command, outputs.
+
+:class:`Daemon` owns no threads and no clock: the fixed-rate loop calls :meth:`Daemon.tick`
+with the loop's timing, and commands from other threads (zenoh queryables, signal
+handlers, the CLI) are queued and applied at the start of the next tick, so the run
+state is only ever touched by the loop thread. Telemetry and recording are outputs with
+non-blocking ``record_tick``/``record_event`` methods that feed their own threads.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import queue
+import threading
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from drivers.hal import DriveCommand
+from gains import GainTable
+from qbotd.config import Config
+from qbotd.controller import ControlParams, control
+from qbotd.fusion import CoastingEstimator, FusedPose
+from qbotd.hal import Base, PoseSourceLike
+from qbotd.modes import ACTIVE_MODES, Mode
+from qbotd.records import Event, TickRecord
+from qbotd.safety import base_event_reason, base_health_reason, geofence_reason, pose_reason
+from qbotd.startgate import start_refusal
+from qbotd.summary import RunLog, RunSummary
+
+__all__ = ["Daemon", "Output", "Request"]
+
+logger = logging.getLogger(__name__)
+
+_STOP = DriveCommand(0.0, 0.0)
+_NAN3 = (math.nan, math.nan, math.nan)
+
+
+class Output(Protocol):
+    """Where ticks and events go (telemetry, recorder); both calls must never block."""
+
+    def record_tick(self, rec: TickRecord) -> None: ...
+
+    def record_event(self, ev: Event) -> None: ...
+
+
+@dataclass(frozen=True)
+class Request:
+    """A command for the loop thread: start (optionally with a table), stop, or load a table."""
+
+    verb: str
+    table: GainTable | None = None
+    table_name: str | None = None
+    check_gate: bool = True
+
+
+@dataclass
+class _Slot:
+    request: Request
+    done: threading.Event
+    error: str | None = None
+
+
+class Daemon:
+    """The control daemon's state machine, driven one tick at a time.
+
+    config: the deployment; table: the gain table loaded at start-up (table_name says
+    where from); base, pose_source: the drivers; outputs: telemetry and recording.
+    """
+
+    def __init__(
+        self,
+        config: Config,
+        table: GainTable,
+        base: Base,
+        pose_source: PoseSourceLike,
+        *,
+        table_name: str = "",
+        outputs: Sequence[Output] = (),
+    ) -> None:
+        self.config = config
+        self.table = table
+        self.table_name = table_name
+        self.base = base
+        self.pose_source = pose_source
+        self.outputs = list(outputs)
+        run = config.run
+        self.params = ControlParams(
+            v_correction=run.v_correction,
+            omega_correction=run.omega_correction,
+            max_wheel_speed_mps=run.max_wheel_speed_mps,
+            wheel_base_m=run.wheel_base_m,
+        )
+        self.mode = Mode.IDLE
+        self.reason = ""
+        self.seq = 0
+        self.t_s = 0.0
+        self.last_fused = FusedPose(None, math.nan, "none", math.inf)
+        self.runs = 0
+        self.summary: RunSummary | None = None
+        self.on_run_end: Callable[[Daemon], None] | None = None
+        self._estimator = CoastingEstimator(config.safety.pose_fresh_s)
+        self._requests: queue.SimpleQueue[_Slot] = queue.SimpleQueue()
+        self._gain = np.zeros((2, 3))
+        self._start_s = 0.0
+        self._t0_s = 0.0
+        self._wheels0 = (0.0, 0.0)
+        self._overrun_fault = False
+        self._log = RunLog(self._capacity(table))
+        self._prime_heading()
+
+    @property
+    def run_duration_s(self) -> float:
+        """How long a run lasts: the table's horizon, or less if configured."""
+        limit = self.config.run.max_duration_s
+        return min(self.table.duration, limit) if limit > 0.0 else self.table.duration
+
+    def _capacity(self, table: GainTable) -> int:
+        timeout_s = self.config.run.motion_timeout_s
+        return int((table.duration + timeout_s + 1.0) * self.config.daemon.rate_hz) + 16
+
+    def _prime_heading(self) -> None:
+        theta0 = float(self.table.nominal_at(0.0)[0][2])
+        set_reference = getattr(self.pose_source, "set_reference_angle", None)
+        if set_reference is not None:
+            set_reference(theta0)
+        self._estimator.reset()
+
+    # -- requests from other threads -----------------------------------------------------
+
+    def submit(self, request: Request, *, timeout_s: float = 2.0) -> str | None:
+        """Queue a request for the loop thread and wait for it; returns the refusal or None."""
+        slot = _Slot(request, threading.Event())
+        self._requests.put(slot)
+        if not slot.done.wait(timeout_s):
+            return "the control loop did not take the command in time (is it running?)"
+        return slot.error
+
+    def apply_now(self, request: Request, now_s: float) -> str | None:
+        """Apply a request immediately; only from the loop thread (or with no loop at all)."""
+        return self._apply(request, now_s)
+
+    def overrun_streak(self, streak: int) -> None:
+        """Loop callback: a streak of overruns is a fault (applied on the next tick)."""
+        self._overrun_fault = True
+        logger.error("%d consecutive loop overruns", streak)
+
+    # -- the tick ----------------------------------------------------------------------
+
+    def tick(self, now_s: float, lateness_s: float = 0.0, compute_s: float = 0.0) -> None:
+        """One control period at monotonic time ``now_s``."""
+        self._apply_requests(now_s)
+        odometry = self.base.odometry()
+        for event in self.base.events():
+            self._emit(f"base_{event.kind}", event.detail, event.stamp_s)
+            reason = base_event_reason(event, self.config.safety)
+            if reason is not None and self.mode in ACTIVE_MODES:
+                self._fault(reason, now_s)
+        fused = self._estimator.update(self.pose_source.latest(), odometry, now_s)
+        self.last_fused = fused
+        if self.mode in ACTIVE_MODES:
+            self._check_safety(fused, now_s)
+        if self.mode is Mode.STARTING:
+            self._maybe_begin(odometry.left_m, odometry.right_m, now_s)
+        finishing = False
+        if self.mode is Mode.RUNNING:
+            self.t_s = now_s - self._t0_s
+            if self.t_s >= self.run_duration_s:
+                self.t_s = self.run_duration_s
+                finishing = True
+        pose = (
+            _NAN3 if fused.pose is None else (fused.pose.x_m, fused.pose.y_m, fused.pose.theta_rad)
+        )
+        if self.mode in ACTIVE_MODES and fused.pose is not None:
+            out = control(pose, self.t_s, self.table, self.params, self._gain)
+            cmd = _STOP if finishing else DriveCommand(out.v_mps, out.omega_radps)
+            nominal, error = out.nominal, out.error
+            self._log.append(self.t_s, pose, error)
+        else:
+            cmd = _STOP
+            x_nom = self.table.nominal_at(min(self.t_s, self.table.duration))[0]
+            nominal = (float(x_nom[0]), float(x_nom[1]), float(x_nom[2]))
+            error = (pose[0] - nominal[0], pose[1] - nominal[1], pose[2] - nominal[2])
+            self._gain[:] = 0.0
+        self.base.command(cmd)
+        g = self._gain
+        rec = TickRecord(
+            seq=self.seq,
+            t_s=self.t_s,
+            stamp_s=now_s,
+            pose=pose,
+            nominal=nominal,
+            error=error,
+            u=(cmd.v_mps, cmd.omega_radps),
+            mode=self.mode.value,
+            gains=(g[0, 0], g[0, 1], g[0, 2], g[1, 0], g[1, 1], g[1, 2]),
+            pose_age_s=fused.age_s,
+            lateness_s=lateness_s,
+            compute_s=compute_s,
+        )
+        for output in self.outputs:
+            output.record_tick(rec)
+        self.seq += 1
+        if finishing:
+            self._end(Mode.FINISHED, f"completed {self.t_s:.2f} s of the trajectory", now_s)
+
+    def _check_safety(self, fused: FusedPose, now_s: float) -> None:
+        safety = self.config.safety
+        reason = None
+        if self._overrun_fault:
+            reason = f"loop overran {self.config.daemon.overrun_streak} periods in a row"
+        if reason is None and self.config.drive_sink == "kobuki":
+            reason = base_health_reason(self.base.health(), safety)
+        if reason is None:
+            reason = pose_reason(fused, safety)
+        if reason is None and fused.pose is not None:
+            reason = geofence_reason(fused.pose, safety)
+        if reason is not None:
+            self._fault(reason, now_s)
+
+    def _maybe_begin(self, left_m: float, right_m: float, now_s: float) -> None:
+        run = self.config.run
+        travel_m = 0.5 * (abs(left_m - self._wheels0[0]) + abs(right_m - self._wheels0[1]))
+        if run.start_on == "command" or travel_m >= run.motion_threshold_m:
+            self._t0_s = now_s
+            self.t_s = 0.0
+            self._set_mode(Mode.RUNNING, f"base moving after {now_s - self._start_s:.2f} s", now_s)
+        elif now_s - self._start_s > run.motion_timeout_s:
+            self._fault(
+                f"base did not move within {run.motion_timeout_s:.1f} s of the start", now_s
+            )
+
+    # -- requests, applied on the loop thread ------------------------------------------
+
+    def _apply_requests(self, now_s: float) -> None:
+        while True:
+            try:
+                slot = self._requests.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                slot.error = self._apply(slot.request, now_s)
+            finally:
+                slot.done.set()
+
+    def _apply(self, request: Request, now_s: float) -> str | None:
+        match request.verb:
+            case "stop":
+                if self.mode in ACTIVE_MODES:
+                    self._end(Mode.STOPPED, "stopped by command", now_s)
+                return None
+            case "load":
+                if self.mode in ACTIVE_MODES:
+                    return f"cannot load a table while {self.mode.value}; stop first"
+                self._load(request)
+                return None
+            case "start":
+                return self._start(request, now_s)
+        return f"unknown request {request.verb!r}"
+
+    def _load(self, request: Request) -> None:
+        if request.table is not None:
+            self.table = request.table
+            self.table_name = request.table_name or ""
+            self._log = RunLog(self._capacity(self.table))
+            self._prime_heading()
+            self.t_s = 0.0
+
+    def _start(self, request: Request, now_s: float) -> str | None:
+        if self.mode in ACTIVE_MODES:
+            return f"already {self.mode.value}"
+        if request.table is not None:
+            self._load(request)
+        if self.config.drive_sink == "kobuki":
+            reason = base_health_reason(self.base.health(), self.config.safety)
+            if reason is not None:
+                return f"refused: {reason}"
+        self._prime_heading()
+        fused = self._estimator.update(self.pose_source.latest(), self.base.odometry(), now_s)
+        pose = None if fused.pose is None or fused.source != "mocap" else fused.pose
+        xyt = None if pose is None else (pose.x_m, pose.y_m, pose.theta_rad)
+        if request.check_gate:
+            reason = start_refusal(xyt, self.table, self.config.start_gate)
+            if reason is not None:
+                self._emit("start_refused", reason, now_s)
+                return f"refused: {reason}"
+        elif xyt is None:
+            return "refused: no valid pose: the robot is not tracked"
+        odometry = self.base.odometry()
+        self._wheels0 = (odometry.left_m, odometry.right_m)
+        self._start_s = now_s
+        self._overrun_fault = False
+        self.t_s = 0.0
+        self.summary = None
+        self._log.clear()
+        self.runs += 1
+        self._set_mode(Mode.STARTING, f"run {self.runs} on {self.table_name or 'table'}", now_s)
+        return None
+
+    # -- transitions --------------------------------------------------------------------
+
+    def _fault(self, reason: str, now_s: float) -> None:
+        self.base.stop()
+        self._end(Mode.FAULT, reason, now_s)
+
+    def _end(self, mode: Mode, reason: str, now_s: float) -> None:
+        self.base.stop()
+        self._set_mode(mode, reason, now_s)
+        self.summary = self._log.summary()
+        if self.on_run_end is not None:
+            self.on_run_end(self)
+
+    def _set_mode(self, mode: Mode, reason: str, now_s: float) -> None:
+        self.mode = mode
+        self.reason = reason
+        logger.info("mode %s: %s", mode.value, reason)
+        self._emit(mode.value, reason, now_s)
+
+    def _emit(self, kind: str, detail: str, stamp_s: float) -> None:
+        event = Event(kind=kind, stamp_s=stamp_s, detail=detail, t_s=self.t_s)
+        for output in self.outputs:
+            output.record_event(event)

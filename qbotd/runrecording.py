@@ -1,0 +1,126 @@
+"""One Rerun recording per run, managed off the loop thread.
+
+:class:`RunRecordings` is a daemon output: the loop hands it every tick and event without
+blocking; its own thread opens a new :class:`qbotd.recording.Recorder` when a run starts
+(the ``starting`` event), forwards the run's ticks and events to it, and closes it (so the
+file gets its footer) when the run ends.
+"""
+
+from __future__ import annotations
+
+import collections
+import logging
+import threading
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from qbotd.modes import Mode
+from qbotd.recording import Recorder, RecordingError, default_recording_path
+from qbotd.records import Event, TickRecord
+
+__all__ = ["RunRecordings"]
+
+logger = logging.getLogger(__name__)
+
+_END_KINDS = frozenset({Mode.FINISHED.value, Mode.STOPPED.value, Mode.FAULT.value})
+_QUEUE = 16384
+
+
+class RunRecordings:
+    """Opens a recorder per run. directory: where files go; path: a fixed file for the next
+    run (``qbotd sim --record``); nominal_path: the reference path (N x 2) of the current
+    table; viewer_url: also stream to a live viewer; robot_id: for file names."""
+
+    def __init__(
+        self,
+        *,
+        directory: Path,
+        nominal_path: Callable[[], np.ndarray],
+        path: Path | None = None,
+        viewer_url: str | None = None,
+        robot_id: str = "qbot",
+    ) -> None:
+        self._directory = directory
+        self._fixed_path = path
+        self._nominal_path = nominal_path
+        self._viewer_url = viewer_url
+        self._robot_id = robot_id
+        self._queue: collections.deque[TickRecord | Event] = collections.deque(maxlen=_QUEUE)
+        self._lock = threading.Lock()
+        self._wake = threading.Event()
+        self._stop = threading.Event()
+        self._recorder: Recorder | None = None
+        self.paths: list[Path] = []
+        self.dropped = 0
+        self._thread = threading.Thread(target=self._run, name="qbotd-recordings", daemon=True)
+        self._thread.start()
+
+    def record_tick(self, rec: TickRecord) -> None:
+        """Queue a tick (never blocks; the oldest is dropped and counted when full)."""
+        self._put(rec)
+
+    def record_event(self, ev: Event) -> None:
+        """Queue an event; run starts and ends wake the manager thread."""
+        self._put(ev)
+        self._wake.set()
+
+    def _put(self, item: TickRecord | Event) -> None:
+        with self._lock:
+            if len(self._queue) == self._queue.maxlen:
+                self.dropped += 1
+            self._queue.append(item)
+
+    def close(self) -> None:
+        """Forward what is queued and close the current recording."""
+        self._stop.set()
+        self._wake.set()
+        self._thread.join(timeout=15.0)
+
+    def _run(self) -> None:
+        while True:
+            stopping = self._stop.is_set()
+            self._wake.wait(0.05)
+            self._wake.clear()
+            with self._lock:
+                items = list(self._queue)
+                self._queue.clear()
+            for item in items:
+                self._handle(item)
+            if stopping:
+                self._close_recorder()
+                return
+
+    def _handle(self, item: TickRecord | Event) -> None:
+        if isinstance(item, Event) and item.kind == Mode.STARTING.value:
+            self._close_recorder()
+            self._open_recorder()
+        recorder = self._recorder
+        if recorder is None:
+            return
+        if isinstance(item, Event):
+            recorder.record_event(item)
+            if item.kind in _END_KINDS:
+                self._close_recorder()
+        else:
+            recorder.record_tick(item)
+
+    def _open_recorder(self) -> None:
+        path = self._fixed_path or default_recording_path(self._directory, robot_id=self._robot_id)
+        if self._fixed_path is not None and self.paths:
+            path = path.with_name(f"{path.stem}-{len(self.paths) + 1}{path.suffix}")
+        try:
+            recorder = Recorder(path, viewer_url=self._viewer_url, recording_name=path.stem)
+            recorder.start(self._nominal_path())
+        except (RecordingError, OSError, RuntimeError) as exc:
+            logger.error("cannot record this run to %s: %s", path, exc)
+            return
+        self._recorder = recorder
+        self.paths.append(path)
+
+    def _close_recorder(self) -> None:
+        if self._recorder is not None:
+            recorder, self._recorder = self._recorder, None
+            recorder.close()
+            logger.info("recording complete: %s", recorder.path)

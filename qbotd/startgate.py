@@ -1,0 +1,59 @@
+"""The start gate: a run may start only inside the region where the linear controller is safe.
+
+The thesis found by trial that starts inside an ellipse with semi-axes 3r/2 (x) and r (y)
+around the circle's centre, with any heading in (-pi/2, 3pi/2) at (r, 0), converge. The
+default gate is that ellipse for circles, and a 0.3 m disc around x*(0) for other paths;
+both are configurable ([start_gate]). The heading must be within max_heading_error_rad of
+theta*(0) once put on its nearest branch.
+"""
+
+from __future__ import annotations
+
+import math
+
+from gains import GainTable
+from qbotd.config import StartGateSection
+
+__all__ = ["gate_ellipse", "start_refusal"]
+
+_NON_CIRCLE_RADIUS_M = 0.3
+
+
+def gate_ellipse(table: GainTable, gate: StartGateSection) -> tuple[float, float, float, float]:
+    """(centre x, centre y, semi-axis x, semi-axis y) of the gate for this table."""
+    ref = table.reference.params()
+    if table.reference.kind == "circle":
+        r = float(ref["radius_m"])
+        cx, cy, ax, ay = 0.0, 0.0, 1.5 * r, r
+    else:
+        x0, _ = table.nominal_at(0.0)
+        cx, cy, ax, ay = float(x0[0]), float(x0[1]), _NON_CIRCLE_RADIUS_M, _NON_CIRCLE_RADIUS_M
+    if gate.semi_axis_x_m > 0.0 and gate.semi_axis_y_m > 0.0:
+        cx, cy, ax, ay = gate.center_x_m, gate.center_y_m, gate.semi_axis_x_m, gate.semi_axis_y_m
+    return cx, cy, ax, ay
+
+
+def start_refusal(
+    pose: tuple[float, float, float] | None, table: GainTable, gate: StartGateSection
+) -> str | None:
+    """Why a run may not start from ``pose`` (None: it may)."""
+    if pose is None or not all(math.isfinite(v) for v in pose):
+        return "no valid pose: the robot is not tracked"
+    if gate.kind == "none":
+        return None
+    cx, cy, ax, ay = gate_ellipse(table, gate)
+    x, y, theta = pose
+    level = ((x - cx) / ax) ** 2 + ((y - cy) / ay) ** 2
+    if level >= 1.0:
+        return (
+            f"start pose ({x:.3f}, {y:.3f}) m is outside the safe start region: ellipse at "
+            f"({cx:.3f}, {cy:.3f}) with semi-axes {ax:.3f} x {ay:.3f} m (level {level:.2f} >= 1)"
+        )
+    theta0 = float(table.nominal_at(0.0)[0][2])
+    heading_error = math.remainder(theta - theta0, 2.0 * math.pi)
+    if abs(heading_error) >= gate.max_heading_error_rad:
+        return (
+            f"start heading {theta:.3f} rad is {heading_error:+.3f} rad from the reference's "
+            f"{theta0:.3f} rad, beyond the {gate.max_heading_error_rad:.3f} rad allowed"
+        )
+    return None
