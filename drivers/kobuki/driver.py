@@ -6,33 +6,25 @@ import logging
 import math
 import threading
 import time
-from collections import deque
 from collections.abc import Callable
 from typing import Any
 
 from drivers.errors import DriverError
 from drivers.hal import DriveCommand, Port, Pose2D
-from drivers.kobuki.commands import (
-    BaseControl,
-    Command,
-    GetControllerGain,
-    RequestExtra,
-    encode_packet,
-)
+from drivers.kobuki.commands import BaseControl, encode_packet
 from drivers.kobuki.convert import speed_radius_from_velocity
-from drivers.kobuki.events import EventDetector, EventKind, KobukiEvent
-from drivers.kobuki.feedback import ControllerInfo, FeedbackPacket, decode_feedback
+from drivers.kobuki.events import KobukiEvent
 from drivers.kobuki.odometry import Odometry, OdometryIntegrator
 from drivers.kobuki.parser import PacketParser
-from drivers.kobuki.protocol import FIRMWARE_WHEEL_BASE_M, ExtraFlag, KobukiFrameError
-from drivers.kobuki.state import KobukiFeedback, KobukiHealth, feedback_from_packet
+from drivers.kobuki.protocol import FIRMWARE_WHEEL_BASE_M
+from drivers.kobuki.scheduler import STOP as _STOP
+from drivers.kobuki.scheduler import CommandScheduler
+from drivers.kobuki.state import KobukiFeedback, KobukiHealth
+from drivers.kobuki.tracker import FeedbackTracker
 
 __all__ = ["KobukiBase"]
 
 logger = logging.getLogger(__name__)
-
-_STOP = BaseControl(0, 0)
-_VERSION_FLAGS = ExtraFlag.HARDWARE_VERSION | ExtraFlag.FIRMWARE_VERSION | ExtraFlag.UDID
 
 
 class KobukiBase:
@@ -74,12 +66,9 @@ class KobukiBase:
             raise ValueError("need 0 < reconnect_initial_s <= reconnect_max_s")
         self._opener = open_port
         self._on_feedback = on_feedback
-        self._watchdog_s = watchdog_s
         self._stream_timeout_s = stream_timeout_s
         self._reopen_silence_s = max(reopen_silence_s, stream_timeout_s)
         self._backoff = (reconnect_initial_s, reconnect_max_s)
-        self._resend_period_s = resend_period_s
-        self._request_period_s = request_period_s
         self._wheel_base_m = wheel_base_m
         self._lock = threading.Lock()
         self._wake = threading.Condition(self._lock)
@@ -89,28 +78,21 @@ class KobukiBase:
         self._port_broken = False
         self._ever_connected = False
         self._parser = PacketParser()
-        self._odometry = OdometryIntegrator(
-            wheel_base_m=odometry_wheel_base_m, use_gyro_heading=use_gyro_heading
+        self._state = FeedbackTracker(
+            OdometryIntegrator(
+                wheel_base_m=odometry_wheel_base_m, use_gyro_heading=use_gyro_heading
+            ),
+            max_events=max_events,
         )
-        self._detector = EventDetector()
-        self._events: deque[KobukiEvent] = deque(maxlen=max_events)
-        self._latest: KobukiFeedback | None = None
-        self._online = False
-        self._last_rx_s: float | None = None
         self._connected_s = 0.0
-        self._command = _STOP
-        self._command_s = -math.inf
+        self._schedule = CommandScheduler(
+            watchdog_s=watchdog_s,
+            resend_period_s=resend_period_s,
+            request_period_s=request_period_s,
+        )
         self._fresh = False
-        self._sent: BaseControl | None = None
-        self._sent_s = -math.inf
-        self._requested_s = -math.inf
-        self._need_versions = True
-        self._need_gain = True
-        self._versions: dict[str, str] = {}
-        self._gain: ControllerInfo | None = None
         self._reconnects = 0
         self._write_errors = 0
-        self._undecodable = 0
         self._last_error: str | None = None
         self._rx = threading.Thread(target=self._rx_loop, name="kobuki-rx", daemon=True)
         self._tx = threading.Thread(target=self._tx_loop, name="kobuki-tx", daemon=True)
@@ -138,7 +120,8 @@ class KobukiBase:
                 )
             )
         with self._wake:
-            self._command, self._command_s, self._fresh = base, time.monotonic(), True
+            self._schedule.set_command(base, time.monotonic())
+            self._fresh = True
             self._wake.notify()
 
     def stop(self) -> None:
@@ -146,10 +129,10 @@ class KobukiBase:
 
     def close(self) -> None:
         """Send an explicit stop, stop the threads and close the port. Idempotent."""
-        if self._closing.is_set():
-            return
-        self._closing.set()
         with self._wake:
+            if self._closing.is_set():
+                return
+            self._closing.set()
             self._wake.notify()
         self._tx.join(timeout=2.0)
         self._rx.join(timeout=2.0)
@@ -175,41 +158,40 @@ class KobukiBase:
 
     def latest(self) -> KobukiFeedback | None:
         with self._lock:
-            return self._latest
+            return self._state.latest
 
     def odometry(self) -> Odometry:
         with self._lock:
-            return self._odometry.current()
+            return self._state.odometry.current()
 
     def reset_odometry(self, pose: Pose2D | None = None) -> None:
         with self._lock:
-            self._odometry.reset(pose or Pose2D(0.0, 0.0, 0.0))
+            self._state.odometry.reset(pose or Pose2D(0.0, 0.0, 0.0))
 
     def events(self) -> list[KobukiEvent]:
         """Drain the edge events seen since the last call, oldest first."""
         with self._lock:
-            out = list(self._events)
-            self._events.clear()
-            return out
+            return self._state.drain_events()
 
     def health(self) -> KobukiHealth:
         now = time.monotonic()
         stats = self._parser.stats()
+        st = self._state
         with self._lock:
             return KobukiHealth(
-                online=self._online,
+                online=st.online,
                 connected=self._port is not None,
-                last_feedback_age_s=None if self._last_rx_s is None else now - self._last_rx_s,
+                last_feedback_age_s=None if st.last_rx_s is None else now - st.last_rx_s,
                 packets_ok=stats.packets,
                 packets_dropped=stats.dropped,
                 garbage_bytes=stats.garbage_bytes,
-                undecodable_subpayloads=self._undecodable,
+                undecodable_subpayloads=st.undecodable,
                 reconnects=self._reconnects,
                 write_errors=self._write_errors,
-                hardware_version=self._versions.get("hardware"),
-                firmware_version=self._versions.get("firmware"),
-                udid=self._versions.get("udid"),
-                controller_gain=self._gain,
+                hardware_version=st.hardware_version,
+                firmware_version=st.firmware_version,
+                udid=st.udid,
+                controller_gain=st.controller_gain,
                 last_error=self._last_error,
             )
 
@@ -218,7 +200,7 @@ class KobukiBase:
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             with self._lock:
-                if self._online:
+                if self._state.online:
                     return True
             time.sleep(0.005)
         return False
@@ -272,11 +254,9 @@ class KobukiBase:
             if self._ever_connected:
                 self._reconnects += 1
             self._ever_connected = True
-            self._need_versions = self._need_gain = True
-            self._requested_s = -math.inf
-            self._sent = None
+            self._schedule.on_connect()
             self._parser.reset()
-            self._odometry.rereference()
+            self._state.on_connect()
         logger.info("port open")
         return True
 
@@ -284,7 +264,7 @@ class KobukiBase:
         with self._lock:
             port, self._port = self._port, None
             self._last_error = reason
-            self._set_offline(time.monotonic(), reason)
+            self._state.set_offline(time.monotonic(), reason)
         logger.warning("kobuki link lost: %s", reason)
         if port is not None:
             try:
@@ -295,55 +275,24 @@ class KobukiBase:
     def _check_stream(self, now: float) -> None:
         with self._lock:
             broken = self._port_broken
-            last = self._last_rx_s if self._last_rx_s is not None else self._connected_s
-            since = max(last, self._connected_s)
-            if self._online and now - since > self._stream_timeout_s:
-                self._set_offline(now, f"no feedback for {now - since:.2f} s")
+            last = self._state.last_rx_s
+            since = self._connected_s if last is None else max(last, self._connected_s)
+            if self._state.online and now - since > self._stream_timeout_s:
+                self._state.set_offline(now, f"no feedback for {now - since:.2f} s")
         if broken:
             self._lose_port("write failed")
         elif now - since > self._reopen_silence_s:
             self._lose_port(f"silent for {now - since:.2f} s, reopening")
 
-    def _set_offline(self, now: float, reason: str) -> None:
-        if self._online:
-            self._online = False
-            self._events.append(KobukiEvent(EventKind.OFFLINE, now, reason))
-
     def _handle(self, payload: bytes, now: float) -> KobukiFeedback | None:
-        try:
-            packet = decode_feedback(payload)
-        except KobukiFrameError as exc:
-            with self._lock:
-                self._undecodable += 1
-            logger.debug("undecodable payload: %s", exc)
-            return None
         with self._lock:
-            self._undecodable += len(packet.unknown_ids) + len(packet.bad_length_ids)
-            self._absorb_replies(packet)
-            basic = packet.basic
-            if basic is None:
-                return None
-            self._last_rx_s = now
-            if not self._online:
-                self._online = True
-                self._events.append(KobukiEvent(EventKind.ONLINE, now, "feedback flowing"))
-                self._wake.notify()
-            self._latest = feedback_from_packet(basic, packet, now)
-            self._odometry.update(basic, packet.inertial, now)
-            self._events.extend(self._detector.update(basic, now))
-            return self._latest
-
-    def _absorb_replies(self, packet: FeedbackPacket) -> None:
-        if packet.hardware_version is not None:
-            self._versions["hardware"] = str(packet.hardware_version)
-        if packet.firmware_version is not None:
-            self._versions["firmware"] = str(packet.firmware_version)
-        if packet.udid is not None:
-            self._versions["udid"] = str(packet.udid)
-            self._need_versions = False
-        if packet.controller_info is not None:
-            self._gain = packet.controller_info
-            self._need_gain = False
+            was_online = self._state.online
+            feedback = self._state.absorb(payload, now)
+            self._schedule.need_versions = self._state.udid is None
+            self._schedule.need_gain = self._state.controller_gain is None
+            if self._state.online and not was_online:
+                self._wake.notify()  # send the current command at once
+            return feedback
 
     # -- transmission thread ---------------------------------------------------------
 
@@ -360,25 +309,11 @@ class KobukiBase:
 
     def _due_packet(self, now: float) -> bytes:
         """The bytes to send now (called with the lock held); empty if nothing is due."""
+        self._fresh = False
         if self._port is None or self._closing.is_set():
             return b""
-        wanted = self._command if now - self._command_s <= self._watchdog_s else _STOP
-        self._fresh = False
-        commands: list[Command] = []
-        # Like the official driver, say nothing but "stop" until the base is alive.
-        due = wanted != self._sent or now - self._sent_s >= self._resend_period_s
-        if due and (self._online or wanted == _STOP):
-            if wanted == _STOP and self._sent not in (None, _STOP) and wanted != self._command:
-                logger.info("command watchdog: no command for %.2f s, stopping", self._watchdog_s)
-            commands.append(wanted)
-            self._sent, self._sent_s = wanted, now
-        if self._online and now - self._requested_s >= self._request_period_s:
-            if self._need_versions:
-                commands.append(RequestExtra(_VERSION_FLAGS))
-            if self._need_gain:
-                commands.append(GetControllerGain())
-            self._requested_s = now
         # One sub-payload per packet, as the official driver writes them.
+        commands = self._schedule.due(now, online=self._state.online)
         return b"".join(encode_packet(c) for c in commands)
 
     def _write(self, port: Port, data: bytes) -> bool:

@@ -26,6 +26,7 @@ from drivers.kobuki.commands import (
     decode_commands,
 )
 from drivers.kobuki.convert import wheel_speeds_from_speed_radius
+from drivers.kobuki.faults import WireFaults
 from drivers.kobuki.feedback import (
     ControllerInfo,
     FeedbackPacket,
@@ -37,7 +38,6 @@ from drivers.kobuki.parser import PacketParser, ParserStats
 from drivers.kobuki.protocol import (
     FEEDBACK_PERIOD_S,
     FIRMWARE_WHEEL_BASE_M,
-    HEADER,
     MAX_WHEEL_SPEED_MPS,
     ExtraFlag,
     KobukiFrameError,
@@ -126,11 +126,7 @@ class KobukiFirmware:
         self._reply_flags = ExtraFlag(0)
         self._reply_gain = False
         self._gp_out = 0
-        self._garbage = 0
-        self._corrupt = 0
-        self._false_headers = 0
-        self._inner_headers = 0
-        self._split = 0
+        self._faults = WireFaults(self._rng)
         self._silent_until_s = 0.0
         self._replug_at_s: float | None = None
         self._packets_sent = 0
@@ -193,26 +189,26 @@ class KobukiFirmware:
 
     def inject_garbage(self, n_bytes: int) -> None:
         with self._lock:
-            self._garbage += max(0, n_bytes)
+            self._faults.garbage += max(0, n_bytes)
 
     def corrupt_checksums(self, n_packets: int) -> None:
         with self._lock:
-            self._corrupt += max(0, n_packets)
+            self._faults.corrupt += max(0, n_packets)
 
     def inject_false_headers(self, n_packets: int) -> None:
         """Precede the next packets with ``AA 55`` and a random length (a swallowing header)."""
         with self._lock:
-            self._false_headers += max(0, n_packets)
+            self._faults.false_headers += max(0, n_packets)
 
     def inject_inner_headers(self, n_packets: int) -> None:
         """Put ``AA 55`` inside the next packets' payload (the GPI spare word)."""
         with self._lock:
-            self._inner_headers += max(0, n_packets)
+            self._faults.inner_headers += max(0, n_packets)
 
     def split_writes(self, n_packets: int) -> None:
         """Write the next packets in two parts a few ms apart (partial reads)."""
         with self._lock:
-            self._split += max(0, n_packets)
+            self._faults.split += max(0, n_packets)
 
     def silence(self, duration_s: float) -> None:
         with self._lock:
@@ -267,35 +263,13 @@ class KobukiFirmware:
             packet = self._add_replies(packet)
             if now < self._silent_until_s or not self._link.is_open:
                 return
-            payload = encode_feedback(packet)
-            if self._inner_headers:
-                self._inner_headers -= 1
-                payload = payload.replace(b"\xf0\x0f\x00\x00\x00\x00", b"\xaa\x55\x00\x00\x00\x00")
-            chunks = self._decorate(frame(payload))
+            chunks = self._faults.chunks(frame(self._faults.payload(encode_feedback(packet))))
             self._packets_sent += 1
         for i, chunk in enumerate(chunks):
             if i:
                 time.sleep(0.003)
             with self._lock:
                 self._link.write(chunk)
-
-    def _decorate(self, packet: bytes) -> list[bytes]:
-        prefix = b""
-        if self._garbage:
-            prefix += bytes(self._rng.randrange(256) for _ in range(self._garbage))
-            self._garbage = 0
-        if self._false_headers:
-            self._false_headers -= 1
-            prefix += HEADER + bytes([self._rng.randrange(90, 256), 1, 15])
-        if self._corrupt:
-            self._corrupt -= 1
-            packet = packet[:-1] + bytes([packet[-1] ^ 0x5A])
-        data = prefix + packet
-        if self._split:
-            self._split -= 1
-            cut = self._rng.randrange(1, len(data))
-            return [data[:cut], data[cut:]]
-        return [data]
 
     def _add_replies(self, packet: FeedbackPacket) -> FeedbackPacket:
         hardware, firmware, udid = self._versions

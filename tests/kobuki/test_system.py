@@ -186,3 +186,16 @@ def test_opener_failures_back_off_without_crashing(tmp_path: Path) -> None:
         assert not health.online and not health.connected
         assert health.last_error is not None and "open failed" in health.last_error
         base.command(DriveCommand(0.3, 0.0))  # accepted, goes nowhere, never raises
+
+
+def test_random_feedback_garbage_never_moves_the_robot(firmware: KobukiFirmware,
+                                                       base: KobukiBase) -> None:
+    for _ in range(10):
+        firmware.inject_garbage(400)
+        firmware.inject_false_headers(2)
+        firmware.corrupt_checksums(1)
+        time.sleep(0.05)
+    time.sleep(0.2)
+    sent = {r.command for r in firmware.received() if isinstance(r.command, BaseControl)}
+    assert sent <= {BaseControl(0, 0)}
+    assert base.health().online and base.health().garbage_bytes > 1000
