@@ -21,9 +21,11 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import struct
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
+from tokenize import TokenError
 from typing import Any, Final
 
 import numpy as np
@@ -68,6 +70,19 @@ _W2 = slice(2 * HIDDEN, 2 * HIDDEN + HIDDEN * HIDDEN)
 _B2 = slice(_W2.stop, _W2.stop + HIDDEN)
 _W3 = slice(_B2.stop, _B2.stop + HIDDEN)
 _B3 = _W3.stop
+
+# What numpy's npz reader and zipfile raise on corrupt or truncated input.
+_UNREADABLE = (
+    OSError,
+    ValueError,
+    EOFError,
+    KeyError,
+    NotImplementedError,
+    SyntaxError,
+    TokenError,
+    struct.error,
+    zipfile.BadZipFile,
+)
 
 
 class NetworkError(GainsError):
@@ -276,7 +291,7 @@ def load_network(path: str | Path) -> NetworkGains:
             contents = {name: npz[name] for name in npz.files}
     except FileNotFoundError:
         raise NetworkError(f"{path}: no such gain-network file") from None
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError, KeyError) as exc:
+    except _UNREADABLE as exc:
         raise NetworkError(f"{path}: not a readable gain-network file: {exc}") from exc
     missing = {"meta", "sha256", "params", "center", "scale"} - set(contents)
     if missing:

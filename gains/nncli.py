@@ -22,7 +22,7 @@ import numpy as np
 from gains.compare import TABLE_GOAL, Comparison, compare
 from gains.errors import GainsError
 from gains.nn import ACCEPT_FRACTION, ENTRY_NAMES, load_network, save_network
-from gains.nnfit import FitOptions, FitProgress, fit_networks
+from gains.nnfit import METHODS, FitOptions, FitProgress, fit_networks
 from gains.tablefile import load_table
 
 __all__ = ["main", "register"]
@@ -67,7 +67,7 @@ def _print_progress(p: FitProgress) -> None:
     verdict = "done" if p.done else "restarting"
     print(
         f"fit-nn: {p.entry} restart {p.restart}: max error {100 * p.max_fraction:.4f} % of "
-        f"range (best {100 * p.best_max_fraction:.4f} %), {p.nfev} evaluations, "
+        f"range (best {100 * p.best_max_fraction:.4f} %), {p.epochs} epochs, "
         f"{p.elapsed_s:.1f} s, {verdict}",
         file=sys.stderr,
         flush=True,
@@ -84,10 +84,11 @@ def cmd_fit_nn(args: argparse.Namespace) -> int:
     try:
         options = FitOptions(
             seed=args.seed,
-            max_nfev=args.max_nfev,
+            epochs=args.epochs,
             max_restarts=args.restarts,
             target_fraction=args.target,
             stride=args.stride,
+            method=args.method,
         )
         table = load_table(args.table)
     except GainsError as exc:
@@ -189,7 +190,8 @@ def register(subparsers: Any) -> None:
         "fit-nn",
         help="fit the six [1, 7, 7, 1] gain networks to a table (Levenberg-Marquardt)",
         description="Fit one [1, 7, 7, 1] tanh network per gain entry to TABLE by "
-        "Levenberg-Marquardt with the analytic Jacobian, restarting (seeded) until the max "
+        "Levenberg-Marquardt with the analytic Jacobian (as MATLAB's trainlm), restarting "
+        "(seeded) until the max "
         "error at the table's interval midpoints is within --target of the entry's range. "
         "Progress goes to stderr. Exit 0 if every entry is within 1 % of its range, 1 if not "
         "(the file is written either way), 2 on bad input (nothing written).",
@@ -198,10 +200,17 @@ def register(subparsers: Any) -> None:
     fit.add_argument("--out", type=Path, required=True, help="network file to write (.npz)")
     fit.add_argument("--seed", type=_int_at_least(0), default=0, help="master seed (default 0)")
     fit.add_argument(
-        "--max-nfev",
+        "--epochs",
         type=_int_at_least(1),
-        default=200,
-        help="LM function evaluations per restart (default 200)",
+        default=300,
+        help="Levenberg-Marquardt iterations per restart (default 300)",
+    )
+    fit.add_argument(
+        "--method",
+        choices=METHODS,
+        default="trainlm",
+        help="trainlm: MATLAB trainlm's LM iteration in numpy, reproducible (default); "
+        "minpack: scipy least_squares(method='lm'), not reproducible within a process",
     )
     fit.add_argument(
         "--restarts", type=_int_at_least(1), default=8, help="most restarts per entry (default 8)"

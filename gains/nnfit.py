@@ -2,21 +2,32 @@
 
 Each entry's network is fitted on its own: the training set is the table's grid (every
 ``stride``-th sample), in normalised units (nn module docstring). A restart draws an
-initial guess, then scipy's MINPACK Levenberg-Marquardt (``least_squares(method="lm")``)
-minimises the sum of squared errors with the analytic Jacobian from
-:func:`gains.nn.jacobian`. After each restart the network is checked off the grid, at the
-table's interval midpoints (where the Hermite table is exact to ~1e-10), and restarts stop
-once the max error there is within ``target_fraction`` of the entry's range; the best
-restart is kept.
+initial guess, then Levenberg-Marquardt minimises the sum of squared errors with the
+analytic Jacobian from :func:`gains.nn.jacobian`. After each restart the network is
+checked off the grid, at the table's interval midpoints (where the Hermite table is exact
+to ~1e-10), and restarts stop once the max error there is within ``target_fraction`` of
+the entry's range; the best restart is kept.
+
+Two implementations of the algorithm (``FitOptions.method``):
+
+- ``"trainlm"`` (default): the Levenberg-Marquardt iteration of MATLAB's ``trainlm``, which
+  the thesis used: solve (J'J + mu I) dp = -J'e, accept and divide mu by 10 if the error
+  fell, else multiply mu by 10 and retry; mu starts at 1e-3, stops above 1e10. Plain numpy,
+  bit-for-bit reproducible.
+- ``"minpack"``: scipy.optimize.least_squares(method="lm") (MINPACK lmder). It converges as
+  well, but with scipy 1.17.1 it is not reproducible within one process: from the same
+  start, residuals and Jacobians, its step differs depending on earlier calls in the
+  process (measured: identical f and J at the first two evaluations, a different third
+  point). Use it for comparison, not for a shipped file.
 
 Initial guess: the first layer's 7 tanh steps are spread evenly over the normalised time
 range [-1, 1] (centres jittered, slopes 2..5 with random sign, so each step spans about a
 sixth of the horizon, as Nguyen-Widrow intends); the second layer is drawn N(0, 1) with
 biases N(0, 0.5^2); the output layer is then solved by linear least squares.
 
-Reproducibility: entry e's generator is ``SeedSequence(seed).spawn(6)[e]``, so the same
-seed gives the same weights bit for bit on the same machine and library build, and an
-entry fitted alone equals the same entry in a full fit.
+Reproducibility: entry e's generator is ``SeedSequence(seed).spawn(6)[e]``, so with
+``trainlm`` the same seed gives the same weights bit for bit on the same machine and
+library build, and an entry fitted alone equals the same entry in a full fit.
 """
 
 from __future__ import annotations
@@ -26,7 +37,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Final, Literal
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -45,32 +56,53 @@ from gains.nn import (
 from gains.reference import FloatArray
 from gains.table import GainTable
 
-__all__ = ["EntryFit", "FitOptions", "FitProgress", "ProgressCallback", "fit_entry", "fit_networks"]
+__all__ = [
+    "METHODS",
+    "EntryFit",
+    "FitOptions",
+    "FitProgress",
+    "ProgressCallback",
+    "fit_entry",
+    "fit_networks",
+    "levenberg_marquardt",
+]
 
 _log = logging.getLogger(__name__)
+
+Method = Literal["trainlm", "minpack"]
+METHODS: Final = ("trainlm", "minpack")
+_MU_START: Final = 1e-3
+_MU_DECREASE: Final = 0.1
+_MU_INCREASE: Final = 10.0
+_MU_MAX: Final = 1e10
+_MIN_GRADIENT: Final = 1e-12
 
 
 @dataclass(frozen=True, slots=True)
 class FitOptions:
     """How hard to train.
 
-    seed: master seed; max_nfev: LM function evaluations per restart; max_restarts: upper
-    bound on restarts per entry; target_fraction: stop restarting once the off-grid max
-    error is within this fraction of the entry's range (default a fifth of the 1 % goal);
-    stride: train on every stride-th grid sample.
+    seed: master seed; epochs: LM iterations per restart (for ``minpack``, function
+    evaluations); max_restarts: upper bound on restarts per entry; target_fraction: stop
+    restarting once the off-grid max error is within this fraction of the entry's range
+    (default a fifth of the 1 % goal); stride: train on every stride-th grid sample;
+    method: ``trainlm`` or ``minpack`` (module docstring).
     """
 
     seed: int = 0
-    max_nfev: int = 200
+    epochs: int = 300
     max_restarts: int = 8
     target_fraction: float = 0.002
     stride: int = 1
+    method: Method = "trainlm"
 
     def __post_init__(self) -> None:
         if self.seed < 0:
             raise GainsError(f"seed must be >= 0, got {self.seed}")
-        if self.max_nfev < 1:
-            raise GainsError(f"max_nfev must be >= 1, got {self.max_nfev}")
+        if self.epochs < 1:
+            raise GainsError(f"epochs must be >= 1, got {self.epochs}")
+        if self.method not in METHODS:
+            raise GainsError(f"method must be one of {METHODS}, got {self.method!r}")
         if self.max_restarts < 1:
             raise GainsError(f"max_restarts must be >= 1, got {self.max_restarts}")
         if not (math.isfinite(self.target_fraction) and self.target_fraction > 0.0):
@@ -89,7 +121,7 @@ class FitProgress:
     entry: str
     index: int
     restart: int
-    nfev: int
+    epochs: int
     max_fraction: float
     rms_fraction: float
     best_max_fraction: float
@@ -107,7 +139,7 @@ class EntryFit:
     entry: str
     params: FloatArray
     restarts: int
-    nfev: int
+    epochs: int
     max_fraction: float
     rms_fraction: float
     elapsed_s: float
@@ -117,7 +149,7 @@ class EntryFit:
         return {
             "entry": self.entry,
             "restarts": self.restarts,
-            "nfev": self.nfev,
+            "epochs": self.epochs,
             "max_error_fraction_of_range": self.max_fraction,
             "rms_error_fraction_of_range": self.rms_fraction,
             "elapsed_s": round(self.elapsed_s, 3),
@@ -140,6 +172,63 @@ def _initial_guess(rng: np.random.Generator, x: FloatArray, y: FloatArray) -> Fl
     design = np.column_stack([h2, np.ones(len(x))])
     p[-HIDDEN - 1 :] = np.linalg.lstsq(design, y, rcond=None)[0]
     return p
+
+
+def levenberg_marquardt(
+    residual: Callable[[FloatArray], FloatArray],
+    jac: Callable[[FloatArray], FloatArray],
+    p0: FloatArray,
+    *,
+    epochs: int,
+) -> tuple[FloatArray, int]:
+    """MATLAB trainlm's iteration from p0; returns the parameters and the epochs run.
+
+    Stops after ``epochs`` accepted steps, when mu exceeds 1e10 (no step lowers the
+    error), or when the gradient J'e is below 1e-12 everywhere.
+    """
+    p = p0.copy()
+    e = residual(p)
+    sse = float(e @ e)
+    mu = _MU_START
+    identity = np.eye(len(p))
+    for epoch in range(epochs):
+        j = jac(p)
+        gradient = j.T @ e
+        if float(np.abs(gradient).max()) < _MIN_GRADIENT:
+            return p, epoch
+        hessian = j.T @ j
+        while True:
+            try:
+                step = np.linalg.solve(hessian + mu * identity, -gradient)
+            except np.linalg.LinAlgError:
+                step = None
+            if step is not None:
+                trial = p + step
+                e_trial = residual(trial)
+                sse_trial = float(e_trial @ e_trial)
+                if sse_trial < sse:
+                    p, e, sse = trial, e_trial, sse_trial
+                    mu *= _MU_DECREASE
+                    break
+            mu *= _MU_INCREASE
+            if mu > _MU_MAX:
+                return p, epoch
+    return p, epochs
+
+
+def _train(
+    p0: FloatArray, x: FloatArray, y: FloatArray, options: FitOptions
+) -> tuple[FloatArray, int]:
+    def residual(p: FloatArray) -> FloatArray:
+        return np.asarray(forward(p, x) - y)
+
+    def jac(p: FloatArray) -> FloatArray:
+        return jacobian(p, x)
+
+    if options.method == "trainlm":
+        return levenberg_marquardt(residual, jac, p0, epochs=options.epochs)
+    result = least_squares(residual, p0, jac=jac, method="lm", max_nfev=options.epochs)
+    return np.asarray(result.x, dtype=np.float64), int(result.nfev)
 
 
 def _normalised_data(
@@ -176,19 +265,11 @@ def fit_entry(
     x, y, x_check, y_check = _normalised_data(table, index, options.stride)
     start = time.perf_counter()
     best: tuple[float, float, FloatArray] | None = None
-    nfev_total = 0
+    epochs_total = 0
     restart = 0
     for restart in range(1, options.max_restarts + 1):
-        p0 = _initial_guess(rng, x, y)
-        result = least_squares(
-            lambda p: forward(p, x) - y,
-            p0,
-            jac=lambda p: jacobian(p, x),
-            method="lm",
-            max_nfev=options.max_nfev,
-        )
-        nfev_total += int(result.nfev)
-        params = np.asarray(result.x, dtype=np.float64)
+        params, epochs = _train(_initial_guess(rng, x, y), x, y, options)
+        epochs_total += epochs
         err = forward(params, x_check) - y_check
         # Normalised units span 2 per range: halve to get fractions of the range.
         max_fraction = float(np.abs(err).max()) / 2.0
@@ -205,7 +286,7 @@ def fit_entry(
                     entry=name,
                     index=index,
                     restart=restart,
-                    nfev=int(result.nfev),
+                    epochs=epochs,
                     max_fraction=max_fraction,
                     rms_fraction=rms_fraction,
                     best_max_fraction=best[0],
@@ -221,7 +302,7 @@ def fit_entry(
         entry=name,
         params=best[2],
         restarts=restart,
-        nfev=nfev_total,
+        epochs=epochs_total,
         max_fraction=best[0],
         rms_fraction=best[1],
         elapsed_s=time.perf_counter() - start,
@@ -243,10 +324,10 @@ def fit_networks(
     meta: dict[str, Any] = {
         "table": table_identity(table),
         "training": {
-            "algorithm": "Levenberg-Marquardt (scipy.optimize.least_squares, method lm), "
-            "analytic Jacobian",
+            "algorithm": "Levenberg-Marquardt, analytic Jacobian",
+            "method": options.method,
             "seed": options.seed,
-            "max_nfev": options.max_nfev,
+            "epochs": options.epochs,
             "max_restarts": options.max_restarts,
             "target_fraction": options.target_fraction,
             "stride": options.stride,
