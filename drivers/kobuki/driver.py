@@ -231,8 +231,16 @@ class KobukiBase:
                 for payload in self._parser.feed(data):
                     feedback = self._handle(payload, time.monotonic())
                     if feedback is not None and self._on_feedback is not None:
-                        self._on_feedback(feedback)
+                        self._notify(feedback)
             self._check_stream(now)
+
+    def _notify(self, feedback: KobukiFeedback) -> None:
+        try:
+            if self._on_feedback is not None:
+                self._on_feedback(feedback)
+        except Exception:
+            # A faulty callback must not stop reception (and with it the watchdog's view).
+            logger.exception("on_feedback callback failed")
 
     def _connect(self) -> bool:
         try:

@@ -65,3 +65,18 @@ def test_open_port_reports_a_missing_device_as_not_connected(tmp_path: Path) -> 
         raise AssertionError("expected NotConnectedError")
     assert issubclass(NotConnectedError, OSError)
     assert serial.VERSION
+
+
+def test_a_failing_feedback_callback_does_not_stop_reception(vectors_dir: Path) -> None:
+    port = open_port("loop://")
+    calls: list[int] = []
+
+    def broken(fb: object) -> None:
+        calls.append(1)
+        raise RuntimeError("callback bug")
+
+    with KobukiBase(lambda: port, on_feedback=broken) as base:
+        assert wait_for(lambda: base.health().connected, 1.0)
+        port.write((vectors_dir / "tortuga_stream.bin").read_bytes())
+        assert wait_for(lambda: len(calls) == 3, 1.0)
+        assert base.latest() is not None and base.latest().timestamp_ms == 61880
