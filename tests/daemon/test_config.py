@@ -1,0 +1,115 @@
+"""Configuration: the shipped examples, every field documented, and every kind of bad input."""
+
+from __future__ import annotations
+
+import dataclasses
+import random
+import re
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from qbotd.config import Config, ConfigError, load_config, parse_config
+
+DEPLOY = Path(__file__).resolve().parents[2] / "deploy"
+EXAMPLES = ["qbotd.toml", "hil.toml", "sim.toml"]
+
+
+@pytest.mark.parametrize("name", EXAMPLES)
+def test_examples_load(name: str) -> None:
+    config = load_config(DEPLOY / name)
+    assert config.daemon.rate_hz == 100.0
+
+
+def test_examples_choose_the_right_drivers() -> None:
+    assert (load_config(DEPLOY / "qbotd.toml").pose_source, load_config(DEPLOY / "qbotd.toml").drive_sink) == ("natnet", "kobuki")
+    assert load_config(DEPLOY / "hil.toml").kobuki.port.startswith("/tmp/")
+    assert load_config(DEPLOY / "sim.toml").drive_sink == "plant"
+
+
+@pytest.mark.parametrize("name", EXAMPLES)
+def test_every_key_in_the_examples_is_commented(name: str) -> None:
+    lines = (DEPLOY / name).read_text().splitlines()
+    for i, line in enumerate(lines):
+        if re.match(r"^[a-z_]+ = ", line):
+            j = i - 1
+            while j >= 0 and re.match(r"^[a-z_]+ = ", lines[j]):
+                j -= 1  # a group of keys under one comment
+            assert j >= 0 and lines[j].startswith("#"), f"{name}:{i + 1} {line!r} has no comment"
+
+
+def test_the_real_robot_example_shows_every_field() -> None:
+    data = tomllib.loads((DEPLOY / "qbotd.toml").read_text())
+    for f in dataclasses.fields(Config):
+        if f.name == "base_dir":
+            continue
+        assert f.name in data, f.name
+        value = getattr(Config(), f.name)
+        if dataclasses.is_dataclass(value):
+            missing = {g.name for g in dataclasses.fields(value)} - set(data[f.name])
+            assert not missing, f"[{f.name}] lacks {sorted(missing)}"
+
+
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [
+        ({"safety": {"mocap_timout_s": 1.0}}, "safety.mocap_timout_s: unknown key"),
+        ({"bogus": 1}, "bogus: unknown key"),
+        ({"daemon": {"rate_hz": "fast"}}, "daemon.rate_hz: must be a number"),
+        ({"daemon": {"rate_hz": 5000.0}}, "daemon.rate_hz: must be in (0, 1000]"),
+        ({"daemon": {"rate_hz": True}}, "daemon.rate_hz: must be a number"),
+        ({"daemon": {"overrun_streak": 1.5}}, "daemon.overrun_streak: must be int"),
+        ({"run": {"start_on": "whenever"}}, "run.start_on"),
+        ({"run": {"v_correction": -1.0}}, "run.v_correction"),
+        ({"safety": {"geofence_m": [1, 0, 0, 1]}}, "safety.geofence_m"),
+        ({"safety": {"geofence_m": [0, 1, 0]}}, "must have 4 items"),
+        ({"safety": "yes"}, "safety: must be a table"),
+        ({"pose_source": "natnet", "drive_sink": "plant"}, "pose_source"),
+        ({"pose_source": "gps"}, "pose_source"),
+        ({"natnet": {"command_port": 70000}}, "natnet.command_port"),
+        ({"telemetry": {"listen": ["localhost"]}}, "not a zenoh endpoint"),
+        ({"kobuki": {"watchdog_s": 2.0}}, "kobuki.watchdog_s"),
+    ],
+)
+def test_bad_values_name_the_key(data: dict[str, object], message: str) -> None:
+    with pytest.raises(ConfigError) as info:
+        parse_config(data)
+    assert message in str(info.value)
+
+
+def test_file_errors(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="no such configuration file"):
+        load_config(tmp_path / "missing.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[daemon\nrate_hz = 1")
+    with pytest.raises(ConfigError, match="not valid TOML"):
+        load_config(bad)
+    bad.write_bytes(b"\xff\xfe\x00garbage")
+    with pytest.raises(ConfigError):
+        load_config(bad)
+
+
+def test_paths_are_relative_to_the_config_file(tmp_path: Path) -> None:
+    path = tmp_path / "c.toml"
+    path.write_text('[recording]\ndirectory = "recs"\n')
+    config = load_config(path)
+    assert config.resolve(config.recording.directory) == tmp_path / "recs"
+
+
+def test_fuzzed_configs_give_config_errors_only() -> None:
+    rng = random.Random(7)
+    base = tomllib.loads((DEPLOY / "qbotd.toml").read_text())
+    values: list[object] = [0, -1, 1.5, float("nan"), float("inf"), "x", "", True, [], [1, 2], {"a": 1}, 10**9]
+    for _ in range(1000):
+        data = {k: (dict(v) if isinstance(v, dict) else v) for k, v in base.items()}
+        section = rng.choice(list(data))
+        if isinstance(data[section], dict) and data[section]:
+            key = rng.choice(list(data[section]))
+            data[section][key] = rng.choice(values)  # type: ignore[index]
+        else:
+            data[section] = rng.choice(values)
+        try:
+            parse_config(data)
+        except ConfigError:
+            pass

@@ -1,0 +1,117 @@
+"""``qbotd simulate`` against an independent simulation of the same control law (Table 2).
+
+The independent side shares nothing with the daemon but the law itself: its gains come
+from a separate dense Riccati solve (not the table), its plant from a classical RK4 (not the
+exact arc of drivers.plant), its nominal from the closed form, and its settle time from
+its own code. Both sample the law every 10 ms and hold it (as the robot does).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from drivers.hal import Pose2D
+from gains.riccati import dense_gain
+from qbotd.simulate import simulate
+from qbotd.tables import open_table
+
+CASES = [
+    ("circle_r0.5_T9", 0.5, 9.0, 0.4),
+    ("circle_r0.5_T9", 0.5, 9.0, 0.6),
+    ("circle_r0.5_T18", 0.5, 18.0, 0.4),
+    ("circle_r0.2_T3.6", 0.2, 3.6, 0.24),
+    ("circle_r1.0_T18", 1.0, 18.0, 0.9),
+    ("circle_r1.25_T22", 1.25, 22.0, 1.0),
+]
+
+
+def rk4_hold(state: np.ndarray, v: float, omega: float, dt: float, substeps: int = 4) -> np.ndarray:
+    """Classical RK4 on the unicycle with the input held over the step."""
+
+    def f(s: np.ndarray) -> np.ndarray:
+        return np.array([v * math.cos(s[2]), v * math.sin(s[2]), omega])
+
+    h = dt / substeps
+    for _ in range(substeps):
+        k1 = f(state)
+        k2 = f(state + 0.5 * h * k1)
+        k3 = f(state + 0.5 * h * k2)
+        k4 = f(state + h * k3)
+        state = state + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return state
+
+
+def independent_settle_time(radius: float, period: float, x_start: float, duration: float, dt: float = 0.01) -> float | None:
+    table = open_table(f"builtin:circle_r{radius}_T{period:g}")
+    gain = dense_gain(table.reference, table.weights, duration_s=duration)
+    w = 2 * math.pi / period
+    n = round(duration / dt)
+    times = np.arange(n + 1) * dt
+    gains = gain(times)
+    state = np.array([x_start, 0.0, math.pi / 2])
+    ok = np.zeros(n + 1, dtype=bool)
+    for k, t in enumerate(times):
+        nominal = np.array([radius * math.cos(w * t), radius * math.sin(w * t), math.pi / 2 + w * t])
+        e = state - nominal
+        ok[k] = math.hypot(e[0], e[1]) < 0.01 and abs(e[2]) < 0.02
+        if k == n:
+            break
+        v, omega = np.array([radius * w, w]) - gains[k] @ e
+        fastest = abs(v) + 0.5 * 0.235 * abs(omega)
+        if fastest > 0.7:
+            v, omega = v * 0.7 / fastest, omega * 0.7 / fastest
+        state = rk4_hold(state, v, omega, dt)
+    if not ok[-1]:
+        return None
+    bad = np.flatnonzero(~ok)
+    return float(times[bad[-1] + 1]) if bad.size else 0.0
+
+
+@pytest.mark.parametrize(("name", "radius", "period", "x_start"), CASES, ids=[f"{c[0]}-x{c[3]}" for c in CASES])
+def test_simulate_matches_independent_simulation(name: str, radius: float, period: float, x_start: float) -> None:
+    table = open_table(f"builtin:{name}")
+    result = simulate(table, Pose2D(x_start, 0.0, math.pi / 2))
+    assert result.mode == "finished" and result.summary is not None
+    ours = result.summary.settle_time_s
+    theirs = independent_settle_time(radius, period, x_start, table.duration)
+    assert ours is not None and theirs is not None
+    assert abs(ours - theirs) <= 0.05, (ours, theirs)
+
+
+def test_simulate_cli_json_and_refusal() -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "qbotd", "simulate", "--table", "builtin:circle_r0.5_T9", "--x0", "0.4,0,1.5708", "--json"],
+        capture_output=True, text=True, timeout=60,
+    )
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads(proc.stdout)
+    for key in ("settle_time_s", "rms_position_error_m", "max_position_error_m", "path_length_m", "final_error", "duration_s"):
+        assert key in summary
+    assert summary["settle_time_s"] < 6.0 and len(summary["final_error"]) == 3
+    proc = subprocess.run(
+        [sys.executable, "-m", "qbotd", "simulate", "--table", "builtin:circle_r0.5_T9", "--x0", "2,0,0"],
+        capture_output=True, text=True, timeout=60,
+    )
+    assert proc.returncode == 1 and "outside the safe start region" in proc.stderr
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--table", "builtin:nope", "--x0", "0.4,0,1.57"], "no such gain-table file"),
+        (["--table", "builtin:circle_r0.5_T9", "--x0", "0.4,0"], "expected X,Y,THETA"),
+        (["--table", "builtin:circle_r0.5_T9", "--x0", "0.4,0,nan"], "finite"),
+        (["--table", "builtin:circle_r0.5_T9", "--x0", "0.4,0,1", "--dt", "-1"], "must be a finite number > 0"),
+    ],
+    ids=["missing-table", "short-pose", "nan-pose", "negative-dt"],
+)
+def test_simulate_bad_arguments_exit_2(args: list[str], message: str) -> None:
+    proc = subprocess.run([sys.executable, "-m", "qbotd", "simulate", *args], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2, proc.stderr
+    assert message in proc.stderr and "Traceback" not in proc.stderr
