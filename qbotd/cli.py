@@ -121,6 +121,9 @@ def cmd_sim(args: argparse.Namespace) -> int:
             config, table, table_name=args.table, record_path=args.record, exit_after_run=True
         )
         result = service.run()
+    if result.refusal is not None:
+        print(f"qbotd sim: start {result.refusal}", file=sys.stderr)
+        return 1
     summary = result.summary.to_dict() if result.summary else {"settle_time_s": None}
     summary.pop("samples", None)
     loop = result.loop

@@ -12,6 +12,7 @@ import logging
 import signal
 import threading
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType
@@ -51,6 +52,7 @@ class ServiceResult:
     faults: list[str]
     recordings: list[str]
     events: list[Event]
+    refusal: str | None = None
 
 
 class _EventLog:
@@ -94,6 +96,7 @@ class Service:
         exit_after_run: bool = False,
         autostart: bool = False,
         install_signals: bool = True,
+        extra_outputs: Sequence[Any] = (),
     ) -> None:
         self.config = config
         self.table = table
@@ -102,6 +105,8 @@ class Service:
         self.exit_after_run = exit_after_run
         self.autostart = autostart or config.run.autostart
         self.install_signals = install_signals
+        self.extra_outputs = list(extra_outputs)
+        self.refusal: str | None = None
         self.notifier = Notifier.from_env()
         self.stats = LoopStats(config.daemon.rate_hz)
         self.loop: FixedRateLoop | None = None
@@ -125,7 +130,7 @@ class Service:
         """Bring everything up, run the loop, tear down; raises StartupError on bad drivers."""
         cfg = self.config
         self.drivers = make_drivers(cfg)
-        outputs: list[Any] = [self._events]
+        outputs: list[Any] = [self._events, *self.extra_outputs]
         recordings: RunRecordings | None = None
         telemetry: Any = None
         try:
@@ -170,6 +175,7 @@ class Service:
             faults=faults,
             recordings=[str(p) for p in (recordings.paths if recordings else [])],
             events=list(self._events.events),
+            refusal=self.refusal,
         )
 
     def _start_telemetry(self) -> Any:
@@ -247,6 +253,7 @@ class Service:
             self._autostart_pending = False
             refusal = daemon.apply_now(Request("start"), now)
             if refusal is not None:
+                self.refusal = refusal
                 logger.error("autostart %s", refusal)
                 return not self.exit_after_run
         if daemon.mode is not self._mode_seen:
