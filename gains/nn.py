@@ -219,9 +219,11 @@ class NetworkGains:
         x = 2.0 * t / self.duration_s - 1.0
         h1 = np.tanh(self._w1 * x + self._b1)
         h2 = np.tanh(self._w2 @ h1 + self._b2)
+        k = self._w3 @ h2
+        k += self._b3
         if out is None:
-            out = np.empty((2, 3))
-        np.add(self._w3 @ h2, self._b3, out=out.reshape(6))
+            return k.reshape(2, 3)
+        out[...] = k.reshape(2, 3)
         return out
 
     def evaluate(self, times_s: FloatArray) -> FloatArray:

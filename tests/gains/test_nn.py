@@ -67,6 +67,11 @@ def test_gain_at_agrees_with_batch_evaluation(shipped: tuple[GainTable, NetworkG
         np.testing.assert_allclose(network.gain_at(t), expected, rtol=0, atol=1e-13)
         assert network.gain_at(t, out) is out
         np.testing.assert_allclose(out, expected, rtol=0, atol=1e-13)
+    strided = np.zeros((2, 6))
+    network.gain_at(1.5, strided[:, ::2])
+    np.testing.assert_allclose(
+        strided[:, ::2], network.evaluate(np.array([1.5]))[0], rtol=0, atol=1e-13
+    )
     for bad in (-1e-9, network.duration + 1e-6, float("nan")):
         with pytest.raises(ValueError, match="outside"):
             network.gain_at(bad)
