@@ -16,7 +16,10 @@ from __future__ import annotations
 
 import hashlib
 import json
+import struct
+import tokenize
 import zipfile
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +34,21 @@ from gains.weights import Weights
 __all__ = ["FORMAT", "VERSION", "load_table", "save_table"]
 
 FORMAT = "qbotd-gain-table"
+# What numpy's npz/npy readers raise on damaged bytes (the .npy header is parsed as Python
+# literal syntax, so a flipped byte there can surface as a tokenizer or syntax error).
+_UNREADABLE = (
+    OSError,
+    ValueError,
+    EOFError,
+    KeyError,
+    SyntaxError,
+    NotImplementedError,
+    MemoryError,
+    struct.error,
+    tokenize.TokenError,
+    zipfile.BadZipFile,
+    zlib.error,
+)
 VERSION = 1
 _ARRAYS = {
     "times": (None,),
@@ -73,7 +91,7 @@ def load_table(path: str | Path) -> GainTable:
             contents = {name: npz[name] for name in npz.files}
     except FileNotFoundError:
         raise TableError(f"{path}: no such gain-table file") from None
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError, KeyError) as exc:
+    except _UNREADABLE as exc:
         raise TableError(
             f"{path}: not a readable gain-table file (corrupt or truncated): {exc}"
         ) from exc

@@ -29,7 +29,8 @@ def base_event_reason(event: BaseEvent, safety: SafetySection) -> str | None:
     }
     if stops.get(kind, False):
         detail = f" ({event.detail})" if event.detail else ""
-        return f"{kind.replace('_', ' ')}{detail}"
+        what = "base offline" if kind == "offline" else kind.replace("_", " ")
+        return f"{what}{detail}"
     return None
 
 

@@ -244,11 +244,12 @@ class Service:
                 plant.step(now - self._last_plant_s)
             self._last_plant_s = now
         daemon.tick(now, timing.lateness_s, timing.compute_s)
-        self.notifier.kick(now)
         valid = daemon.last_fused.pose is not None and daemon.last_fused.source == "mocap"
         if not self._ready_sent and valid:
             self._ready_sent = True
             self.notifier.ready(f"ready: {daemon.mode.value}, table {self.table_name}")
+        if self._ready_sent:
+            self.notifier.kick(now)  # fed by the loop itself: a stuck loop starves it
         if self._autostart_pending and valid:
             self._autostart_pending = False
             refusal = daemon.apply_now(Request("start"), now)

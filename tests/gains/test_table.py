@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import zipfile
 from pathlib import Path
 
@@ -88,9 +89,12 @@ def test_truncated_and_garbage_files(table_file: Path, tmp_path: Path) -> None:
             load_table(bad)
     # flipped bytes anywhere: an error or, if the byte was padding, the very same table
     reference = load_table(table_file)
-    for i in range(60):
+    headers = [m.start() for m in re.finditer(rb"\x93NUMPY", data)]
+    for i in range(600):
         mutated = bytearray(data)
-        for pos in rng.integers(0, len(data), size=3):
+        # half the flips land in the zip and .npy headers, where parsing (not the checksum) is hit
+        where = int(rng.choice(headers)) + int(rng.integers(-40, 120)) if i % 2 else None
+        for pos in ([where] * 3 if where is not None else rng.integers(0, len(data), size=3)):
             mutated[pos] ^= int(rng.integers(1, 256))
         bad = tmp_path / f"flip{i}.npz"
         bad.write_bytes(bytes(mutated))
