@@ -3,7 +3,8 @@
 :class:`RunRecordings` is a daemon output: the loop hands it every tick and event without
 blocking; its own thread opens a new :class:`qbotd.recording.Recorder` when a run starts
 (the ``starting`` event), forwards the run's ticks and events to it, and closes it (so the
-file gets its footer) when the run ends.
+file gets its footer) when the run ends. At start-up it repairs, on another thread, the
+recordings in its directory that earlier (killed) daemons left without a footer.
 """
 
 from __future__ import annotations
@@ -11,13 +12,22 @@ from __future__ import annotations
 import collections
 import logging
 import threading
+import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Final
 
 import numpy as np
 
 from qbotd.modes import Mode
-from qbotd.recording import Recorder, RecordingError, default_recording_path
+from qbotd.recording import (
+    Recorder,
+    RecordingError,
+    RepairError,
+    default_recording_path,
+    has_footer,
+    repair_rrd,
+)
 from qbotd.records import Event, TickRecord
 
 __all__ = ["RunRecordings"]
@@ -26,6 +36,9 @@ logger = logging.getLogger(__name__)
 
 _END_KINDS = frozenset({Mode.FINISHED.value, Mode.STOPPED.value, Mode.FAULT.value})
 _QUEUE = 16384
+# A recording being written (by another daemon sharing the directory) changes at least
+# every 0.25 s; a footer-less file quiet for this long was left by a killed process.
+_QUIET_S: Final = 2.0
 
 
 class RunRecordings:
@@ -54,6 +67,14 @@ class RunRecordings:
         self._recorder: Recorder | None = None
         self.paths: list[Path] = []
         self.dropped = 0
+        self.repaired: list[Path] = []
+        self._repair_thread: threading.Thread | None = None
+        cut_short = self._footerless()
+        if cut_short:
+            self._repair_thread = threading.Thread(
+                target=self._repair, args=(cut_short,), name="qbotd-repair", daemon=True
+            )
+            self._repair_thread.start()
         self._thread = threading.Thread(target=self._run, name="qbotd-recordings", daemon=True)
         self._thread.start()
 
@@ -77,6 +98,40 @@ class RunRecordings:
         self._stop.set()
         self._wake.set()
         self._thread.join(timeout=15.0)
+        if self._repair_thread is not None:
+            self._repair_thread.join(timeout=5.0)
+
+    def _footerless(self) -> list[Path]:
+        try:
+            found = sorted(self._directory.glob("*.rrd"))
+        except OSError as exc:
+            logger.warning("cannot look for cut-short recordings in %s: %s", self._directory, exc)
+            return []
+        return [p for p in found if p != self._fixed_path and not has_footer(p)]
+
+    def _repair(self, paths: list[Path]) -> None:
+        try:
+            mtimes = {p: p.stat().st_mtime for p in paths}
+        except OSError:
+            return
+        quiet_in = _QUIET_S - (time.time() - max(mtimes.values()))
+        if quiet_in > 0.0 and self._stop.wait(quiet_in):
+            return
+        for path in paths:
+            if self._stop.is_set():
+                return
+            try:
+                if path.stat().st_mtime != mtimes[path] or has_footer(path):
+                    continue  # still being written elsewhere, or closed meanwhile
+                repair_rrd(path)
+            except (RepairError, OSError) as exc:
+                logger.warning("cannot repair the cut-short recording %s: %s", path, exc)
+                continue
+            self.repaired.append(path)
+            logger.info(
+                "repaired the cut-short recording %s of an earlier run (original kept as %s)",
+                path, path.with_name(path.name + ".truncated"),
+            )  # fmt: skip
 
     def _run(self) -> None:
         while True:
