@@ -153,3 +153,28 @@ def test_notify_protocol_ready_watchdog_stopping(tmp_path: Path, world: WorldPro
     stopping = lines.index("STOPPING=1")
     assert ready < watchdog < stopping
     assert any(line.startswith("STATUS=") for line in lines)
+
+
+def test_stop_base_stops_a_base_left_driving(tmp_path: Path, world: WorldProcess) -> None:
+    from drivers.kobuki.commands import BaseControl, encode_packet
+    from drivers.serial_port import open_port
+
+    port = open_port(str(world.link))
+    port.write(encode_packet(BaseControl(200, 0)))  # as a crashed daemon would leave it
+    port.close()
+    deadline = time.monotonic() + 5.0
+    while firmware_status(world)["speed_mmps"] != 200 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert firmware_status(world)["speed_mmps"] == 200
+    config = write_config(tmp_path / "hil.toml", world)
+    proc = subprocess.run([sys.executable, "-m", "qbotd", "stop-base", "--config", str(config)], capture_output=True, text=True, timeout=30)
+    assert proc.returncode == 0, proc.stderr
+    assert firmware_status(world)["speed_mmps"] == 0
+
+
+def test_stop_base_without_a_port_fails_clearly(tmp_path: Path) -> None:
+    config = tmp_path / "robot.toml"
+    config.write_text(f'pose_source = "odometry"\ndrive_sink = "kobuki"\n[kobuki]\nport = "{tmp_path / "absent"}"\n')
+    proc = subprocess.run([sys.executable, "-m", "qbotd", "stop-base", "--config", str(config)], capture_output=True, text=True, timeout=30)
+    assert proc.returncode == 1
+    assert "cannot stop the base" in proc.stderr and "Traceback" not in proc.stderr
