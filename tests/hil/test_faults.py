@@ -84,3 +84,15 @@ def test_start_outside_the_gate_is_refused(hil: Callable[..., Hil]) -> None:
     assert result.refusal is not None and "outside the safe start region" in result.refusal
     assert result.mode == "idle"
     assert all(rx.command == BaseControl(0, 0) for rx in rig.world.firmware.received() if isinstance(rx.command, BaseControl))
+
+
+def test_silent_base_faults_after_100_ms(hil: Callable[..., Hil]) -> None:
+    rig = hil()
+    assert rig.wait_for(lambda: running(rig), 10.0)
+    time.sleep(0.5)
+    silent_s = time.monotonic()
+    rig.world.firmware.silence(1.0)
+    result = rig.finish()
+    assert result.mode == "fault" and "feedback silent" in result.reason
+    fault = next(e for e in result.events if e.kind == "fault")
+    assert 0.09 <= fault.stamp_s - silent_s <= 0.2
