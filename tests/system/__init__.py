@@ -1,0 +1,1 @@
+"""System tests: the real daemon in processes, watched and commanded over zenoh."""

@@ -1,0 +1,102 @@
+"""Recordings of real ``qbotd sim`` runs: a completed run verifies; a SIGKILLed run keeps all
+but its last second and is repaired by one command or by the daemon's next start."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import time
+from pathlib import Path
+
+import pytest
+import rerun.chunk
+
+from qbotd.recording import has_footer, verify_rrd
+from tests.system.conftest import (
+    Spawn,
+    StateLog,
+    client,
+    free_port,
+    plant_config,
+    python_m,
+    sim_args,
+    wait_status,
+)
+
+pytestmark = pytest.mark.system
+
+TIMELINE = "trajectory_time"
+
+
+def last_trajectory_time_s(path: Path) -> float:
+    """The latest trajectory time of any per-tick data in the file (rerun's own reader)."""
+    latest = 0.0
+    for chunk in rerun.chunk.RrdReader(path).stream():
+        if TIMELINE in chunk.timeline_names and str(chunk.entity_path) == "/xy/actual":
+            column = chunk.to_record_batch().column(TIMELINE).cast("int64")  # ns
+            latest = max([latest, *(ns * 1e-9 for ns in column.to_pylist() if ns is not None)])
+    return latest
+
+
+def test_completed_run_verifies(spawn: Spawn, tmp_path: Path) -> None:
+    path = tmp_path / "done.rrd"
+    summary = spawn(*sim_args(tmp_path, None, 3.0, "--record", str(path)), name="done").summary()
+    assert summary["mode"] == "finished", (summary["reason"], summary["faults"])
+    assert summary["recording"] == str(path)
+    ok, message = verify_rrd(path)
+    assert ok, message
+    done = python_m("rerun", "rrd", "verify", str(path))
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert last_trajectory_time_s(path) == pytest.approx(3.0, abs=0.02)
+    printed = python_m("rerun", "rrd", "print", str(path))
+    assert printed.returncode == 0 and "/xy/reference" in printed.stdout
+
+
+def test_sigkill_loses_under_a_second_and_is_repaired(spawn: Spawn, tmp_path: Path) -> None:
+    port = free_port()
+    path = tmp_path / "killed.rrd"
+    sim = spawn(*sim_args(tmp_path, port, 30.0, "--record", str(path)), name="killed")
+    with StateLog(port) as log:
+        log.wait_for(lambda s: s["mode"] == "running" and s["t"] >= 3.0, 40.0)
+        os.kill(sim.proc.pid, signal.SIGKILL)  # the daemon only: as if it crashed
+        killed_s = time.monotonic()
+        sim.wait(5.0)
+        last = log.samples()[-1].state
+    sim.signal_group(signal.SIGKILL)  # the world simulator it leaves behind
+    # trajectory time at the kill: the last sample's t plus what ran since its stamp
+    t_kill = last["t"] + (killed_s - last["stamp"])
+    assert not has_footer(path) and not verify_rrd(path)[0]
+    printed = python_m("rerun", "rrd", "print", str(path))
+    assert printed.returncode == 0 and "/xy/actual" in printed.stdout, printed.stderr[-500:]
+
+    on_start = tmp_path / "robot" / "runs" / "earlier.rrd"
+    on_start.parent.mkdir(parents=True)
+    shutil.copyfile(path, on_start)
+
+    # one documented command repairs it
+    done = python_m("qbotd.recording", "repair", str(path))
+    assert done.returncode == 0 and "repaired" in done.stdout, done.stderr
+    ok, message = verify_rrd(path)
+    assert ok, message
+    assert path.with_name("killed.rrd.truncated").is_file()
+    recovered = last_trajectory_time_s(path)
+    print(f"killed at t = {t_kill:.3f} s, recording holds up to t = {recovered:.3f} s")
+    assert t_kill - 1.0 <= recovered <= t_kill + 0.05
+
+    # and the daemon repairs what is left in its recording directory when it starts
+    port = free_port()
+    config = plant_config(tmp_path / "robot", port)
+    daemon = spawn("run", "--config", str(config), name="restart")
+    with client(port, timeout_s=3.0) as c:
+        wait_status(c, lambda s: s["mode"] == "idle", 30.0)
+        deadline = time.monotonic() + 30.0
+        while not has_footer(on_start) and time.monotonic() < deadline:
+            time.sleep(0.2)
+    ok, message = verify_rrd(on_start)
+    assert ok, message
+    assert on_start.with_name("earlier.rrd.truncated").is_file()
+    assert last_trajectory_time_s(on_start) == pytest.approx(recovered, abs=1e-6)
+    daemon.signal_group(signal.SIGTERM)
+    assert daemon.wait(10.0) == 0
+    assert "repaired the cut-short recording" in daemon.stderr()
