@@ -18,20 +18,17 @@ file raises :class:`NetworkError`, never yields networks.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
-import struct
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from tokenize import TokenError
 from typing import Any, Final
 
 import numpy as np
 
 from gains.errors import GainsError
 from gains.reference import FloatArray
+from gains.sealed import read_sealed, write_sealed
 from gains.table import GainTable
 
 __all__ = [
@@ -72,17 +69,7 @@ _W3 = slice(_B2.stop, _B2.stop + HIDDEN)
 _B3 = _W3.stop
 
 # What numpy's npz reader and zipfile raise on corrupt or truncated input.
-_UNREADABLE = (
-    OSError,
-    ValueError,
-    EOFError,
-    KeyError,
-    NotImplementedError,
-    SyntaxError,
-    TokenError,
-    struct.error,
-    zipfile.BadZipFile,
-)
+_ARRAYS: Final = ("params", "center", "scale")
 
 
 class NetworkError(GainsError):
@@ -246,13 +233,6 @@ class NetworkGains:
             )
 
 
-def _digest(meta_json: str, arrays: dict[str, FloatArray]) -> str:
-    h = hashlib.sha256(meta_json.encode())
-    for name in ("params", "center", "scale"):
-        h.update(np.ascontiguousarray(arrays[name], dtype="<f8").tobytes())
-    return h.hexdigest()
-
-
 def save_network(network: NetworkGains, path: Path) -> None:
     """Write ``network`` to ``path`` atomically (a temporary file renamed into place)."""
     meta = {
@@ -268,60 +248,28 @@ def save_network(network: NetworkGains, path: Path) -> None:
         "output": "k = center + scale / 2 * y",
         "param_layout": "W1(7) b1(7) W2(7x7 row-major, row = hidden-2 neuron) b2(7) W3(7) b3(1)",
     }
-    meta_json = json.dumps(meta, sort_keys=True)
-    arrays = {
-        name: np.asarray(getattr(network, name), dtype="<f8")
-        for name in ("params", "center", "scale")
-    }
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("wb") as fh:
-        payload: dict[str, Any] = {
-            "meta": np.array(meta_json),
-            "sha256": np.array(_digest(meta_json, arrays)),
-            **arrays,
-        }
-        np.savez(fh, **payload)
-    tmp.replace(path)
+    write_sealed(path, meta, {name: getattr(network, name) for name in _ARRAYS})
+
+
+def _check_layers(meta: dict[str, Any]) -> str | None:
+    if meta.get("layers") != list(LAYERS):
+        return f"layers {meta.get('layers')!r}, expected {list(LAYERS)}"
+    return None
 
 
 def load_network(path: str | Path) -> NetworkGains:
     """Read and fully validate a gain-network file."""
     path = Path(path)
-    try:
-        with np.load(path, allow_pickle=False) as npz:
-            contents = {name: npz[name] for name in npz.files}
-    except FileNotFoundError:
-        raise NetworkError(f"{path}: no such gain-network file") from None
-    except _UNREADABLE as exc:
-        raise NetworkError(f"{path}: not a readable gain-network file: {exc}") from exc
-    missing = {"meta", "sha256", "params", "center", "scale"} - set(contents)
-    if missing:
-        raise NetworkError(f"{path}: not a gain-network file, missing {sorted(missing)}")
-    try:
-        meta_json = str(contents["meta"][()])
-        meta: dict[str, Any] = json.loads(meta_json)
-        if not isinstance(meta, dict):
-            raise TypeError(f"metadata is a {type(meta).__name__}, not an object")
-    except (ValueError, TypeError) as exc:
-        raise NetworkError(f"{path}: unreadable metadata: {exc}") from exc
-    if meta.get("format") != FORMAT:
-        raise NetworkError(f"{path}: format is {meta.get('format')!r}, expected {FORMAT!r}")
-    if meta.get("version") != VERSION:
-        raise NetworkError(
-            f"{path}: format version {meta.get('version')!r} is not supported (this qbotd "
-            f"reads version {VERSION}); refit with `python -m gains fit-nn`"
-        )
-    if meta.get("layers") != list(LAYERS):
-        raise NetworkError(f"{path}: layers {meta.get('layers')!r}, expected {list(LAYERS)}")
-    arrays: dict[str, FloatArray] = {}
-    for name in ("params", "center", "scale"):
-        a = contents[name]
-        if a.dtype != np.dtype("<f8"):
-            raise NetworkError(f"{path}: array {name!r} has dtype {a.dtype}, expected <f8")
-        arrays[name] = np.array(a, dtype=np.float64)
-    if str(contents["sha256"][()]) != _digest(meta_json, arrays):
-        raise NetworkError(f"{path}: checksum mismatch: the file is corrupt")
+    meta, arrays = read_sealed(
+        path,
+        what="gain-network",
+        format_name=FORMAT,
+        version=VERSION,
+        arrays=_ARRAYS,
+        error=NetworkError,
+        rebuild_hint="refit with `python -m gains fit-nn`",
+        check_meta=_check_layers,
+    )
     try:
         duration_s = float(meta["duration_s"])
     except (KeyError, TypeError, ValueError) as exc:

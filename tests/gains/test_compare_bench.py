@@ -126,7 +126,7 @@ def test_fit_nn_cli_smoke(tmp_path: Path) -> None:
     ("args", "message"),
     [
         (["missing.npz"], "no such gain-table file"),
-        ([str(SHIPPED_NETWORK)], "not a gain table"),
+        ([str(SHIPPED_NETWORK)], "not a gain-table file"),
         ([str(SHIPPED_TABLE), "--seed", "-1"], "must be >= 0"),
         ([str(SHIPPED_TABLE), "--target", "2"], "in (0, 1)"),
         ([str(SHIPPED_TABLE), "--epochs", "nan"], "not an integer"),
