@@ -42,6 +42,7 @@ Work = Callable[[float], None]
 
 PROGRESS_EVERY_S: Final = 10.0
 QUEUE_SIZE: Final = 256
+NO_GAINS: Final = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -143,22 +144,12 @@ def stand_in_work(drain: _Drain, *, duration_s: float = 27.0, dt_s: float = 0.01
         error = pose - nominal
         u = np.array([0.35, 0.7]) - gain @ error
         seq += 1
-        drain.put(
-            TickRecord(
-                seq=seq,
-                t_s=t_s,
-                stamp_s=time.monotonic(),
-                pose=(float(pose[0]), float(pose[1]), float(pose[2])),
-                nominal=(float(nominal[0]), float(nominal[1]), float(nominal[2])),
-                error=(float(error[0]), float(error[1]), float(error[2])),
-                u=(float(u[0]), float(u[1])),
-                mode="running",
-                gains=(0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
-                pose_age_s=0.005,
-                lateness_s=0.0,
-                compute_s=0.0,
-            )
-        )
+        p, n, e = pose.tolist(), nominal.tolist(), error.tolist()
+        record = TickRecord(
+            seq, t_s, time.monotonic(), (p[0], p[1], p[2]), (n[0], n[1], n[2]),
+            (e[0], e[1], e[2]), (float(u[0]), float(u[1])), "running", NO_GAINS, 0.005, 0.0, 0.0,
+        )  # fmt: skip
+        drain.put(record)
 
     return work
 
@@ -198,7 +189,7 @@ def run_naive(rate_hz: float, seconds: float, work: Work) -> BenchResult:
             if t0 >= next_report_s:
                 _progress(label, t0 - start_s, seconds)
                 next_report_s += PROGRESS_EVERY_S
-    return _result("naive", rate_hz, seconds, busy_wait_s=0.0, stats=stats, skipped=0, gcw=gcw)
+    return _result("naive", seconds, 0.0, stats, gcw)
 
 
 def run_absolute(rate_hz: float, seconds: float, work: Work, *, busy_wait_s: float) -> BenchResult:
@@ -221,49 +212,21 @@ def run_absolute(rate_hz: float, seconds: float, work: Work, *, busy_wait_s: flo
 
     loop = FixedRateLoop(rate_hz, tick, busy_wait_s=busy_wait_s, stats=stats)
     with _GcWatch() as gcw:
-        result = loop.run()
-    return _result(
-        variant,
-        rate_hz,
-        seconds,
-        busy_wait_s=busy_wait_s,
-        stats=stats,
-        skipped=result.skipped,
-        gcw=gcw,
-    )
+        loop.run()
+    return _result(variant, seconds, busy_wait_s, stats, gcw)
 
 
 def _result(
-    variant: str,
-    rate_hz: float,
-    seconds: float,
-    *,
-    busy_wait_s: float,
-    stats: LoopStats,
-    skipped: int,
-    gcw: _GcWatch,
+    variant: str, seconds: float, busy_wait_s: float, stats: LoopStats, gcw: _GcWatch
 ) -> BenchResult:
     snap = stats.snapshot()
     return BenchResult(
-        variant=variant,
-        rate_hz=rate_hz,
-        seconds=seconds,
-        busy_wait_s=busy_wait_s,
-        ticks=snap.ticks,
-        ideal_ticks=max(1, math.floor(seconds * rate_hz)),
-        skipped=skipped,
-        overruns=snap.overruns,
-        rate_hz_measured=snap.rate_hz_measured,
-        lateness_p50_s=snap.lateness_p50_s,
-        lateness_p99_s=snap.lateness_p99_s,
-        lateness_max_s=snap.lateness_max_s,
-        compute_p50_s=snap.compute_p50_s,
-        compute_p99_s=snap.compute_p99_s,
-        compute_max_s=snap.compute_max_s,
-        end_error_s=snap.drift_s,
-        gc_pauses=gcw.count,
-        gc_pause_max_s=gcw.max_s,
-    )
+        variant, stats.rate_hz, seconds, busy_wait_s, snap.ticks,
+        max(1, math.floor(seconds * stats.rate_hz)), snap.skipped, snap.overruns,
+        snap.rate_hz_measured, snap.lateness_p50_s, snap.lateness_p99_s, snap.lateness_max_s,
+        snap.compute_p50_s, snap.compute_p99_s, snap.compute_max_s, snap.drift_s,
+        gcw.count, gcw.max_s,
+    )  # fmt: skip
 
 
 def _us(value_s: float) -> str:
@@ -382,11 +345,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.busy_wait_us * 1e-6 >= 1.0 / rate:
             _parser().error(f"--busy-wait-us must be below the period at {rate:g} Hz")
     report = rt.apply_realtime(
-        fifo_priority=args.fifo,
-        cpus=args.cpu,
-        lock_all_memory=args.mlock,
+        fifo_priority=args.fifo, cpus=args.cpu, lock_all_memory=args.mlock,
         timer_slack_ns=args.timer_slack_ns,
-    )
+    )  # fmt: skip
     results: list[BenchResult] = []
     with _Drain() as drain:
         work = daemon_work(drain)
@@ -422,16 +383,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"machine: {_machine()}")
         print(f"settings: {settings}")
         print(format_table(results))
-        by_key = {(r.rate_hz, r.variant): r for r in results}
         for row in ratios(results):
-            naive = by_key[(float(row["rate_hz"]), "naive")]
-            ours = by_key[(float(row["rate_hz"]), str(row["ours"]))]
             print(
-                f"{row['rate_hz']:g} Hz naive vs {row['ours']}: lateness p99 "
-                f"{naive.lateness_p99_s * 1e6:.0f} vs {ours.lateness_p99_s * 1e6:.0f} us "
-                f"(x{row['lateness_p99']:.3g}); end error {naive.end_error_s * 1e3:.1f} vs "
-                f"{ours.end_error_s * 1e3:.3f} ms (x{row['end_error']:.3g}); tick deficit "
-                f"{row['tick_deficit_naive']} vs {row['tick_deficit_ours']}"
+                f"{row['rate_hz']:g} Hz naive/{row['ours']}: lateness p99 "
+                f"x{row['lateness_p99']:.3g}, |end error| x{row['end_error']:.3g}, tick deficit "
+                f"{row['tick_deficit_naive']}"
+                f" vs {row['tick_deficit_ours']}"
             )
     return 0
 

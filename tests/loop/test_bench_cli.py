@@ -36,7 +36,7 @@ def test_short_json_run_reports_every_variant() -> None:
 def test_table_output() -> None:
     proc = bench("--seconds", "0.2", "--rates", "100", "--busy-wait-us", "0")
     assert proc.returncode == 0, proc.stderr
-    assert "late p99" in proc.stdout and "naive vs absolute" in proc.stdout
+    assert "late p99" in proc.stdout and "naive/absolute" in proc.stdout
     assert "busy-wait" not in proc.stdout.split("settings:")[1].split("\n", 1)[1]
 
 
