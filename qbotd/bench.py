@@ -8,7 +8,7 @@ clock would have run in the same wall time against those achieved, and how late 
 tick started against its ideal time.
 
 The work in the tick is pluggable (``work: Callable[[float], None]`` of trajectory time);
-``daemon_work`` is the hook to point at the controller step.
+``daemon_work`` is the daemon's real tick (``qbotd.daemon.Daemon.tick``) on the in-process plant.
 """
 
 from __future__ import annotations
@@ -19,29 +19,23 @@ import json
 import math
 import os
 import platform
-import queue
 import sys
-import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Final
 
-import numpy as np
-
 from qbotd import rt
+from qbotd.benchwork import Drain, Work, daemon_work
 from qbotd.loop import MAX_RATE_HZ, FixedRateLoop, TickTiming
 from qbotd.loopstats import LoopStats
 from qbotd.notify import Notifier
-from qbotd.records import TickRecord
 
-__all__ = ["BenchResult", "daemon_work", "main", "run_absolute", "run_naive", "stand_in_work"]
+__all__ = ["BenchResult", "daemon_work", "main", "run_absolute", "run_naive"]
 
-Work = Callable[[float], None]
 
 PROGRESS_EVERY_S: Final = 10.0
-QUEUE_SIZE: Final = 256
 NO_GAINS: Final = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
@@ -91,76 +85,6 @@ class _GcWatch:
 
     def __exit__(self, *exc: object) -> None:
         gc.callbacks.remove(self)
-
-
-class _Drain:
-    """A consumer thread emptying the tick-record queue, as telemetry will in the daemon."""
-
-    def __init__(self) -> None:
-        self.queue: queue.Queue[TickRecord] = queue.Queue(maxsize=QUEUE_SIZE)
-        self.dropped = 0
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="bench-drain", daemon=True)
-
-    def _run(self) -> None:
-        while not self._stop.is_set():
-            try:
-                self.queue.get(timeout=0.1)
-            except queue.Empty:
-                continue
-
-    def put(self, record: TickRecord) -> None:
-        try:
-            self.queue.put_nowait(record)
-        except queue.Full:
-            self.dropped += 1
-
-    def __enter__(self) -> _Drain:
-        self._thread.start()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self._stop.set()
-        self._thread.join(timeout=1.0)
-
-
-def stand_in_work(drain: _Drain, *, duration_s: float = 27.0, dt_s: float = 0.01) -> Work:
-    """A stand-in for the controller step: a gain-table lookup with linear interpolation,
-    u = u* - K (x - x*), a TickRecord built and put on a bounded queue."""
-    times = np.arange(0.0, duration_s + dt_s, dt_s)
-    rng = np.random.default_rng(0)
-    table = rng.normal(size=(times.size, 2, 3))
-    last = times.size - 2
-    seq = 0
-
-    def work(t_s: float) -> None:
-        nonlocal seq
-        tau = t_s % duration_s
-        i = min(int(tau / dt_s), last)
-        frac = (tau - times[i]) / dt_s
-        gain = table[i] + frac * (table[i + 1] - table[i])
-        nominal = np.array([0.5 * math.cos(tau), 0.5 * math.sin(tau), math.pi / 2 + tau])
-        pose = nominal + 0.01
-        error = pose - nominal
-        u = np.array([0.35, 0.7]) - gain @ error
-        seq += 1
-        p, n, e = pose.tolist(), nominal.tolist(), error.tolist()
-        record = TickRecord(
-            seq, t_s, time.monotonic(), (p[0], p[1], p[2]), (n[0], n[1], n[2]),
-            (e[0], e[1], e[2]), (float(u[0]), float(u[1])), "running", NO_GAINS, 0.005, 0.0, 0.0,
-        )  # fmt: skip
-        drain.put(record)
-
-    return work
-
-
-def daemon_work(drain: _Drain) -> Work:
-    """THE HOOK: the daemon's real per-tick work, as a function of trajectory time.
-
-    Today this is ``stand_in_work``; when ``qbotd.controller`` exists, return a closure that
-    runs one controller step (pose in, table lookup, law, limits, record to ``drain``) here.
-    """
-    return stand_in_work(drain)
 
 
 def _progress(label: str, elapsed_s: float, seconds: float) -> None:
@@ -349,7 +273,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         timer_slack_ns=args.timer_slack_ns,
     )  # fmt: skip
     results: list[BenchResult] = []
-    with _Drain() as drain:
+    with Drain() as drain:
         work = daemon_work(drain)
         work(0.0)  # warm up imports and caches before the freeze
         if args.gc != "default":
