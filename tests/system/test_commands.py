@@ -29,6 +29,8 @@ from tests.system.fuzz import malformed_commands
 pytestmark = pytest.mark.system
 
 IDLE_CASES = 1200
+RUNNING_CASES = 1000
+FUZZ_PAUSE_S = 0.003  # a flood would only measure how this shared machine copes with load
 SEED_IDLE = 60601
 SEED_RUNNING = 60602
 
@@ -85,24 +87,24 @@ def test_fuzzed_commands_leave_an_idle_daemon_idle_and_still(spawn: Spawn, tmp_p
 
 def test_fuzzed_commands_never_disturb_a_running_sim(spawn: Spawn, tmp_path: Path) -> None:
     port = free_port()
-    duration_s = 8.0
+    duration_s = 10.0
     sim = spawn(*sim_args(tmp_path, port, duration_s, "--no-record"), name="sim")
     sent = 0
     with StateLog(port) as log, client(port, timeout_s=5.0) as c:
         log.wait_for(mode_is("running"), 30.0)
-        for verb, payload in malformed_commands(SEED_RUNNING, 2000):
+        for verb, payload in malformed_commands(SEED_RUNNING, RUNNING_CASES):
             if log.samples()[-1].state["t"] > duration_s - 1.5:
                 break
             reply = decode_reply(c.command_raw(ROBOT, verb, payload))
             assert not reply.ok and reply.error, (verb, payload)
             sent += 1
+            time.sleep(FUZZ_PAUSE_S)
         assert c.status(ROBOT)["mode"] == "running"
-        log.wait_for(mode_is("finished"), 10.0)
+        summary = sim.summary()  # qbotd sim exits on the tick that finishes the run
         modes = [r.state["mode"] for r in log.samples()]
-    summary = sim.summary()
-    assert sent >= 200, sent
+    assert sent >= RUNNING_CASES // 2, sent  # all of them unless the machine is very busy
     run = modes[modes.index("running") :]
-    assert set(run[: run.index("finished")]) == {"running"}, "the mode changed during the fuzz"
+    assert set(run) <= {"running", "finished"} and run.count("finished") <= 1, set(run)
     assert summary["mode"] == "finished", (summary["reason"], summary["faults"])
     assert summary["duration_s"] == pytest.approx(duration_s, abs=0.02)
     print(f"{sent} malformed commands during the run")

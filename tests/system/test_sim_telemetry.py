@@ -17,35 +17,43 @@ from tests.system.conftest import Spawn, StateLog, finite3, free_port, sim_args
 
 pytestmark = pytest.mark.system
 
-DURATION_S = 10.0
-PAIRS = 2
+DURATION_S = 8.0
+PAIRS = 3
 RATE_TOLERANCE = 0.02
 LATENESS_RATIO = 1.2
 LATENESS_FLOOR_S = 0.2e-3  # differences below this are scheduler noise, not telemetry
 
 
 def check_fields(state: dict[str, Any]) -> None:
-    """The fields of DESIGN 3.4 with their types."""
+    """The fields of DESIGN 3.4 with their types; pose and error are NaN only without a pose."""
     assert isinstance(state["seq"], int) and state["seq"] >= 0
     assert isinstance(state["t"], float) and isinstance(state["stamp"], float)
     for key in ("pose", "nominal", "error"):
-        assert finite3(state[key]), (key, state[key])
+        value = state[key]
+        assert isinstance(value, list) and len(value) == 3, (key, value)
+        assert all(isinstance(v, float) for v in value), (key, value)
+    assert finite3(state["nominal"])
+    if state["pose_age"] is None:
+        assert all(math.isnan(v) for v in state["pose"]), state
+    else:
+        assert finite3(state["pose"]) and finite3(state["error"]), state
+        for i in (0, 1):
+            assert math.isclose(
+                state["error"][i], state["pose"][i] - state["nominal"][i], abs_tol=1e-9
+            ), state
     assert len(state["u"]) == 2 and all(isinstance(v, float) for v in state["u"])
     assert isinstance(state["mode"], str)
-    for i in (0, 1):
-        assert math.isclose(
-            state["error"][i], state["pose"][i] - state["nominal"][i], abs_tol=1e-9
-        ), state
 
 
 def check_rate(log: StateLog, summary: dict[str, Any]) -> float:
     """The subscriber got the running period's ticks at the loop's rate; returns that rate."""
     samples = log.samples()
     assert samples and log.bad == 0
-    for r in samples[:: max(1, len(samples) // 200)]:
+    for r in samples:
         check_fields(r.state)
     running = [r.state for r in samples if r.state["mode"] == "running"]
     assert running, "no sample of the running period"
+    assert all(s["pose_age"] is not None for s in running), "a pose on every running tick"
     seqs = [s["seq"] for s in running]
     assert seqs == sorted(seqs) and len(set(seqs)) == len(seqs), "out of order or duplicated"
     span_s = running[-1]["stamp"] - running[0]["stamp"]
