@@ -121,6 +121,8 @@ class StartGateSection:
     semi_axis_x_m: float = 0.0
     semi_axis_y_m: float = 0.0
     max_heading_error_rad: float = math.pi
+    x0_tolerance_m: float = 0.05
+    x0_tolerance_rad: float = 0.2
 
     def check(self, key: str) -> None:
         """Validate the values."""
@@ -134,6 +136,11 @@ class StartGateSection:
             0.0 < self.max_heading_error_rad <= math.pi,
             f"{key}.max_heading_error_rad",
             "must be in (0, pi]",
+        )
+        _require(
+            self.x0_tolerance_m > 0.0 and self.x0_tolerance_rad > 0.0,
+            f"{key}.x0_tolerance_*",
+            "must be > 0",
         )
 
 

@@ -28,7 +28,7 @@ from qbotd.hal import Base, PoseSourceLike
 from qbotd.modes import ACTIVE_MODES, Mode
 from qbotd.records import Event, TickRecord
 from qbotd.safety import base_event_reason, base_health_reason, geofence_reason, pose_reason
-from qbotd.startgate import start_refusal
+from qbotd.startgate import start_mismatch, start_refusal
 from qbotd.summary import RunLog, RunSummary
 
 __all__ = ["Daemon", "Output", "Request"]
@@ -55,6 +55,7 @@ class Request:
     table: GainTable | None = None
     table_name: str | None = None
     check_gate: bool = True
+    expected_x0: tuple[float, float, float] | None = None
 
 
 @dataclass
@@ -185,6 +186,8 @@ class Daemon:
             nominal = (float(x_nom[0]), float(x_nom[1]), float(x_nom[2]))
             error = (pose[0] - nominal[0], pose[1] - nominal[1], pose[2] - nominal[2])
             self._gain[:] = 0.0
+        if finishing:
+            self._end(Mode.FINISHED, f"completed {self.t_s:.2f} s of the trajectory", now_s)
         self.base.command(cmd)
         g = self._gain
         rec = TickRecord(
@@ -204,8 +207,6 @@ class Daemon:
         for output in self.outputs:
             output.record_tick(rec)
         self.seq += 1
-        if finishing:
-            self._end(Mode.FINISHED, f"completed {self.t_s:.2f} s of the trajectory", now_s)
 
     def _check_safety(self, fused: FusedPose, now_s: float) -> None:
         safety = self.config.safety
@@ -289,6 +290,11 @@ class Daemon:
                 return f"refused: {reason}"
         elif xyt is None:
             return "refused: no valid pose: the robot is not tracked"
+        if request.expected_x0 is not None and xyt is not None:
+            reason = start_mismatch(xyt, request.expected_x0, self.config.start_gate)
+            if reason is not None:
+                self._emit("start_refused", reason, now_s)
+                return f"refused: {reason}"
         odometry = self.base.odometry()
         self._wheels0 = (odometry.left_m, odometry.right_m)
         self._start_s = now_s

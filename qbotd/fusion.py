@@ -55,7 +55,9 @@ class CoastingEstimator:
             self._anchor = sample.pose_in_world
             self._anchor_odo = None if odometry is None else odometry.pose
             self._anchor_s = sample.stamp_s
-            return FusedPose(sample.pose_in_world, now_s - sample.stamp_s, "mocap", 0.0)
+            # a sample stamped a hair after the loop's wake-up is fresh, not from the future
+            age_s = max(0.0, now_s - sample.stamp_s)
+            return FusedPose(sample.pose_in_world, age_s, "mocap", 0.0)
         if self._anchor is None:
             return _NONE
         coasting_s = now_s - self._anchor_s

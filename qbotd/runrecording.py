@@ -164,6 +164,7 @@ class RunRecordings:
     def _open_recorder(self) -> None:
         path = self._fixed_path or default_recording_path(self._directory, robot_id=self._robot_id)
         if self._fixed_path is not None and self.paths:
+            # a fixed --record path names the first run; later runs get -2, -3, ...
             path = path.with_name(f"{path.stem}-{len(self.paths) + 1}{path.suffix}")
         try:
             recorder = Recorder(path, viewer_url=self._viewer_url, recording_name=path.stem)

@@ -14,7 +14,7 @@ import math
 from gains import GainTable
 from qbotd.config import StartGateSection
 
-__all__ = ["gate_ellipse", "start_refusal"]
+__all__ = ["gate_ellipse", "start_mismatch", "start_refusal"]
 
 _NON_CIRCLE_RADIUS_M = 0.3
 
@@ -55,5 +55,21 @@ def start_refusal(
         return (
             f"start heading {theta:.3f} rad is {heading_error:+.3f} rad from the reference's "
             f"{theta0:.3f} rad, beyond the {gate.max_heading_error_rad:.3f} rad allowed"
+        )
+    return None
+
+
+def start_mismatch(
+    pose: tuple[float, float, float], expected: tuple[float, float, float], gate: StartGateSection
+) -> str | None:
+    """Why the measured pose is not the start the operator expected (None: it is)."""
+    distance_m = math.hypot(pose[0] - expected[0], pose[1] - expected[1])
+    heading_rad = abs(math.remainder(pose[2] - expected[2], 2.0 * math.pi))
+    if distance_m > gate.x0_tolerance_m or heading_rad > gate.x0_tolerance_rad:
+        return (
+            f"measured start ({pose[0]:.3f}, {pose[1]:.3f}, {pose[2]:.3f}) is {distance_m:.3f} m "
+            f"and {heading_rad:.3f} rad from the expected x0 ({expected[0]:.3f}, "
+            f"{expected[1]:.3f}, {expected[2]:.3f}); tolerance {gate.x0_tolerance_m} m, "
+            f"{gate.x0_tolerance_rad} rad"
         )
     return None

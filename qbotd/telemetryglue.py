@@ -34,7 +34,7 @@ class CommandBridge:
                 except GainsError as exc:
                     return CommandReply.refused(str(exc), mode=daemon.mode.value)
                 error = daemon.submit(Request("load", table=table, table_name=spec))
-            case StartCommand(table=spec, check_x0=check):
+            case StartCommand(table=spec, x0=x0, check_x0=check):
                 new_table: GainTable | None = None
                 if spec is not None:
                     try:
@@ -42,7 +42,9 @@ class CommandBridge:
                     except GainsError as exc:
                         return CommandReply.refused(str(exc), mode=daemon.mode.value)
                 error = daemon.submit(
-                    Request("start", table=new_table, table_name=spec, check_gate=check)
+                    Request(
+                        "start", table=new_table, table_name=spec, check_gate=check, expected_x0=x0
+                    )
                 )
         if error is not None:
             return CommandReply.refused(error, mode=daemon.mode.value)

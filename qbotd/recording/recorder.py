@@ -37,9 +37,20 @@ _FAULT_KINDS: Final = frozenset({"fault", "estop", "error", "overrun", "pose_los
 
 
 def default_recording_path(directory: Path, *, robot_id: str = "qbot") -> Path:
-    """``<directory>/qbotd-<robot>-<UTC date-time>.rrd``: one new file per run."""
-    stamp = datetime.datetime.now(datetime.UTC).strftime("%Y%m%dT%H%M%S")
-    return directory / f"qbotd-{robot_id}-{stamp}.rrd"
+    """``<directory>/qbotd-<robot>-<UTC date-time, ms>.rrd``, made unique with a ``-N`` suffix."""
+    now = datetime.datetime.now(datetime.UTC)
+    stamp = now.strftime("%Y%m%dT%H%M%S") + f".{now.microsecond // 1000:03d}"
+    path = directory / f"qbotd-{robot_id}-{stamp}.rrd"
+    return _unused(path)
+
+
+def _unused(path: Path) -> Path:
+    """``path``, or ``path`` with the first ``-N`` suffix that names no existing file."""
+    candidate, n = path, 1
+    while candidate.exists():
+        n += 1
+        candidate = path.with_name(f"{path.stem}-{n}{path.suffix}")
+    return candidate
 
 
 @dataclass(frozen=True, slots=True)

@@ -166,3 +166,19 @@ def test_idle_commands_zero_and_publishes_every_tick(table: GainTable) -> None:
     assert len(rig.capture.ticks) == 25
     assert [t.seq for t in rig.capture.ticks] == list(range(25))
     assert all(t.u == (0.0, 0.0) and t.mode == "idle" for t in rig.capture.ticks)
+
+
+def test_start_with_an_expected_pose_checks_it(table: GainTable) -> None:
+    rig = Rig(table)
+    refusal = rig.start(expected_x0=(0.5, 0.1, math.pi / 2))
+    assert refusal is not None and "from the expected x0" in refusal
+    assert rig.daemon.mode is Mode.IDLE
+    assert rig.start(expected_x0=(0.41, 0.0, math.pi / 2 + 0.1)) is None
+
+
+def test_the_last_tick_of_a_run_carries_its_end_mode(table: GainTable) -> None:
+    rig = Rig(table, run__max_duration_s=1.0)
+    rig.start()
+    rig.run_until_end()
+    last = rig.capture.ticks[-1]
+    assert last.mode == "finished" and last.u == (0.0, 0.0) and last.t_s == 1.0

@@ -34,6 +34,9 @@ def hil_config(world: WorldSim, **changes: object) -> Config:
         telemetry=dataclasses.replace(base.telemetry, enabled=False),
         recording=dataclasses.replace(base.recording, enabled=False),
         run=dataclasses.replace(base.run, autostart=True),
+        # A shared 2-core CI machine can stall a process for a couple of hundred ms; the
+        # 100 ms default is exercised on its own in test_silent_base_faults_after_100_ms.
+        safety=dataclasses.replace(base.safety, feedback_timeout_s=0.3),
     )
     return config.replace(**changes) if changes else config
 

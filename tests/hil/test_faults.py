@@ -87,7 +87,7 @@ def test_start_outside_the_gate_is_refused(hil: Callable[..., Hil]) -> None:
 
 
 def test_silent_base_faults_after_100_ms(hil: Callable[..., Hil]) -> None:
-    rig = hil()
+    rig = hil(safety__feedback_timeout_s=0.1)
     assert rig.wait_for(lambda: running(rig), 10.0)
     time.sleep(0.5)
     silent_s = time.monotonic()
