@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from gains import bench, cli_nn
 from gains.build import build_table
 from gains.controllability import controllability_gramian
 from gains.errors import GainsError
@@ -217,12 +218,8 @@ def make_parser() -> argparse.ArgumentParser:
     check.add_argument("--json", action="store_true", help="print one JSON object")
     check.set_defaults(func=cmd_check, parser=check)
 
-    for module in ("gains.nncli", "gains.bench"):
-        try:
-            register = __import__(module, fromlist=["register"]).register
-        except ImportError:
-            continue
-        register(sub)
+    cli_nn.register(sub)
+    bench.register(sub)
     return parser
 
 

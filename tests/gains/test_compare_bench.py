@@ -54,7 +54,7 @@ def test_compare_cli_with_the_shipped_networks() -> None:
 
 
 def test_compare_cli_text_and_standalone_entry() -> None:
-    proc = run("compare", str(SHIPPED_TABLE), "--samples", "200", module="gains.nncli")
+    proc = run("compare", str(SHIPPED_TABLE), "--samples", "200", module="gains.cli_nn")
     assert proc.returncode == 0, proc.stderr
     assert "K23" in proc.stdout and "us per call" in proc.stdout and "OK" in proc.stdout
 

@@ -1,7 +1,7 @@
 """``python -m gains fit-nn`` and ``python -m gains compare``: the network approximator's CLI.
 
 :func:`register` adds both subcommands to the main ``gains`` parser; ``python -m
-gains.nncli`` runs them standalone. Bad input (unreadable table or network file, bad
+gains.cli_nn`` runs them standalone. Bad input (unreadable table or network file, bad
 numbers, an output path that is a directory or the input itself) exits 2 with one line
 on stderr and writes nothing. Progress goes to stderr, results to stdout.
 """
@@ -248,8 +248,8 @@ def register(subparsers: Any) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Standalone entry point (``python -m gains.nncli``); returns the exit status."""
-    parser = argparse.ArgumentParser(prog="python -m gains.nncli", description=__doc__)
+    """Standalone entry point (``python -m gains.cli_nn``); returns the exit status."""
+    parser = argparse.ArgumentParser(prog="python -m gains.cli_nn", description=__doc__)
     register(parser.add_subparsers(dest="command", required=True))
     args = parser.parse_args(argv)
     args.argv = list(sys.argv[1:] if argv is None else argv)
