@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -84,6 +85,43 @@ def _riccati_rhs(
     return np.asarray(pb @ r_inv @ pb.T - pa - pa.T - q)
 
 
+def _integrate_backwards(
+    reference: Reference,
+    weights: Weights,
+    duration_s: float,
+    *,
+    method: str,
+    rtol: float,
+    atol: float,
+    t_eval: FloatArray | None = None,
+    dense_output: bool = False,
+) -> tuple[Any, int]:
+    """solve_ivp of the Riccati ODE from P(duration) = F to 0; the result and the RHS count."""
+    r_inv: FloatArray = np.asarray(np.linalg.inv(weights.r), dtype=np.float64)
+    q = np.asarray(weights.q)
+    evaluations = 0
+
+    def rhs(t_s: float, y: FloatArray) -> FloatArray:
+        nonlocal evaluations
+        evaluations += 1
+        theta, v = reference.heading_speed(t_s)
+        return _riccati_rhs(y.reshape(3, 3), theta, v, r_inv, q).ravel()
+
+    sol = solve_ivp(
+        rhs,
+        (duration_s, 0.0),
+        np.asarray(weights.f, dtype=np.float64).ravel(),
+        method=method,
+        t_eval=t_eval,
+        dense_output=dense_output,
+        rtol=rtol,
+        atol=atol,
+    )
+    if sol.status != 0:
+        raise SolverError(f"Riccati integration failed: {sol.message}")
+    return sol, evaluations
+
+
 def grid(duration_s: float, dt_s: float) -> FloatArray:
     """The table grid t_k = k dt over [0, duration]; duration must be a whole number of steps."""
     if not (math.isfinite(dt_s) and dt_s > 0.0):
@@ -112,26 +150,10 @@ def solve_riccati(
     """Integrate the Riccati ODE from P(duration) = F back to 0 and sample it on the grid."""
     times = grid(duration_s, dt_s)
     duration_s = float(times[-1])
-    r_inv: FloatArray = np.asarray(np.linalg.inv(weights.r), dtype=np.float64)
-    q = np.asarray(weights.q)
-    evaluations = 0
-
-    def rhs(t_s: float, y: FloatArray) -> FloatArray:
-        nonlocal evaluations
-        evaluations += 1
-        theta, v = reference.heading_speed(t_s)
-        return _riccati_rhs(y.reshape(3, 3), theta, v, r_inv, q).ravel()
-
-    sol = solve_ivp(
-        rhs,
-        (duration_s, 0.0),
-        np.asarray(weights.f, dtype=np.float64).ravel(),
-        method=method,
-        t_eval=times[::-1],
-        rtol=rtol,
-        atol=atol,
+    sol, evaluations = _integrate_backwards(
+        reference, weights, duration_s, method=method, rtol=rtol, atol=atol, t_eval=times[::-1]
     )
-    if sol.status != 0 or sol.y.shape[1] != len(times):
+    if sol.y.shape[1] != len(times):
         raise SolverError(f"Riccati integration failed: {sol.message}")
     p = sol.y.T[::-1].reshape(-1, 3, 3)
     p = 0.5 * (p + np.transpose(p, (0, 2, 1)))  # symmetric up to round-off; make it exact
@@ -192,23 +214,11 @@ def dense_gain(
 
     For verification only (slow); returns a function mapping times (M,) to gains (M, 2, 3).
     """
-    r_inv: FloatArray = np.asarray(np.linalg.inv(weights.r), dtype=np.float64)
-    q = np.asarray(weights.q)
-
-    def rhs(t_s: float, y: FloatArray) -> FloatArray:
-        theta, v = reference.heading_speed(t_s)
-        return _riccati_rhs(y.reshape(3, 3), theta, v, r_inv, q).ravel()
-
-    sol = solve_ivp(
-        rhs,
-        (duration_s, 0.0),
-        np.asarray(weights.f, dtype=np.float64).ravel(),
-        method=method,
-        dense_output=True,
-        rtol=rtol,
-        atol=atol,
+    sol, _ = _integrate_backwards(
+        reference, weights, duration_s, method=method, rtol=rtol, atol=atol, dense_output=True
     )
-    if sol.status != 0 or sol.sol is None:
+    r_inv = np.linalg.inv(weights.r)
+    if sol.sol is None:
         raise SolverError(f"Riccati integration failed: {sol.message}")
     dense = sol.sol
 
