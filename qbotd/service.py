@@ -23,7 +23,7 @@ import numpy as np
 from gains import GainTable
 from qbotd.config import Config
 from qbotd.daemon import Daemon, Request
-from qbotd.factory import Drivers, make_drivers
+from qbotd.factory import Drivers, StartupError, make_drivers
 from qbotd.loop import FixedRateLoop, TickTiming
 from qbotd.loopstats import LoopStats, LoopStatsSnapshot
 from qbotd.modes import ACTIVE_MODES, Mode
@@ -179,7 +179,7 @@ class Service:
         )
 
     def _start_telemetry(self) -> Any:
-        from qbotd.telemetry import Telemetry, ZenohSettings
+        from qbotd.telemetry import Telemetry, TelemetryError, ZenohSettings
         from qbotd.telemetryglue import CommandBridge
 
         t = self.config.telemetry
@@ -197,7 +197,13 @@ class Service:
             status_provider=self.board.status,
             command_handler=CommandBridge(self.daemon, self.config),
         )
-        telemetry.start()
+        try:
+            telemetry.start()
+        except TelemetryError as exc:
+            raise StartupError(
+                f"{exc} (is another qbotd listening there? choose another endpoint with "
+                "[telemetry] listen or qbotd sim --zenoh-listen, or disable telemetry)"
+            ) from exc
         return telemetry
 
     def _run_loop(self, daemon: Daemon) -> None:

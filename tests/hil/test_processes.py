@@ -184,3 +184,20 @@ def test_stop_base_without_a_port_fails_clearly(tmp_path: Path) -> None:
     proc = subprocess.run([sys.executable, "-m", "qbotd", "stop-base", "--config", str(config)], capture_output=True, text=True, timeout=30)
     assert proc.returncode == 1
     assert "cannot stop the base" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_zenoh_port_in_use_is_a_clear_startup_error(tmp_path: Path) -> None:
+    blocker = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    blocker.bind(("127.0.0.1", 0))
+    blocker.listen()
+    port = blocker.getsockname()[1]
+    try:
+        proc = subprocess.run(
+            [sys.executable, "-m", "qbotd", "sim", "--duration", "1", "--no-record", "--zenoh-listen", f"tcp/127.0.0.1:{port}"],
+            capture_output=True, text=True, timeout=60, cwd=tmp_path,
+        )
+    finally:
+        blocker.close()
+    assert proc.returncode == 1
+    assert "cannot start: cannot open zenoh session" in proc.stderr and "Traceback" not in proc.stderr
+    assert not list(tmp_path.iterdir())  # the world simulator was stopped and removed its link
