@@ -56,6 +56,7 @@ class Request:
     table_name: str | None = None
     check_gate: bool = True
     expected_x0: tuple[float, float, float] | None = None
+    reason: str = ""
 
 
 @dataclass
@@ -251,7 +252,7 @@ class Daemon:
         match request.verb:
             case "stop":
                 if self.mode in ACTIVE_MODES:
-                    self._end(Mode.STOPPED, "stopped by command", now_s)
+                    self._end(Mode.STOPPED, request.reason or "stopped by command", now_s)
                 return None
             case "load":
                 if self.mode in ACTIVE_MODES:

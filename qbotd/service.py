@@ -119,6 +119,7 @@ class Service:
         self._autostart_pending = self.autostart
         self._events = _EventLog()
         self._mode_seen = Mode.IDLE
+        self._stop_reason = "stopped: the service is shutting down"
 
     def request_stop(self) -> None:
         """Ask the service to stop (thread- and signal-safe)."""
@@ -156,7 +157,7 @@ class Service:
         finally:
             self.notifier.stopping("stopping: base stopped")
             if self.daemon is not None and self.daemon.mode in ACTIVE_MODES:
-                self.daemon.apply_now(Request("stop"), time.monotonic())
+                self.daemon.apply_now(Request("stop", reason=self._stop_reason), time.monotonic())
             self.drivers.close()
             if telemetry is not None:
                 telemetry.close(drain_timeout_s=0.5)
@@ -236,7 +237,9 @@ class Service:
                 signal.signal(sig, handler)
 
     def _on_signal(self, signum: int, _frame: FrameType | None) -> None:
-        logger.info("signal %d: stopping", signum)
+        name = signal.Signals(signum).name
+        logger.info("%s: stopping", name)
+        self._stop_reason = f"stopped by {name}"
         self.request_stop()
 
     def _tick(self, timing: TickTiming) -> bool:
