@@ -13,13 +13,12 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from drivers.hal import Pose2D
+from drivers import cliargs
 from gains import GainsError
 from qbotd.config import Config, ConfigError, load_config
 from qbotd.factory import StartupError
@@ -31,31 +30,6 @@ logger = logging.getLogger("qbotd")
 
 DEFAULT_TABLE = "builtin:circle_r0.5_T9"
 DEFAULT_X0 = "0.4,0,1.5707963267948966"
-
-
-def _pose(text: str) -> Pose2D:
-    try:
-        x, y, theta = (float(v) for v in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected X,Y,THETA (m, m, rad), got {text!r}") from None
-    if not all(math.isfinite(v) for v in (x, y, theta)):
-        raise argparse.ArgumentTypeError(f"pose values must be finite, got {text!r}")
-    return Pose2D(x, y, theta)
-
-
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (math.isfinite(value) and value > 0.0):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
-    return value
-
-
-def _non_negative(text: str) -> float:
-    value = _positive(text) if text.strip() not in ("0", "0.0") else 0.0
-    return value
 
 
 def _print_summary(result: dict[str, Any], as_json: bool) -> None:
@@ -199,13 +173,13 @@ def make_parser() -> argparse.ArgumentParser:
     )
     sim.add_argument(
         "--x0",
-        type=_pose,
-        default=_pose(DEFAULT_X0),
+        type=cliargs.pose,
+        default=cliargs.pose(DEFAULT_X0),
         help="start pose X,Y,THETA (default 0.4,0,pi/2)",
     )
     sim.add_argument(
         "--duration",
-        type=_positive,
+        type=cliargs.positive,
         help="stop after this much trajectory time, s (default: the whole table)",
     )
     sim.add_argument(
@@ -219,25 +193,36 @@ def make_parser() -> argparse.ArgumentParser:
     sim.add_argument(
         "--config", type=Path, help="base config to start from (drivers are overridden)"
     )
-    sim.add_argument("--rate", type=_positive, help="loop rate, Hz (default 100)")
+    sim.add_argument("--rate", type=cliargs.positive, help="loop rate, Hz (default 100)")
     sim.add_argument(
-        "--v-correction", type=_positive, help="nominal forward-speed correction (thesis Table 3)"
+        "--v-correction",
+        type=cliargs.positive,
+        help="nominal forward-speed correction (thesis Table 3)",
     )
     world = sim.add_argument_group("world simulator")
     world.add_argument(
-        "--speed-scale", type=_positive, default=1.0, help="plant forward-speed error (1: none)"
+        "--speed-scale",
+        type=cliargs.positive,
+        default=1.0,
+        help="plant forward-speed error (1: none)",
     )
     world.add_argument(
-        "--start-delay", type=_non_negative, default=0.0, help="base starts late by this, s"
+        "--start-delay", type=cliargs.non_negative, default=0.0, help="base starts late by this, s"
     )
     world.add_argument(
-        "--pose-noise", type=_non_negative, default=0.0, help="mocap position noise, m"
+        "--pose-noise", type=cliargs.non_negative, default=0.0, help="mocap position noise, m"
     )
     world.add_argument(
-        "--bump-period", type=_non_negative, default=0.0, help="periodic floor bumps, s (0: none)"
+        "--bump-period",
+        type=cliargs.non_negative,
+        default=0.0,
+        help="periodic floor bumps, s (0: none)",
     )
     world.add_argument(
-        "--kobuki-latency", type=_non_negative, default=0.0, help="firmware command latency, s"
+        "--kobuki-latency",
+        type=cliargs.non_negative,
+        default=0.0,
+        help="firmware command latency, s",
     )
     world.add_argument("--natnet-version", default="4.1", choices=["3.0", "4.0", "4.1", "4.2"])
     sim.add_argument("--json", action="store_true", help="print the summary as one JSON object")
@@ -251,13 +236,15 @@ def make_parser() -> argparse.ArgumentParser:
     )
     simulate.add_argument("--table", required=True, help="gain table path or builtin:NAME")
     simulate.add_argument(
-        "--x0", type=_pose, required=True, help="initial pose X,Y,THETA (m, m, rad)"
+        "--x0", type=cliargs.pose, required=True, help="initial pose X,Y,THETA (m, m, rad)"
     )
     simulate.add_argument(
-        "--dt", type=_positive, default=0.01, help="control period, s (default 0.01)"
+        "--dt", type=cliargs.positive, default=0.01, help="control period, s (default 0.01)"
     )
     simulate.add_argument("--no-gate", action="store_true", help="skip the safe-start-region check")
-    simulate.add_argument("--v-correction", type=_positive, help="nominal forward-speed correction")
+    simulate.add_argument(
+        "--v-correction", type=cliargs.positive, help="nominal forward-speed correction"
+    )
     simulate.add_argument("--config", type=Path, help="config for the controller and limits")
     simulate.add_argument(
         "--json", action="store_true", help="print the summary as one JSON object"

@@ -15,6 +15,7 @@ import sys
 import threading
 from types import FrameType
 
+from drivers import cliargs
 from drivers.hal import Pose2D
 from drivers.kobuki.mock.control import ControlError, apply_line
 from drivers.sim.world import WorldParams, WorldSim
@@ -29,26 +30,6 @@ stdin commands (one per line; answered "OK ..." or "ERROR ..." on stdout):
   truth                print the plant's true pose as JSON
   quit                 stop and exit
 """
-
-
-def _pose(text: str) -> Pose2D:
-    try:
-        x, y, theta = (float(v) for v in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected X,Y,THETA, got {text!r}") from None
-    if not all(math.isfinite(v) for v in (x, y, theta)):
-        raise argparse.ArgumentTypeError("pose values must be finite")
-    return Pose2D(x, y, theta)
-
-
-def _non_negative(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (math.isfinite(value) and value >= 0.0):
-        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}")
-    return value
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -67,14 +48,18 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--version", default="4.1", choices=["3.0", "4.0", "4.1", "4.2"])
     p.add_argument("--mocap-rate", type=float, default=120.0, help="mocap frames per second")
     p.add_argument("--rigid-body-id", type=int, default=1)
-    p.add_argument("--x0", type=_pose, default=Pose2D(0.4, 0.0, math.pi / 2), help="X,Y,THETA")
-    p.add_argument("--speed-scale", type=_non_negative, default=1.0, help="forward-speed error")
-    p.add_argument("--actuation-latency", type=_non_negative, default=0.0, help="plant, s")
-    p.add_argument("--start-delay", type=_non_negative, default=0.0, help="late start, s")
-    p.add_argument("--kobuki-latency", type=_non_negative, default=0.0, help="firmware, s")
-    p.add_argument("--pose-noise", type=_non_negative, default=0.0, help="mocap noise, m")
-    p.add_argument("--angle-noise", type=_non_negative, default=0.0, help="mocap noise, rad")
-    p.add_argument("--bump-period", type=_non_negative, default=0.0, help="floor bumps, s")
+    p.add_argument(
+        "--x0", type=cliargs.pose, default=Pose2D(0.4, 0.0, math.pi / 2), help="X,Y,THETA"
+    )
+    p.add_argument(
+        "--speed-scale", type=cliargs.non_negative, default=1.0, help="forward-speed error"
+    )
+    p.add_argument("--actuation-latency", type=cliargs.non_negative, default=0.0, help="plant, s")
+    p.add_argument("--start-delay", type=cliargs.non_negative, default=0.0, help="late start, s")
+    p.add_argument("--kobuki-latency", type=cliargs.non_negative, default=0.0, help="firmware, s")
+    p.add_argument("--pose-noise", type=cliargs.non_negative, default=0.0, help="mocap noise, m")
+    p.add_argument("--angle-noise", type=cliargs.non_negative, default=0.0, help="mocap noise, rad")
+    p.add_argument("--bump-period", type=cliargs.non_negative, default=0.0, help="floor bumps, s")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("-v", "--verbose", action="store_true", help="log to stderr")
     args = p.parse_args(argv)
@@ -93,7 +78,7 @@ def _command(world: WorldSim, line: str, stop: threading.Event) -> str:
             out = apply_line(world.firmware, " ".join(rest))
             return out if out is not None else f"OK {line.strip()}"
         if head == "mocap" and len(rest) == 2 and rest[0] in ("dropout", "silence"):
-            seconds = _non_negative(rest[1])
+            seconds = cliargs.non_negative(rest[1])
             (world.motive.dropout if rest[0] == "dropout" else world.motive.silence)(seconds)
         elif head == "mocap" and rest in (["remove"], ["restore"]):
             (world.motive.remove_body if rest == ["remove"] else world.motive.restore_body)()

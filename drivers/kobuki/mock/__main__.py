@@ -4,47 +4,18 @@ from __future__ import annotations
 
 import argparse
 import logging
-import math
 import signal
 import sys
 import threading
 from pathlib import Path
 
+from drivers import cliargs
 from drivers.hal import Pose2D
 from drivers.kobuki.firmware import KobukiFirmware
 from drivers.kobuki.mock.control import COMMAND_HELP, ControlError, apply_line
 from drivers.plant import DiffDrivePlant, PlantParams
 
 logger = logging.getLogger("drivers.kobuki.mock")
-
-
-def _finite(text: str) -> float:
-    value = float(text)
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"not a finite number: {text}")
-    return value
-
-
-def _non_negative(text: str) -> float:
-    value = _finite(text)
-    if value < 0.0:
-        raise argparse.ArgumentTypeError(f"must be >= 0: {text}")
-    return value
-
-
-def _positive(text: str) -> float:
-    value = _finite(text)
-    if value <= 0.0:
-        raise argparse.ArgumentTypeError(f"must be > 0: {text}")
-    return value
-
-
-def _pose(text: str) -> Pose2D:
-    parts = text.split(",")
-    if len(parts) != 3:
-        raise argparse.ArgumentTypeError("expected X,Y,THETA")
-    x, y, theta = (_finite(p) for p in parts)
-    return Pose2D(x, y, theta)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -59,20 +30,44 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=COMMAND_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--link", required=True, type=Path,
-                        help="symlink to create, pointing at the pty (like /dev/kobuki)")
-    parser.add_argument("--latency", type=_non_negative, default=0.0,
-                        help="command dead time in s (the real base: about 0.2; default 0)")
-    parser.add_argument("--watchdog", type=_positive, default=None,
-                        help="firmware watchdog in s: stop without base control (default off)")
+    parser.add_argument(
+        "--link",
+        required=True,
+        type=Path,
+        help="symlink to create, pointing at the pty (like /dev/kobuki)",
+    )
+    parser.add_argument(
+        "--latency",
+        type=cliargs.non_negative,
+        default=0.0,
+        help="command dead time in s (the real base: about 0.2; default 0)",
+    )
+    parser.add_argument(
+        "--watchdog",
+        type=cliargs.positive,
+        default=None,
+        help="firmware watchdog in s: stop without base control (default off)",
+    )
     parser.add_argument("--seed", type=int, default=0, help="seed for noise and faults")
-    parser.add_argument("--wheel-base", type=_positive, default=0.235,
-                        help="plant wheel base in m (QBot 2: 0.235)")
-    parser.add_argument("--speed-scale", type=_positive, default=1.0,
-                        help="plant forward-speed scale (calibration error; default 1)")
-    parser.add_argument("--pose", type=_pose, default=Pose2D(0.0, 0.0, 0.0),
-                        help="start pose X,Y,THETA in m, m, rad")
-    parser.add_argument("--battery", type=_non_negative, default=16.1, help="battery V")
+    parser.add_argument(
+        "--wheel-base",
+        type=cliargs.positive,
+        default=0.235,
+        help="plant wheel base in m (QBot 2: 0.235)",
+    )
+    parser.add_argument(
+        "--speed-scale",
+        type=cliargs.positive,
+        default=1.0,
+        help="plant forward-speed scale (calibration error; default 1)",
+    )
+    parser.add_argument(
+        "--pose",
+        type=cliargs.pose,
+        default=Pose2D(0.0, 0.0, 0.0),
+        help="start pose X,Y,THETA in m, m, rad",
+    )
+    parser.add_argument("--battery", type=cliargs.non_negative, default=16.1, help="battery V")
     parser.add_argument("--no-stdin", action="store_true", help="do not read control lines")
     parser.add_argument("-v", "--verbose", action="store_true", help="log at debug level")
     return parser
@@ -95,8 +90,10 @@ def _read_control(fw: KobukiFirmware, done: threading.Event) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.WARNING,
-                        format="%(asctime)s %(name)s %(levelname)s %(message)s")
+    logging.basicConfig(
+        level=logging.DEBUG if args.verbose else logging.WARNING,
+        format="%(asctime)s %(name)s %(levelname)s %(message)s",
+    )
     if not args.link.parent.is_dir():
         print(f"error: directory of --link does not exist: {args.link.parent}", file=sys.stderr)
         return 2

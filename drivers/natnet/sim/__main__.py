@@ -10,6 +10,7 @@ import sys
 import threading
 from typing import IO, Final
 
+from drivers import cliargs
 from drivers.hal import Pose2D
 from drivers.natnet.protocol import SUPPORTED_VERSIONS, NatNetVersion
 from drivers.natnet.sim.faults import FaultOptions
@@ -31,34 +32,6 @@ from (R, 0) at t = 0 (the READY time), theta = pi/2 + 2 pi t / T; frame n has t 
 """
 
 
-def _probability(text: str) -> float:
-    value = float(text)
-    if not 0.0 <= value <= 1.0:
-        raise argparse.ArgumentTypeError(f"must be in [0, 1], got {text}")
-    return value
-
-
-def _non_negative(text: str) -> float:
-    value = float(text)
-    if not value >= 0.0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
-    return value
-
-
-def _positive(text: str) -> float:
-    value = float(text)
-    if not value > 0.0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
-    return value
-
-
-def _port(text: str) -> int:
-    value = int(text)
-    if not 0 <= value <= 65535:
-        raise argparse.ArgumentTypeError(f"not a UDP port: {text}")
-    return value
-
-
 def _version(text: str) -> NatNetVersion:
     try:
         version = NatNetVersion.parse(text)
@@ -78,28 +51,36 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         epilog=STDIN_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--command-port", type=_port, required=True, help="command port (0: any free)")
-    p.add_argument("--data-port", type=_port, default=1511, help="multicast data port (1511)")
+    p.add_argument(
+        "--command-port", type=cliargs.port, required=True, help="command port (0: any free)"
+    )
+    p.add_argument(
+        "--data-port", type=cliargs.port, default=1511, help="multicast data port (1511)"
+    )
     p.add_argument("--host", default="127.0.0.1", help="address to serve on (127.0.0.1)")
     p.add_argument("--multicast", metavar="GROUP", help="multicast to GROUP (default: unicast)")
     p.add_argument(
         "--version", type=_version, default=NatNetVersion(4, 1), help="bitstream X.Y (4.1)"
     )
-    p.add_argument("--rate", type=_positive, default=120.0, help="frame rate in Hz (120)")
+    p.add_argument("--rate", type=cliargs.positive, default=120.0, help="frame rate in Hz (120)")
     p.add_argument("--rigid-body-id", type=int, default=1, help="streaming id (1)")
-    p.add_argument("--radius", type=_positive, default=0.5, help="circle radius in m (0.5)")
-    p.add_argument("--period", type=_positive, default=9.0, help="circle period in s (9)")
+    p.add_argument("--radius", type=cliargs.positive, default=0.5, help="circle radius in m (0.5)")
+    p.add_argument("--period", type=cliargs.positive, default=9.0, help="circle period in s (9)")
     p.add_argument("--height", type=float, default=0.12, help="marker height in m (0.12)")
-    p.add_argument("--latency", type=_non_negative, default=0.005, help="exposure-to-send s")
+    p.add_argument("--latency", type=cliargs.non_negative, default=0.005, help="exposure-to-send s")
     p.add_argument("--seed", type=int, default=0, help="seed of all random faults (0)")
-    p.add_argument("--position-noise", type=_non_negative, default=0.0, help="sigma in m")
-    p.add_argument("--angle-noise", type=_non_negative, default=0.0, help="sigma in rad")
-    p.add_argument("--dropout-probability", type=_probability, default=0.0, help="per frame")
-    p.add_argument("--dropout-duration", type=_non_negative, default=0.2, help="s (0.2)")
-    p.add_argument("--drop", type=_probability, default=0.0, help="frame loss probability")
-    p.add_argument("--duplicate", type=_probability, default=0.0, help="duplicate probability")
-    p.add_argument("--reorder", type=_probability, default=0.0, help="reorder probability")
-    p.add_argument("--client-timeout", type=_positive, default=5.0, help="unicast keep-alive s")
+    p.add_argument("--position-noise", type=cliargs.non_negative, default=0.0, help="sigma in m")
+    p.add_argument("--angle-noise", type=cliargs.non_negative, default=0.0, help="sigma in rad")
+    p.add_argument("--dropout-probability", type=cliargs.probability, default=0.0, help="per frame")
+    p.add_argument("--dropout-duration", type=cliargs.non_negative, default=0.2, help="s (0.2)")
+    p.add_argument("--drop", type=cliargs.probability, default=0.0, help="frame loss probability")
+    p.add_argument(
+        "--duplicate", type=cliargs.probability, default=0.0, help="duplicate probability"
+    )
+    p.add_argument("--reorder", type=cliargs.probability, default=0.0, help="reorder probability")
+    p.add_argument(
+        "--client-timeout", type=cliargs.positive, default=5.0, help="unicast keep-alive s"
+    )
     p.add_argument("--truth-log", metavar="PATH", help="write one JSON line of truth per frame")
     p.add_argument("-v", "--verbose", action="store_true", help="log to stderr")
     args = p.parse_args(argv)
@@ -115,7 +96,7 @@ def _command(server: MotiveServer, line: str, stop: threading.Event) -> str:
     verb, rest = words[0], words[1:]
     try:
         if verb in ("dropout", "silence") and len(rest) == 1:
-            duration_s = _non_negative(rest[0])
+            duration_s = cliargs.non_negative(rest[0])
             (server.dropout if verb == "dropout" else server.silence)(duration_s)
         elif verb == "remove" and not rest:
             server.remove_body()
