@@ -111,6 +111,7 @@ class Daemon:
         self._t0_s = 0.0
         self._wheels0 = (0.0, 0.0)
         self._overrun_fault = False
+        self._halt = False  # after a fault: zero until the base's feedback shows it at rest
         self._log = RunLog(self._capacity(table))
         self._prime_heading()
 
@@ -189,6 +190,9 @@ class Daemon:
             self._gain[:] = 0.0
         if finishing:
             self._end(Mode.FINISHED, f"completed {self.t_s:.2f} s of the trajectory", now_s)
+        if self._halt:
+            cmd = _STOP
+            self._halt = not self._base_at_rest()
         self.base.command(cmd)
         g = self._gain
         rec = TickRecord(
@@ -311,7 +315,13 @@ class Daemon:
 
     def _fault(self, reason: str, now_s: float) -> None:
         self.base.stop()
+        self._halt = True
         self._end(Mode.FAULT, reason, now_s)
+
+    def _base_at_rest(self) -> bool:
+        # A base without stop confirmation (the in-process plant) obeys at once.
+        stopped = getattr(self.base, "stopped", None)
+        return True if stopped is None else bool(stopped())
 
     def _end(self, mode: Mode, reason: str, now_s: float) -> None:
         self.base.stop()

@@ -48,7 +48,14 @@ class Drivers:
 
 def _kobuki(config: Config) -> KobukiBase:
     k = config.kobuki
-    base = KobukiBase.from_url(k.port, watchdog_s=k.watchdog_s, use_gyro_heading=k.use_gyro_heading)
+    # One silence limit: the driver goes offline at the same [safety] feedback_timeout_s
+    # the daemon's safety check faults at.
+    base = KobukiBase.from_url(
+        k.port,
+        watchdog_s=k.watchdog_s,
+        stream_timeout_s=config.safety.feedback_timeout_s,
+        use_gyro_heading=k.use_gyro_heading,
+    )
     if not base.wait_online(k.connect_timeout_s):
         health = base.health()
         base.close()

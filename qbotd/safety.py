@@ -35,14 +35,20 @@ def base_event_reason(event: BaseEvent, safety: SafetySection) -> str | None:
 
 
 def base_health_reason(health: BaseHealth, safety: SafetySection) -> str | None:
-    """The base link is down or silent."""
+    """The base link is down or silent.
+
+    ``last_feedback_age_s`` is the base's silence as the driver's listening reader heard
+    it (drivers.kobuki.silence); the Kobuki driver goes offline at the same limit, passed
+    from ``feedback_timeout_s`` by the factory.
+    """
+    age = health.last_feedback_age_s
+    limit_ms = safety.feedback_timeout_s * 1000
+    if age is not None and age > safety.feedback_timeout_s:
+        return f"base feedback silent for {age * 1000:.0f} ms (limit {limit_ms:.0f} ms)"
+    if age is None:
+        return f"base feedback silent: no packet yet (limit {limit_ms:.0f} ms)"
     if not health.online:
         return "base offline: no valid feedback"
-    age = health.last_feedback_age_s
-    if age is None or age > safety.feedback_timeout_s:
-        shown = "never" if age is None else f"{age * 1000:.0f} ms ago"
-        limit_ms = safety.feedback_timeout_s * 1000
-        return f"base feedback silent: last packet {shown} (limit {limit_ms:.0f} ms)"
     return None
 
 

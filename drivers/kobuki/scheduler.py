@@ -48,6 +48,10 @@ class CommandScheduler:
         self._requested_s = -math.inf
         self.need_versions = self.need_gain = True
 
+    def resend(self) -> None:
+        """The last command may not have arrived: send it again when next asked."""
+        self._sent = None
+
     def wanted(self, now: float) -> BaseControl:
         return self._command if now - self._command_s <= self._watchdog_s else STOP
 

@@ -55,9 +55,13 @@ class KobukiHealth:
     """The link as the driver sees it.
 
     online: valid feedback arrived within the stream timeout; connected: a port is open.
-    last_feedback_age_s: None before the first packet. packets_ok / packets_dropped:
-    parser counts; garbage_bytes: bytes skipped between packets; reconnects: successful
-    re-opens after a loss.
+    last_feedback_age_s: the base's silence, None before the first packet: time since the
+    newest valid packet, counted only while the reception thread was listening (see
+    drivers.kobuki.silence), so a starved reader is not a silent base. packets_ok /
+    packets_dropped: parser counts; garbage_bytes: bytes skipped between packets;
+    reconnects: successful re-opens after a loss; write_errors: failed writes (the port is
+    reopened); write_timeouts: writes the other end did not take in time (counted, not
+    fatal); stopped: feedback read after the last stop shows both wheels at rest.
     """
 
     online: bool
@@ -69,6 +73,8 @@ class KobukiHealth:
     undecodable_subpayloads: int
     reconnects: int
     write_errors: int
+    write_timeouts: int
+    stopped: bool
     hardware_version: str | None
     firmware_version: str | None
     udid: str | None
