@@ -1,0 +1,86 @@
+"""After a fault the base is at rest by its own feedback before the daemon lets go of it:
+the commands the simulated firmware executed are the truth."""
+
+from __future__ import annotations
+
+import dataclasses
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from drivers.kobuki.commands import BaseControl
+from drivers.sim.world import WorldParams, WorldSim
+from qbotd.service import Service, ServiceResult
+from qbotd.tables import open_table
+from tests.daemon.conftest import Capture
+from tests.hil.conftest import hil_config
+
+pytestmark = pytest.mark.system
+
+_TABLE = "builtin:circle_r0.5_T9"
+
+
+class SlowBaseRig:
+    """A world whose firmware executes commands 0.2 s late (as the real base does), and
+    the service against it until its first run ends."""
+
+    def __init__(self, tmp_path: Path) -> None:
+        params = WorldParams(link_path=str(tmp_path / "kobuki"), kobuki_latency_s=0.2)
+        self.world = WorldSim(params)
+        self.world.start()
+        self.capture = Capture()
+        config = hil_config(self.world)
+        self.service = Service(
+            dataclasses.replace(config, run=dataclasses.replace(config.run, autostart=True)),
+            open_table(_TABLE),
+            table_name=_TABLE,
+            exit_after_run=True,
+            install_signals=False,
+            extra_outputs=[self.capture],
+        )
+        self.result: ServiceResult | None = None
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        self.result = self.service.run()
+
+    def running(self) -> bool:
+        ticks = self.capture.ticks
+        return bool(ticks) and ticks[-1].mode == "running"
+
+    def finish(self, timeout_s: float = 40.0) -> ServiceResult:
+        self._thread.join(timeout_s)
+        assert self.result is not None, "the service did not end"
+        return self.result
+
+    def close(self) -> None:
+        self.service.request_stop()
+        self._thread.join(10.0)
+        self.world.stop()
+
+
+def test_a_fault_lets_go_of_the_base_only_once_its_feedback_shows_it_at_rest(
+    tmp_path: Path,
+) -> None:
+    rig = SlowBaseRig(tmp_path)
+    try:
+        deadline = time.monotonic() + 15.0
+        while not rig.running() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert rig.running()
+        time.sleep(0.5)
+        rig.world.motive.dropout(2.0)
+        result = rig.finish()
+        assert result.mode == "fault" and "mocap lost" in result.reason, result.reason
+        # The service has closed the base: what the firmware executed is final.
+        firmware = rig.world.firmware
+        assert firmware.active_command() == BaseControl(0, 0)
+        state = rig.world.plant.state()
+        assert state.left_mps == 0.0 and state.right_mps == 0.0
+        controls = [r.command for r in firmware.received() if isinstance(r.command, BaseControl)]
+        assert controls[-1] == BaseControl(0, 0)
+    finally:
+        rig.close()
