@@ -128,6 +128,7 @@ class KobukiFirmware:
         self._gp_out = 0
         self._faults = WireFaults(self._rng)
         self._silent_until_s = 0.0
+        self._deaf_until_s = 0.0
         self._replug_at_s: float | None = None
         self._packets_sent = 0
         self._first_device: str | None = None
@@ -214,6 +215,12 @@ class KobukiFirmware:
         with self._lock:
             self._silent_until_s = time.monotonic() + max(0.0, duration_s)
 
+    def deaf(self, duration_s: float) -> None:
+        """Stop reading the host for duration_s (a starved device): its writes pile up in
+        the pty and, once the buffer is full, time out; feedback keeps flowing."""
+        with self._lock:
+            self._deaf_until_s = time.monotonic() + max(0.0, duration_s)
+
     def unplug(self, duration_s: float) -> None:
         """Close the pty and remove the link; re-create both (a new pty) after duration_s."""
         with self._lock:
@@ -286,7 +293,7 @@ class KobukiFirmware:
     def _serve_host(self, now: float) -> None:
         """Read and execute what the host sent; bad bytes are dropped by the parser."""
         try:
-            data = self._link.read_available()
+            data = b"" if now < self._deaf_until_s else self._link.read_available()
         except OSError as exc:
             logger.debug("host read: %s", exc)
             data = b""

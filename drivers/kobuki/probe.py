@@ -6,6 +6,7 @@ import argparse
 import json
 import logging
 import math
+import os
 import queue
 import signal
 import sys
@@ -110,7 +111,13 @@ def main(argv: list[str] | None = None) -> int:
                 fb = packets.get(timeout=0.01)
             except queue.Empty:
                 continue
-            print(feedback_json(fb), flush=True)
+            try:
+                print(feedback_json(fb), flush=True)
+            except BrokenPipeError:
+                # The reader has gone (``| head -3``): stop the base and end quietly, as a
+                # Unix tool does; stdout goes to /dev/null so the exit flush cannot raise.
+                os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+                break
         base.stop()
         time.sleep(0.05)
         health = base.health()

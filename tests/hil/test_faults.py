@@ -54,6 +54,7 @@ def test_short_mocap_dropout_continues(hil: Callable[..., Hil]) -> None:
     assert result.mode == "finished", result.reason
 
 
+@pytest.mark.timing
 def test_long_mocap_dropout_stops(hil: Callable[..., Hil]) -> None:
     rig = hil()
     assert rig.wait_for(lambda: running(rig), 10.0)
@@ -64,7 +65,10 @@ def test_long_mocap_dropout_stops(hil: Callable[..., Hil]) -> None:
     assert result.mode == "fault" and "mocap lost" in result.reason
     fault = next(e for e in result.events if e.kind == "fault")
     assert 0.45 <= fault.stamp_s - lost_s <= 0.7  # coasting counts from the last fresh pose
+    # The service let go of the base only once its feedback showed it at rest.
     assert rig.world.firmware.active_command() == BaseControl(0, 0)
+    state = rig.world.plant.state()
+    assert state.left_mps == 0.0 and state.right_mps == 0.0
 
 
 def test_unplugged_base_faults_without_crashing(hil: Callable[..., Hil]) -> None:
@@ -86,6 +90,7 @@ def test_start_outside_the_gate_is_refused(hil: Callable[..., Hil]) -> None:
     assert all(rx.command == BaseControl(0, 0) for rx in rig.world.firmware.received() if isinstance(rx.command, BaseControl))
 
 
+@pytest.mark.timing
 def test_silent_base_faults_after_100_ms(hil: Callable[..., Hil]) -> None:
     rig = hil(safety__feedback_timeout_s=0.1)
     assert rig.wait_for(lambda: running(rig), 10.0)
@@ -95,4 +100,7 @@ def test_silent_base_faults_after_100_ms(hil: Callable[..., Hil]) -> None:
     result = rig.finish()
     assert result.mode == "fault" and "feedback silent" in result.reason
     fault = next(e for e in result.events if e.kind == "fault")
-    assert 0.09 <= fault.stamp_s - silent_s <= 0.2
+    # The last packet came up to one feedback period (20 ms) before silence(); the fault
+    # follows the 100 ms limit within a read step (10 ms) and a loop period (10 ms).
+    # Measured idle (2 cores): 92 to 112 ms.
+    assert 0.075 <= fault.stamp_s - silent_s <= 0.14

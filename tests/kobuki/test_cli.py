@@ -121,6 +121,7 @@ def test_mock_stdin_faults_reach_the_driver(mock: Mock) -> None:
         assert wait_for(lambda: base.health().online and base.health().reconnects >= 1, 3.0)
 
 
+@pytest.mark.timing
 def test_probe_prints_json_at_50_hz(mock: Mock) -> None:
     out = run("drivers.kobuki.probe", "--port", str(mock.link), "--seconds", "3")
     assert out.returncode == 0, out.stderr
@@ -161,3 +162,27 @@ def test_probe_without_feedback_exits_1(tmp_path: Path) -> None:
     out = run("drivers.kobuki.probe", "--port", str(tmp_path / "absent"), "--connect-timeout",
               "0.5")
     assert out.returncode == 1 and "no feedback" in out.stderr
+
+
+def test_probe_piped_into_head_ends_quietly_and_stops_the_base(
+    firmware: KobukiFirmware, link: str
+) -> None:
+    # As in deploy/KOBUKI.md: python -m drivers.kobuki.probe ... | head -3
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "drivers.kobuki.probe", "--port", link, "--drive=0.1,0",
+         "--seconds", "10"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    try:
+        lines = [read_line(proc, 10.0) for _ in range(3)]
+        assert all(json.loads(line) for line in lines)
+        assert proc.stdout is not None
+        proc.stdout.close()  # what head does after its third line
+        assert proc.wait(timeout=10.0) == 0
+        assert proc.stderr is not None
+        err = proc.stderr.read()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert "Traceback" not in err and "BrokenPipe" not in err, err
+    assert wait_for(lambda: firmware.active_command() == BaseControl(0, 0), 1.0)

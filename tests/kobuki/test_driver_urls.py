@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import serial
+import pytest
 
+from drivers.errors import NotConnectedError
 from drivers.hal import DriveCommand, Port
 from drivers.kobuki.commands import BaseControl
 from drivers.kobuki.driver import KobukiBase
@@ -55,16 +56,15 @@ def test_spy_url_against_the_firmware(firmware: KobukiFirmware, link: str, tmp_p
 
 
 def test_open_port_reports_a_missing_device_as_not_connected(tmp_path: Path) -> None:
-    from drivers.errors import NotConnectedError
-
-    try:
-        open_port(str(tmp_path / "nothing"))
-    except NotConnectedError as exc:
-        assert "nothing" in str(exc)
-    else:
-        raise AssertionError("expected NotConnectedError")
-    assert issubclass(NotConnectedError, OSError)
-    assert serial.VERSION
+    missing = tmp_path / "nothing"
+    with pytest.raises(NotConnectedError, match=f"cannot open {missing}"):
+        open_port(str(missing))
+    # and the driver, which keeps trying, reports it as not connected, naming the device
+    with KobukiBase.from_url(str(missing)) as base:
+        assert wait_for(lambda: base.health().last_error is not None, 1.0)
+        health = base.health()
+        assert not health.connected and not health.online
+        assert health.last_error is not None and str(missing) in health.last_error
 
 
 def test_a_failing_feedback_callback_does_not_stop_reception(vectors_dir: Path) -> None:

@@ -59,6 +59,7 @@ def host(link: str) -> Iterator[Host]:
     h.port.close()
 
 
+@pytest.mark.timing
 def test_stream_order_rate_and_counters(host: Host) -> None:
     packets = host.collect(1.2)
     assert 50 <= len(packets) <= 62
@@ -77,6 +78,7 @@ def test_stream_order_rate_and_counters(host: Host) -> None:
     assert all((b.frame_id - a.frame_id) % 256 == len(a.samples) for a, b in pairs)
 
 
+@pytest.mark.timing
 def test_base_control_semantics_and_encoders(host: Host, firmware: KobukiFirmware,
                                              plant: DiffDrivePlant) -> None:
     host.collect(0.1)
@@ -123,6 +125,7 @@ def test_garbage_from_the_host_is_dropped(host: Host, firmware: KobukiFirmware) 
     assert firmware.parser_stats().garbage_bytes > 0
 
 
+@pytest.mark.timing
 def test_latency_watchdog_and_over_current(tmp_path: Path) -> None:
     plant = DiffDrivePlant(PlantParams())
     fw = KobukiFirmware(plant, link_path=tmp_path / "k", command_latency_s=0.2,

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from drivers.hal import DriveCommand, DriveSink
+from drivers.hal import DriveCommand, DriveSink, Port
 from drivers.kobuki.commands import BaseControl, GetControllerGain, RequestExtra
 from drivers.kobuki.driver import KobukiBase
 from drivers.kobuki.events import KobukiEvent
@@ -42,9 +42,21 @@ def settled(base: KobukiBase, firmware: KobukiFirmware) -> bool:
     )
 
 
-def test_it_is_a_drive_sink(base: KobukiBase) -> None:
+def test_it_is_a_drive_sink(firmware: KobukiFirmware, base: KobukiBase) -> None:
+    # Driven only through the DriveSink interface, as the daemon drives it.
     sink: DriveSink = base
-    assert sink is base
+    sink.command(DriveCommand(0.1, 0.0))
+    assert wait_for(lambda: firmware.active_command() == BaseControl(100, 0), 1.0)
+    sink.stop()
+    assert wait_for(lambda: firmware.active_command() == BaseControl(0, 0), 1.0)
+    sink.close()
+    assert not base.health().connected
+    time.sleep(0.1)  # the firmware reads every 20 ms: let it take the closing stop
+    n_after_close = len(firmware.received())
+    base.command(DriveCommand(0.2, 0.0))  # after close: ignored, nothing more is sent
+    time.sleep(0.1)
+    assert firmware.active_command() == BaseControl(0, 0)
+    assert len(firmware.received()) == n_after_close
 
 
 def test_drive_straight_0_2_for_2_s(base: KobukiBase, firmware: KobukiFirmware,
@@ -77,6 +89,7 @@ def test_turn_1_radps_for_2_s(wheel_base_m: float, tmp_path: Path) -> None:
         assert math.hypot(base.odometry().pose.x_m, base.odometry().pose.y_m) < 0.01
 
 
+@pytest.mark.timing
 def test_bumper_event_within_two_feedback_periods(tmp_path: Path, firmware: KobukiFirmware,
                                                   link: str) -> None:
     seen: list[KobukiFeedback] = []
@@ -103,6 +116,7 @@ def test_bumper_event_within_two_feedback_periods(tmp_path: Path, firmware: Kobu
         assert wait_for(lambda: seen_kind(base, log, "bumper_released"), 1.0)
 
 
+@pytest.mark.timing
 def test_unplug_and_replug_reconnects_within_2_s(firmware: KobukiFirmware, link: str,
                                                  plant: DiffDrivePlant) -> None:
     with KobukiBase.from_url(link) as base:
@@ -133,6 +147,7 @@ def test_close_sends_an_explicit_stop(firmware: KobukiFirmware, link: str) -> No
     base.close()  # idempotent
 
 
+@pytest.mark.timing
 def test_host_watchdog_stops_a_stale_command(firmware: KobukiFirmware, base: KobukiBase) -> None:
     base.command(DriveCommand(0.1, 0.0))
     assert wait_for(lambda: firmware.active_command() == BaseControl(100, 0), 1.0)
@@ -141,6 +156,7 @@ def test_host_watchdog_stops_a_stale_command(firmware: KobukiFirmware, base: Kob
     assert 0.4 < time.monotonic() - sent < 1.2
 
 
+@pytest.mark.timing
 def test_versions_udid_and_gain_are_requested_until_answered(firmware: KobukiFirmware,
                                                              base: KobukiBase) -> None:
     assert wait_for(lambda: base.health().udid is not None and
@@ -155,6 +171,7 @@ def test_versions_udid_and_gain_are_requested_until_answered(firmware: KobukiFir
     assert 1 <= len(requests) <= 4, "requests stop once answered"
 
 
+@pytest.mark.timing
 def test_faults_do_not_lose_packets_or_crash(firmware: KobukiFirmware, base: KobukiBase) -> None:
     ok0 = base.health().packets_ok
     ts0 = firmware.timestamp_ms
@@ -179,23 +196,48 @@ def test_silence_goes_offline_and_comes_back(firmware: KobukiFirmware, base: Kob
     assert [e.kind for e in base.events()][:2] == ["offline", "online"]
 
 
+@pytest.mark.timing
 def test_opener_failures_back_off_without_crashing(tmp_path: Path) -> None:
-    with KobukiBase.from_url(str(tmp_path / "absent"), reconnect_max_s=0.1) as base:
-        time.sleep(0.3)
+    from drivers.serial_port import open_port
+
+    attempts: list[float] = []
+
+    def opener() -> Port:
+        attempts.append(time.monotonic())
+        return open_port(str(tmp_path / "absent"))
+
+    with KobukiBase(opener, reconnect_initial_s=0.02, reconnect_max_s=0.16) as base:
+        assert wait_for(lambda: len(attempts) >= 7, 2.0), attempts
         health = base.health()
         assert not health.online and not health.connected
         assert health.last_error is not None and "open failed" in health.last_error
         base.command(DriveCommand(0.3, 0.0))  # accepted, goes nowhere, never raises
+    gaps = [b - a for a, b in zip(attempts, attempts[1:], strict=False)][:6]
+    # Doubling from 20 ms, capped at 160 ms: 20, 40, 80, 160, 160, 160 ms. Measured idle:
+    # each gap 0-3 ms above its nominal value; a loaded machine only adds to a gap.
+    for gap, nominal in zip(gaps, [0.02, 0.04, 0.08, 0.16, 0.16, 0.16], strict=True):
+        assert nominal - 0.002 <= gap <= nominal + 0.1, gaps
 
 
 def test_random_feedback_garbage_never_moves_the_robot(firmware: KobukiFirmware,
                                                        base: KobukiBase) -> None:
+    # The robot is commanded to move while garbage, false headers and bad checksums
+    # arrive: it executes exactly the command, never anything garbage made up, and
+    # reception keeps going.
+    commanded = BaseControl(100, 0)
+    ok0 = base.health().packets_ok
     for _ in range(10):
+        base.command(DriveCommand(0.1, 0.0))
         firmware.inject_garbage(400)
         firmware.inject_false_headers(2)
         firmware.corrupt_checksums(1)
         time.sleep(0.05)
-    time.sleep(0.2)
-    sent = {r.command for r in firmware.received() if isinstance(r.command, BaseControl)}
-    assert sent <= {BaseControl(0, 0)}
-    assert base.health().online and base.health().garbage_bytes > 1000
+    base.stop()
+    assert wait_for(lambda: firmware.active_command() == BaseControl(0, 0), 1.0)
+    sent = [r.command for r in firmware.received() if isinstance(r.command, BaseControl)]
+    assert commanded in sent, "the robot was commanded to move"
+    assert set(sent) <= {commanded, BaseControl(0, 0)}
+    health = base.health()
+    assert health.online and health.garbage_bytes > 1000
+    assert health.packets_ok - ok0 >= 10, "reception went on through the garbage"
+    assert not [e for e in base.events() if e.kind != "online"], "no made-up sensor events"
