@@ -84,3 +84,56 @@ def test_a_fault_lets_go_of_the_base_only_once_its_feedback_shows_it_at_rest(
         assert controls[-1] == BaseControl(0, 0)
     finally:
         rig.close()
+
+
+def test_after_a_fault_zero_is_commanded_until_the_feedback_shows_the_base_at_rest(
+    tmp_path: Path,
+) -> None:
+    # A base that executes commands 0.2 s late, a bumper fault, and at once a new start:
+    # the new run must not drive the base before its feedback shows the wheels at rest.
+    from drivers.hal import Pose2D
+    from drivers.kobuki.driver import KobukiBase
+    from drivers.kobuki.firmware import KobukiFirmware
+    from drivers.kobuki.protocol import Bumper
+    from drivers.plant import DiffDrivePlant, PlantParams
+    from qbotd.config import Config
+    from qbotd.daemon import Daemon, Request
+    from qbotd.hal import PlantPoseSource
+
+    plant = DiffDrivePlant(PlantParams(), pose=Pose2D(0.4, 0.0, 1.5707963267948966))
+    config = Config().replace(
+        drive_sink="kobuki", pose_source="odometry", safety__feedback_timeout_s=0.3
+    )
+    with KobukiFirmware(plant, link_path=tmp_path / "kobuki", command_latency_s=0.2) as fw, \
+            KobukiBase.from_url(str(tmp_path / "kobuki"), stream_timeout_s=0.3) as base:
+        assert base.wait_online(3.0)
+        daemon = Daemon(config, open_table(_TABLE), base, PlantPoseSource(plant))
+
+        def tick_for(seconds: float, until: object = None) -> None:
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                daemon.tick(time.monotonic())
+                if callable(until) and until():
+                    return
+                time.sleep(0.01)
+
+        assert daemon.apply_now(Request("start"), time.monotonic()) is None
+        tick_for(3.0, lambda: daemon.mode.value == "running")
+        tick_for(0.5)
+        assert daemon.mode.value == "running"
+        fw.set_sensors(bumper=int(Bumper.CENTRE))
+        tick_for(1.0, lambda: daemon.mode.value == "fault")
+        assert daemon.mode.value == "fault"
+        fault_s = time.monotonic()
+        fw.set_sensors(bumper=0)
+        assert daemon.apply_now(Request("start", check_gate=False), time.monotonic()) is None
+        rest_s: list[float] = []
+        tick_for(1.5, lambda: bool(rest_s) or (base.stopped() and not rest_s.append(time.monotonic())))
+        assert rest_s, "the feedback never showed the base at rest"
+        halted = [r for r in fw.received() if fault_s <= r.stamp_s <= rest_s[0]
+                  and isinstance(r.command, BaseControl)]
+        assert halted and all(r.command == BaseControl(0, 0) for r in halted), halted[-5:]
+        tick_for(2.0, lambda: fw.active_command() != BaseControl(0, 0))
+        assert fw.active_command() != BaseControl(0, 0), "the new run drives once at rest"
+        daemon.apply_now(Request("stop"), time.monotonic())
+        daemon.tick(time.monotonic())
