@@ -43,7 +43,7 @@ class KobukiBase:
     request_period_s: versions, UDID and controller gain are requested this often until
     answered (again after each reconnect).
     stop_confirm_s: close() keeps commanding zero until feedback shows the wheels at rest,
-    for at most this long.
+    for at most this long (the real base's 0.2 s dead time plus two packets fit in it).
     wheel_base_m: used to build (speed, radius); the firmware decodes with 0.230.
     odometry_wheel_base_m, use_gyro_heading: see OdometryIntegrator.
     on_feedback: called on the reception thread with every decoded packet; must not block.
@@ -64,7 +64,7 @@ class KobukiBase:
         reconnect_max_s: float = 0.5,
         resend_period_s: float = 0.1,
         request_period_s: float = 0.5,
-        stop_confirm_s: float = 1.0,
+        stop_confirm_s: float = 0.5,
         wheel_base_m: float = FIRMWARE_WHEEL_BASE_M,
         odometry_wheel_base_m: float = FIRMWARE_WHEEL_BASE_M,
         use_gyro_heading: bool = True,
