@@ -46,5 +46,7 @@ def test_a_silence_longer_than_the_configured_limit_faults_at_the_limit(
     fault = next(e for e in result.events if e.kind == "fault")
     # The last packet came up to one feedback period (20 ms) before silence(); the fault
     # then follows the limit within a read step (10 ms) and a loop period (10 ms).
-    # Measured idle (2 cores): limit - 8 ms to limit + 12 ms.
+    # Measured on the shared 2-core machine at load 5 to 7 (16 runs, limits 0.1 to 0.3 s):
+    # limit - 4 ms to limit + 21 ms, and twice about +160 ms when the reader itself was
+    # starved (a silence is only counted while it listens): hence a timing test.
     assert limit_s - 0.025 <= fault.stamp_s - silent_s <= limit_s + 0.04

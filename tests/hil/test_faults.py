@@ -102,5 +102,5 @@ def test_silent_base_faults_after_100_ms(hil: Callable[..., Hil]) -> None:
     fault = next(e for e in result.events if e.kind == "fault")
     # The last packet came up to one feedback period (20 ms) before silence(); the fault
     # follows the 100 ms limit within a read step (10 ms) and a loop period (10 ms).
-    # Measured idle (2 cores): 92 to 112 ms.
+    # Measured at load 5 to 7 on 2 cores: 97 to 121 ms.
     assert 0.075 <= fault.stamp_s - silent_s <= 0.14

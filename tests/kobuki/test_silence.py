@@ -82,7 +82,7 @@ def test_a_quiet_base_goes_offline_within_the_limit_plus_one_period(
         event = next(e for e in log if e.kind == "offline")
         last_s = max(s for s in list(received) if s <= event.stamp_s)
         silent_s = event.stamp_s - last_s
-        # Measured idle (2 cores): silence 0.100-0.118 s at a 0.1 s limit; an unplug is
+        # Measured at load 5 (2 cores, 16 runs): 2 to 10 ms over the limit; an unplug is
         # seen at once (the read fails).
         assert silent_s <= limit_s + FEEDBACK_PERIOD_S + 0.005, silent_s
         if fault == "silence":

@@ -213,8 +213,9 @@ def test_opener_failures_back_off_without_crashing(tmp_path: Path) -> None:
         assert health.last_error is not None and "open failed" in health.last_error
         base.command(DriveCommand(0.3, 0.0))  # accepted, goes nowhere, never raises
     gaps = [b - a for a, b in zip(attempts, attempts[1:], strict=False)][:6]
-    # Doubling from 20 ms, capped at 160 ms: 20, 40, 80, 160, 160, 160 ms. Measured idle:
-    # each gap 0-3 ms above its nominal value; a loaded machine only adds to a gap.
+    # Doubling from 20 ms, capped at 160 ms: 20, 40, 80, 160, 160, 160 ms. Measured at
+    # load 5 (2 cores, 5 runs): each gap 0.3 to 3.4 ms above its nominal value; load only
+    # lengthens a gap.
     for gap, nominal in zip(gaps, [0.02, 0.04, 0.08, 0.16, 0.16, 0.16], strict=True):
         assert nominal - 0.002 <= gap <= nominal + 0.1, gaps
 
