@@ -303,8 +303,8 @@ class KobukiBase:
             if self._state.online and silence_s > limit_s:
                 self._state.set_offline(
                     now,
-                    f"feedback silent for {silence_s * 1000:.0f} ms "
-                    f"(limit {limit_s * 1000:.0f} ms)",
+                    f"feedback silent for {silence_s * 1000:.0f} ms, "
+                    f"limit {limit_s * 1000:.0f} ms",
                 )
         if broken:
             self._lose_port(self._tx.last_error or "write failed")

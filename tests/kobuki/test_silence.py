@@ -43,7 +43,7 @@ def test_a_reader_starved_of_the_gil_is_not_a_silent_base(tmp_path: Path) -> Non
             assert base.wait_online(3.0)
             time.sleep(0.1)
             base.events()
-            held_s = _hold_the_gil(0.35)
+            held_s = _hold_the_gil(0.5)
             health = base.health()  # before the reader has had the GIL back
             assert held_s > 0.25, "the hog did not hold the GIL long enough to test anything"
             assert health.online, health
