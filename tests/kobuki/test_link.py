@@ -36,7 +36,8 @@ def test_a_deaf_base_times_writes_out_without_losing_the_link(
         health = base.health()
         assert health.reconnects == 0 and health.write_errors == 0, health
         assert health.connected and health.online, health
-    assert any("timed out" in r.getMessage() for r in caplog.records)
+        # logged by the transmission thread just after it counted the timeout
+        assert wait_for(lambda: any("timed out" in r.getMessage() for r in caplog.records), 1.0)
     # Once the firmware reads again, commands get through.
     base.stop()
     assert wait_for(lambda: firmware.active_command() == BaseControl(0, 0), 6.0)
