@@ -10,6 +10,13 @@ everything else follows (DESIGN section 1):
 Subclasses implement :meth:`Reference.flat` (vectorised over time) and may override the
 heading with a closed form. :meth:`Reference.check_drivable` rejects a path the robot
 cannot drive forward within its wheel-speed limit, naming the time and the value.
+
+Threads: a reference is shared by the control loop and the recorder. Its only mutable
+state is the heading's branch grid, owned by the reference itself and published as one
+immutable :class:`_BranchGrid` (read-only arrays, replaced whole by a single attribute
+store, never changed in place), so a reader always sees times and headings of one grid.
+A gain table covers its whole horizon when it is built or loaded
+(:meth:`Reference.cover`), so the loop never grows the grid while it runs.
 """
 
 from __future__ import annotations
@@ -55,15 +62,25 @@ class Profile:
 DEFAULT_LIMITS = WheelLimits()
 
 
+@dataclass(frozen=True, slots=True)
+class _BranchGrid:
+    """A dense unwrapped heading over [0, end_s]: one value, so never seen half-updated."""
+
+    end_s: float
+    t_s: FloatArray
+    theta_rad: FloatArray
+
+
+_NO_GRID = _BranchGrid(-1.0, np.zeros(0), np.zeros(0))
+
+
 class Reference(ABC):
     """A smooth, time-parameterised path the robot should follow (t >= 0)."""
 
     kind: ClassVar[str]
 
     def __init__(self) -> None:
-        self._grid_end_s = -1.0
-        self._grid_t_s: FloatArray = np.zeros(0)
-        self._grid_theta_rad: FloatArray = np.zeros(0)
+        self._grid = _NO_GRID
 
     @abstractmethod
     def flat(self, t_s: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -76,7 +93,8 @@ class Reference(ABC):
     def heading(self, t_s: FloatArray, velocity: FloatArray) -> FloatArray:
         """Continuous heading at ``t_s``: atan2 of the velocity put on the path's branch."""
         raw = np.arctan2(velocity[:, 1], velocity[:, 0])
-        estimate = np.interp(t_s, *self._branch_grid(float(np.max(t_s, initial=0.0))))
+        grid = self._branch_grid(float(np.max(t_s, initial=0.0)))
+        estimate = np.interp(t_s, grid.t_s, grid.theta_rad)
         return np.asarray(raw + 2.0 * np.pi * np.round((estimate - raw) / (2.0 * np.pi)))
 
     def profile(self, t_s: FloatArray | float) -> Profile:
@@ -138,13 +156,24 @@ class Reference(ABC):
                 f"above the {limits.max_wheel_speed_mps} m/s limit"
             )
 
-    def _branch_grid(self, until_s: float) -> tuple[FloatArray, FloatArray]:
-        """A dense, unwrapped heading grid over [0, until_s], extended on demand."""
-        if until_s > self._grid_end_s:
-            end_s = max(until_s, 2.0 * self._grid_end_s, 1.0)
+    def cover(self, horizon_s: float) -> None:
+        """Precompute the heading's branch grid over [0, horizon_s] (a table's horizon)."""
+        self._branch_grid(horizon_s)
+
+    def _branch_grid(self, until_s: float) -> _BranchGrid:
+        """A dense, unwrapped heading grid over at least [0, until_s], extended on demand.
+
+        Two threads extending at once each build a whole grid and the last store wins;
+        either grid is correct, and neither is ever modified after it is published.
+        """
+        grid = self._grid
+        if until_s > grid.end_s:
+            end_s = max(until_s, 2.0 * grid.end_s, 1.0)
             t = np.linspace(0.0, end_s, math.ceil(end_s / _BRANCH_GRID_STEP_S) + 1)
             _, vel, _ = self.flat(t)
-            self._grid_t_s = t
-            self._grid_theta_rad = np.unwrap(np.arctan2(vel[:, 1], vel[:, 0]))
-            self._grid_end_s = end_s
-        return self._grid_t_s, self._grid_theta_rad
+            theta = np.unwrap(np.arctan2(vel[:, 1], vel[:, 0]))
+            t.setflags(write=False)
+            theta.setflags(write=False)
+            grid = _BranchGrid(end_s, t, theta)
+            self._grid = grid
+        return grid

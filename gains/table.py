@@ -5,7 +5,8 @@ gain built from the grid values K(t_k) and their exact derivatives K'(t_k) (from
 Riccati right-hand side). Its error is O(dt^4 K''''), about 1e-11 at dt = 0.01 s for the
 thesis's circles: the table is exact to the solver's accuracy at any t, not only on the
 grid. The cubic's coefficients are precomputed per interval, so one call is a Horner
-evaluation of six numbers with no allocation when ``out`` is given.
+evaluation of six numbers with no allocation when ``out`` is given (any (2, 3) float
+array: contiguous or not, a view or a transpose).
 """
 
 from __future__ import annotations
@@ -75,8 +76,10 @@ class GainTable:
         self.reference, self.weights, self.meta = reference, weights, meta
         n = len(times)
         self._dt_s = float(times[1] - times[0])
-        self._coef = hermite_coefficients(gains.reshape(n, 6), gains_dot.reshape(n, 6), self._dt_s)
+        coef = hermite_coefficients(gains.reshape(n, 6), gains_dot.reshape(n, 6), self._dt_s)
+        self._coef = coef.reshape(n - 1, 4, 2, 3)
         self._last = n - 2
+        reference.cover(self.duration)
 
     @property
     def duration(self) -> float:
@@ -98,13 +101,15 @@ class GainTable:
         c = self._coef[k]
         if out is None:
             out = np.empty((2, 3))
-        flat = out.reshape(6)
-        np.multiply(c[3], s, out=flat)
-        flat += c[2]
-        flat *= s
-        flat += c[1]
-        flat *= s
-        flat += c[0]
+        elif out.shape != (2, 3):
+            raise ValueError(f"out must have shape (2, 3), got {out.shape}")
+        # In place on ``out`` itself (never on a reshape, which copies a strided view).
+        np.multiply(c[3], s, out=out)
+        out += c[2]
+        out *= s
+        out += c[1]
+        out *= s
+        out += c[0]
         return out
 
     def nominal_at(self, t: float) -> tuple[FloatArray, FloatArray]:

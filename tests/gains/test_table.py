@@ -52,6 +52,31 @@ def test_gain_at_writes_into_out_and_rejects_outside_times(default_table: GainTa
             default_table.gain_at(bad)
 
 
+def _non_contiguous_outs() -> dict[str, np.ndarray]:
+    big = np.zeros((4, 6))
+    return {
+        "strided": big[::2, ::2],
+        "fortran": np.zeros((2, 3), order="F"),
+        "transposed": np.zeros((3, 2)).T,
+        "reversed": np.zeros((2, 3))[::-1, ::-1],
+    }
+
+
+@pytest.mark.parametrize("layout", list(_non_contiguous_outs()))
+def test_gain_at_writes_into_non_contiguous_out(default_table: GainTable, layout: str) -> None:
+    out = _non_contiguous_outs()[layout]
+    assert not out.flags.c_contiguous
+    for t in (0.0, 1.234, 13.5, default_table.duration):
+        result = default_table.gain_at(t, out)
+        assert result is out
+        np.testing.assert_array_equal(out, default_table.gain_at(t))
+
+
+def test_gain_at_refuses_an_out_of_another_shape(default_table: GainTable) -> None:
+    with pytest.raises(ValueError, match=r"shape \(2, 3\)"):
+        default_table.gain_at(1.0, np.zeros(6))
+
+
 def rewrite(path: Path, **changes: object) -> None:
     """Rewrite one member of the npz archive."""
     with np.load(path) as npz:
