@@ -5,8 +5,9 @@ from __future__ import annotations
 from typing import Any
 
 from gains.reference import DEFAULT_LIMITS, Reference, WheelLimits
-from gains.riccati import DEFAULT_ATOL, DEFAULT_METHOD, DEFAULT_RTOL, solve_riccati
+from gains.riccati import DEFAULT_ATOL, DEFAULT_METHOD, DEFAULT_RTOL, grid, solve_riccati
 from gains.table import GainTable
+from gains.tablecheck import check_metadata
 from gains.weights import Weights
 
 __all__ = ["build_table"]
@@ -24,21 +25,29 @@ def build_table(
     atol: float = DEFAULT_ATOL,
     command: str = "",
 ) -> GainTable:
-    """Check the reference is drivable over the horizon, solve the Riccati ODE, wrap the result."""
+    """Check the reference is drivable over the horizon, solve the Riccati ODE, wrap the result.
+
+    The metadata is held to the bounds every load checks (``gains.tablecheck``) before the
+    solve, so a table that could not be loaded is never built.
+    """
     weights = weights or Weights()
-    reference.check_drivable(duration_s, limits)
-    sol = solve_riccati(
-        reference, weights, duration_s=duration_s, dt_s=dt_s, method=method, rtol=rtol, atol=atol
-    )
     meta: dict[str, Any] = {
         "reference": {"kind": reference.kind, "params": reference.params()},
         "weights": {"Q": weights.q.tolist(), "R": weights.r.tolist(), "F": weights.f.tolist()},
         "dt_s": dt_s,
-        "duration_s": float(sol.times_s[-1]),
+        "duration_s": duration_s,
         "limits": {
             "max_wheel_speed_mps": limits.max_wheel_speed_mps,
             "wheel_base_m": limits.wheel_base_m,
         },
+    }
+    check_metadata(meta, duration_s)
+    meta["duration_s"] = float(grid(duration_s, dt_s)[-1])
+    reference.check_drivable(duration_s, limits)
+    sol = solve_riccati(
+        reference, weights, duration_s=duration_s, dt_s=dt_s, method=method, rtol=rtol, atol=atol
+    )
+    meta |= {
         "solver": {
             "method": sol.method,
             "rtol": sol.rtol,

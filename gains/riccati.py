@@ -40,6 +40,7 @@ __all__ = [
     "DEFAULT_RTOL",
     "RiccatiSolution",
     "dense_gain",
+    "derived_arrays",
     "grid",
     "jacobians",
     "solve_riccati",
@@ -180,6 +181,14 @@ def _with_gains(
     atol: float,
     evaluations: int,
 ) -> RiccatiSolution:
+    p_dot, gains, gains_dot = derived_arrays(reference, weights, times, p)
+    return RiccatiSolution(times, p, p_dot, gains, gains_dot, method, rtol, atol, evaluations)
+
+
+def derived_arrays(
+    reference: Reference, weights: Weights, times: FloatArray, p: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """P' (from the Riccati right-hand side), K = R^-1 B' P and K' on the grid, from P alone."""
     profile = reference.profile(times)
     c, s = np.cos(profile.theta_rad), np.sin(profile.theta_rad)
     n = len(times)
@@ -198,7 +207,7 @@ def _with_gains(
     p_dot = pb @ r_inv @ np.transpose(pb, (0, 2, 1)) - pa - np.transpose(pa, (0, 2, 1)) - weights.q
     gains = r_inv @ bt @ p
     gains_dot = r_inv @ (np.transpose(b_dot, (0, 2, 1)) @ p + bt @ p_dot)
-    return RiccatiSolution(times, p, p_dot, gains, gains_dot, method, rtol, atol, evaluations)
+    return p_dot, gains, gains_dot
 
 
 def dense_gain(

@@ -8,8 +8,9 @@ Layout (format ``qbotd-gain-table``, version 1; documented in gains/README.md):
   float64, little-endian, increasing time (index k is t = k dt).
 - ``sha256``: hex digest of ``meta`` and every array's bytes in that order.
 
-Loading checks every one of these; a corrupt, truncated or other-version file raises
-TableError and never yields a table.
+Loading checks every one of these, and the physical bounds of ``gains.tablecheck`` (an
+intact file may still be absurd); a corrupt, truncated, other-version or absurd file
+raises TableError naming the field and never yields a table.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from gains.errors import GainsError, TableError
 from gains.reference import FloatArray
 from gains.sealed import read_sealed, write_sealed
 from gains.table import GainTable
+from gains.tablecheck import check_arrays, check_metadata
 from gains.trajectories import make_reference
 from gains.weights import Weights
 
@@ -69,15 +71,19 @@ def _assemble(path: Path, meta: dict[str, Any], arrays: dict[str, FloatArray]) -
     n = len(times)
     if n < 2 or any(len(a) != n for a in arrays.values()):
         raise TableError(f"{path}: arrays disagree in length or hold fewer than 2 samples")
-    if not all(np.isfinite(a).all() for a in arrays.values()):
-        raise TableError(f"{path}: non-finite values in the table")
+    for name, a in arrays.items():
+        if not np.isfinite(a).all():
+            k = int(np.argmax(~(np.isfinite(a.reshape(n, -1)).all(axis=1))))
+            raise TableError(f"{path}: {name}: non-finite values (first at sample {k})")
     try:
         dt_s = float(meta["dt_s"])
         if not np.allclose(times, np.arange(n) * dt_s, rtol=0.0, atol=1e-9 * max(1.0, times[-1])):
             raise TableError(f"{path}: times are not the grid k * {dt_s} s")
+        limits = check_metadata(meta, float(times[-1]))
         reference = make_reference(meta["reference"]["kind"], meta["reference"]["params"])
         w = meta["weights"]
         weights = Weights(np.array(w["Q"]), np.array(w["R"]), np.array(w["F"]))
+        check_arrays(arrays, reference, weights, limits)
     except GainsError as exc:
         raise TableError(f"{path}: {exc}") from exc
     except (KeyError, TypeError, ValueError) as exc:
