@@ -1,17 +1,34 @@
 """Argument types shared by the drivers' command lines (simulators and probes).
 
 Each parses one argparse value or raises ``argparse.ArgumentTypeError`` with a message
-naming the value, so a bad flag exits 2 with one clear line.
+naming the value, so a bad flag exits 2 with one clear line. :func:`pose_argv` lets a pose
+with a negative first value follow its flag (``--x0 -0.5,0,1``) as well as ``--x0=-0.5,0,1``.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import re
+import sys
+from collections.abc import Callable, Collection, Sequence
 
 from drivers.hal import Pose2D
 
-__all__ = ["finite", "non_negative", "port", "pose", "positive", "probability"]
+__all__ = [
+    "POSE_FLAGS",
+    "bounded",
+    "finite",
+    "non_negative",
+    "port",
+    "pose",
+    "pose_argv",
+    "positive",
+    "probability",
+]
+
+POSE_FLAGS = ("--x0",)
+_NEGATIVE_VALUE = re.compile(r"-[0-9.]")
 
 
 def finite(text: str) -> float:
@@ -72,3 +89,40 @@ def pose(text: str) -> Pose2D:
             f"pose values must be finite numbers, got {text!r}"
         ) from None
     return Pose2D(x, y, theta)
+
+
+def bounded(low: float, high: float, unit: str) -> Callable[[str], float]:
+    """A type: a finite float in [low, high] (the message gives the range and the unit)."""
+
+    def parse(text: str) -> float:
+        value = finite(text)
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"must be in [{low:g}, {high:g}] {unit}, got {text!r}")
+        return value
+
+    return parse
+
+
+def pose_argv(argv: Sequence[str] | None = None, flags: Collection[str] = POSE_FLAGS) -> list[str]:
+    """``argv`` (default ``sys.argv[1:]``) with ``--x0 -0.5,0,1`` joined into ``--x0=-0.5,0,1``.
+
+    argparse takes a word that starts with '-' for an option unless it is one plain
+    negative number, so ``-0.5,0,1`` after ``--x0`` would be "expected one argument".
+    Only a pose flag followed by a word that starts like a negative number is joined;
+    everything after ``--`` is left alone.
+    """
+    words = list(sys.argv[1:] if argv is None else argv)
+    out: list[str] = []
+    i = 0
+    while i < len(words):
+        word = words[i]
+        if word == "--":
+            out += words[i:]
+            break
+        if word in flags and i + 1 < len(words) and _NEGATIVE_VALUE.match(words[i + 1]):
+            out.append(f"{word}={words[i + 1]}")
+            i += 2
+            continue
+        out.append(word)
+        i += 1
+    return out

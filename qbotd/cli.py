@@ -22,6 +22,7 @@ from drivers import cliargs
 from gains import GainsError
 from qbotd.config import Config, ConfigError, load_config
 from qbotd.factory import StartupError
+from qbotd.simulate import MAX_DT_S, MIN_DT_S
 from qbotd.tables import builtin_names, open_table
 
 __all__ = ["main"]
@@ -74,7 +75,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
 
     table = open_table(args.table)
     base = load_config(args.config) if args.config else Config()
-    world_args = ["--x0", f"{args.x0.x_m},{args.x0.y_m},{args.x0.theta_rad}"]
+    # One word with '=': a pose starting with '-' would otherwise read as an option there.
+    world_args = [f"--x0={args.x0.x_m},{args.x0.y_m},{args.x0.theta_rad}"]
     world_args += ["--speed-scale", str(args.speed_scale), "--start-delay", str(args.start_delay)]
     world_args += ["--pose-noise", str(args.pose_noise), "--bump-period", str(args.bump_period)]
     world_args += ["--kobuki-latency", str(args.kobuki_latency), "--version", args.natnet_version]
@@ -236,16 +238,27 @@ def make_parser() -> argparse.ArgumentParser:
     )
     simulate.add_argument("--table", required=True, help="gain table path or builtin:NAME")
     simulate.add_argument(
-        "--x0", type=cliargs.pose, required=True, help="initial pose X,Y,THETA (m, m, rad)"
+        "--x0",
+        type=cliargs.pose,
+        help="initial pose X,Y,THETA (m, m, rad); default: the config's plant.start_pose, "
+        "else 0.4,0,pi/2",
     )
     simulate.add_argument(
-        "--dt", type=cliargs.positive, default=0.01, help="control period, s (default 0.01)"
+        "--dt",
+        type=cliargs.bounded(MIN_DT_S, MAX_DT_S, "s"),
+        default=0.01,
+        help=f"control period, s, in [{MIN_DT_S:g}, {MAX_DT_S:g}] (default 0.01)",
     )
     simulate.add_argument("--no-gate", action="store_true", help="skip the safe-start-region check")
     simulate.add_argument(
         "--v-correction", type=cliargs.positive, help="nominal forward-speed correction"
     )
-    simulate.add_argument("--config", type=Path, help="config for the controller and limits")
+    simulate.add_argument(
+        "--config",
+        type=Path,
+        help="config for the controller, the limits and the plant ([plant]: speed scale, "
+        "latency, start delay, pose noise, seed, start pose)",
+    )
     simulate.add_argument(
         "--json", action="store_true", help="print the summary as one JSON object"
     )
@@ -264,7 +277,7 @@ def make_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``qbotd`` console script."""
     parser = make_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(cliargs.pose_argv(argv))
     logging.basicConfig(
         level=logging.DEBUG
         if args.verbose

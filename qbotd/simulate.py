@@ -4,6 +4,14 @@ The same :class:`qbotd.daemon.Daemon` tick runs against a :class:`drivers.plant.
 on a virtual clock: at each tick the pose is read, the command computed and held for one
 step while the plant integrates exactly (zero-order hold, as on the robot). The thesis's
 27 s default case takes well under a second.
+
+The config's ``[plant]`` section is applied whole: forward-speed scale, actuation latency
+and start delay shape the plant, pose noise and seed the pose source, and start pose is
+where the run starts unless an ``x0`` is given. The control period is bounded
+(``MIN_DT_S`` .. ``MAX_DT_S``): no faster than the daemon's own loop can run (its
+``daemon.rate_hz`` is at most 1000), no slower than 0.1 s (five Kobuki feedback periods,
+ten times the robot's 10 ms), beyond which the held command is no longer the
+continuous-time law the table was solved for.
 """
 
 from __future__ import annotations
@@ -14,13 +22,16 @@ from dataclasses import dataclass
 from drivers.hal import Pose2D
 from drivers.plant import DiffDrivePlant, PlantParams
 from gains import GainTable
-from qbotd.config import Config
+from qbotd.config import Config, ConfigError
 from qbotd.daemon import Daemon, Request
 from qbotd.hal import PlantBase, PlantPoseSource
 from qbotd.modes import ACTIVE_MODES
 from qbotd.summary import RunSummary
 
-__all__ = ["SimulationResult", "simulate"]
+__all__ = ["MAX_DT_S", "MIN_DT_S", "SimulationResult", "plant_from_config", "simulate"]
+
+MIN_DT_S = 1e-3
+MAX_DT_S = 0.1
 
 
 @dataclass(frozen=True)
@@ -41,31 +52,50 @@ class _VirtualTime:
         return self.now_s
 
 
+def plant_from_config(config: Config) -> PlantParams:
+    """The plant the config's ``[plant]`` section (and ``run.wheel_base_m``) describes."""
+    p = config.plant
+    return PlantParams(
+        wheel_base_m=config.run.wheel_base_m,
+        forward_speed_scale=p.forward_speed_scale,
+        actuation_latency_s=p.actuation_latency_s,
+        start_delay_s=p.start_delay_s,
+    )
+
+
 def simulate(
     table: GainTable,
-    x0: Pose2D,
+    x0: Pose2D | None = None,
     *,
     dt_s: float = 0.01,
     config: Config | None = None,
     check_gate: bool = True,
     plant_params: PlantParams | None = None,
 ) -> SimulationResult:
-    """Run one whole trajectory from ``x0`` and return its summary."""
+    """Run one whole trajectory from ``x0`` (default ``plant.start_pose``); return its summary.
+
+    plant_params overrides the plant ``config.plant`` describes. Trajectory time starts on
+    the start command when the plant moves as soon as it is commanded (no start delay, no
+    latency: motion and command coincide), else as ``run.start_on`` says.
+    """
+    if not MIN_DT_S <= dt_s <= MAX_DT_S:
+        raise ConfigError(f"dt: must be in [{MIN_DT_S:g}, {MAX_DT_S:g}] s, got {dt_s:g}")
     config = config or Config()
-    run = dataclasses.replace(
-        config.run, start_on="command" if plant_params is None else config.run.start_on
-    )
+    params = plant_params or plant_from_config(config)
+    prompt = params.start_delay_s == 0.0 and params.actuation_latency_s == 0.0
+    run = dataclasses.replace(config.run, start_on="command" if prompt else config.run.start_on)
     config = dataclasses.replace(
         config,
         daemon=dataclasses.replace(config.daemon, rate_hz=1.0 / dt_s, busy_wait_s=0.0),
         run=run,
     )
     clock = _VirtualTime()
-    plant = DiffDrivePlant(
-        plant_params or PlantParams(wheel_base_m=config.run.wheel_base_m), pose=x0
-    )
+    start = x0 if x0 is not None else Pose2D(*config.plant.start_pose)
+    plant = DiffDrivePlant(params, pose=start)
     base = PlantBase(plant, clock)
-    source = PlantPoseSource(plant, clock=clock)
+    source = PlantPoseSource(
+        plant, noise_m=config.plant.pose_noise_m, seed=config.plant.seed, clock=clock
+    )
     daemon = Daemon(config, table, base, source)
     refused = daemon.apply_now(Request("start", check_gate=check_gate), clock.now_s)
     if refused is not None:

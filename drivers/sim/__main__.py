@@ -62,7 +62,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--bump-period", type=cliargs.non_negative, default=0.0, help="floor bumps, s")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("-v", "--verbose", action="store_true", help="log to stderr")
-    args = p.parse_args(argv)
+    args = p.parse_args(cliargs.pose_argv(argv))
     if args.speed_scale <= 0.0:
         p.error("--speed-scale must be > 0")
     return args

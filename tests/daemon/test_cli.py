@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -57,3 +58,71 @@ def test_missing_motive_is_a_startup_error_with_a_diagnosis(tmp_path: Path) -> N
         assert world.firmware.active_command().speed_mmps == 0
     assert proc.returncode == 1
     assert "no NatNet server info" in proc.stderr and "Traceback" not in proc.stderr
+
+
+LONG_ID = "a" * 300
+BAD_CONFIGS = {
+    "long-id": (f'[daemon]\nrobot_id = "{LONG_ID}"\n', "daemon.robot_id: must be 1-64 ASCII"),
+    "non-ascii-id": ('[daemon]\nrobot_id = "robôt"\n', "daemon.robot_id: must be 1-64 ASCII"),
+    "negative-seed": ("[plant]\nseed = -1\n", "plant.seed: must be >= 0"),
+}
+
+
+@pytest.mark.parametrize("command", ["run", "sim"])
+@pytest.mark.parametrize("case", list(BAD_CONFIGS))
+def test_bad_ids_and_seeds_are_one_line_naming_the_key(tmp_path: Path, command: str, case: str) -> None:
+    text, message = BAD_CONFIGS[case]
+    config = tmp_path / "bad.toml"
+    config.write_text(text + "[telemetry]\nlisten = [\"tcp/127.0.0.1:0\"]\n")
+    proc = qbotd(command, "--config", str(config), timeout=30)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and str(config) in lines[0], proc.stderr
+    assert LONG_ID not in lines[0]
+
+
+NEGATIVE_POSE = "-0.5,0,-1.5708"
+
+
+def pose_forms(flag: str = "--x0") -> list[list[str]]:
+    return [[flag, NEGATIVE_POSE], [f"{flag}={NEGATIVE_POSE}"]]
+
+
+@pytest.mark.parametrize("form", pose_forms(), ids=["separate", "equals"])
+def test_simulate_takes_a_negative_pose_in_both_forms(form: list[str]) -> None:
+    proc = qbotd("simulate", "--table", "builtin:circle_r0.5_T9", *form, "--dt", "0.05", "--json")
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads(proc.stdout)
+    assert summary["mode"] == "finished"
+    # started 1 m behind the reference's (0.5, 0), facing away: the error starts at 1 m
+    assert summary["max_position_error_m"] >= 0.99
+
+
+@pytest.mark.parametrize("form", pose_forms(), ids=["separate", "equals"])
+def test_world_simulator_takes_a_negative_pose_in_both_forms(tmp_path: Path, form: list[str]) -> None:
+    cmd = [sys.executable, "-m", "drivers.sim", "--link", str(tmp_path / "kobuki"), *form]
+    with subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as proc:
+        assert proc.stdin is not None and proc.stdout is not None
+        try:
+            ready = proc.stdout.readline()  # bounded: the process exits (EOF) on a bad argument
+            assert ready.startswith("READY "), (ready, proc.stderr.read() if proc.poll() is not None else "")
+            proc.stdin.write("truth\nquit\n")
+            proc.stdin.flush()
+            truth = json.loads(proc.stdout.readline())
+        finally:
+            if proc.poll() is None:
+                proc.terminate()
+            proc.wait(timeout=10)
+    assert (truth["x"], truth["y"], truth["theta"]) == pytest.approx((-0.5, 0.0, -1.5708), abs=1e-3)
+
+
+@pytest.mark.system
+@pytest.mark.parametrize("form", pose_forms(), ids=["separate", "equals"])
+def test_sim_takes_a_negative_pose_in_both_forms(tmp_path: Path, form: list[str]) -> None:
+    base = tmp_path / "base.toml"
+    base.write_text("[safety]\nfeedback_timeout_s = 0.5\n")  # a starved simulator is not the point here
+    proc = qbotd("sim", *form, "--duration", "1", "--no-telemetry", "--no-record", "--json", "--config", str(base), timeout=90)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    summary = json.loads(proc.stdout)
+    assert summary["mode"] == "finished", summary
+    assert summary["max_position_error_m"] >= 0.95  # started 1 m from the reference's start

@@ -12,13 +12,16 @@ import json
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from drivers.hal import Pose2D
+from gains import Circle, GainTable, build_table
 from gains.riccati import dense_gain
-from qbotd.simulate import simulate
+from qbotd.config import ConfigError, parse_config
+from qbotd.simulate import MAX_DT_S, MIN_DT_S, simulate
 from qbotd.tables import open_table
 
 CASES = [
@@ -107,7 +110,7 @@ def test_simulate_cli_json_and_refusal() -> None:
         (["--table", "builtin:nope", "--x0", "0.4,0,1.57"], "no such gain-table file"),
         (["--table", "builtin:circle_r0.5_T9", "--x0", "0.4,0"], "expected X,Y,THETA"),
         (["--table", "builtin:circle_r0.5_T9", "--x0", "0.4,0,nan"], "finite"),
-        (["--table", "builtin:circle_r0.5_T9", "--x0", "0.4,0,1", "--dt", "-1"], "must be a finite number > 0"),
+        (["--table", "builtin:circle_r0.5_T9", "--x0", "0.4,0,1", "--dt", "-1"], "must be in [0.001, 0.1] s"),
     ],
     ids=["missing-table", "short-pose", "nan-pose", "negative-dt"],
 )
@@ -115,3 +118,73 @@ def test_simulate_bad_arguments_exit_2(args: list[str], message: str) -> None:
     proc = subprocess.run([sys.executable, "-m", "qbotd", "simulate", *args], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2, proc.stderr
     assert message in proc.stderr and "Traceback" not in proc.stderr
+
+
+@pytest.fixture(scope="module")
+def short_table() -> GainTable:
+    """The thesis circle over 6 s: long enough to settle, quick to simulate."""
+    return build_table(Circle(0.5, 9.0), duration_s=6.0, dt_s=0.01)
+
+
+@pytest.mark.parametrize("dt", ["1e-7", "0.0009", "0.11", "10"])
+def test_simulate_dt_is_bounded(short_table: GainTable, dt: str) -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "qbotd", "simulate", "--table", "builtin:circle_r0.5_T9", "--dt", dt],
+        capture_output=True, text=True, timeout=60,
+    )
+    assert proc.returncode == 2, proc.stderr
+    assert f"argument --dt: must be in [0.001, 0.1] s, got '{dt}'" in proc.stderr
+    with pytest.raises(ConfigError, match=r"dt: must be in \[0\.001, 0\.1\] s"):
+        simulate(short_table, None, dt_s=float(dt))
+
+
+def test_simulate_dt_bounds_are_usable(short_table: GainTable) -> None:
+    for dt in (MIN_DT_S, MAX_DT_S):
+        assert simulate(short_table, None, dt_s=dt).mode == "finished"
+
+
+def run_with(table: GainTable, plant: dict[str, object], x0: Pose2D | None = None) -> dict[str, object]:
+    result = simulate(table, x0, config=parse_config({"plant": plant}))
+    assert result.summary is not None, result.reason
+    return result.summary.to_dict()
+
+
+@pytest.mark.parametrize(
+    "plant",
+    [
+        {"forward_speed_scale": 1.2},
+        {"actuation_latency_s": 0.1},
+        {"start_delay_s": 0.5},
+        {"pose_noise_m": 0.003},
+        {"start_pose": [0.6, 0.0, math.pi / 2]},
+    ],
+    ids=lambda p: next(iter(p)),
+)
+def test_every_plant_key_has_an_effect(short_table: GainTable, plant: dict[str, object]) -> None:
+    baseline = run_with(short_table, {})
+    changed = run_with(short_table, plant)
+    assert changed["rms_position_error_m"] != baseline["rms_position_error_m"] or (
+        changed["max_position_error_m"] != baseline["max_position_error_m"]
+    ), plant
+
+
+def test_plant_seed_and_start_pose_behave(short_table: GainTable) -> None:
+    noisy = {"pose_noise_m": 0.003}
+    assert run_with(short_table, {**noisy, "seed": 1}) == run_with(short_table, {**noisy, "seed": 1})
+    assert run_with(short_table, {**noisy, "seed": 1}) != run_with(short_table, {**noisy, "seed": 2})
+    start = [0.6, 0.0, math.pi / 2]
+    assert run_with(short_table, {"start_pose": start}) == run_with(short_table, {}, Pose2D(*start))
+    # an explicit x0 wins over plant.start_pose
+    assert run_with(short_table, {"start_pose": start}, Pose2D(0.4, 0.0, math.pi / 2)) == run_with(short_table, {})
+
+
+def test_simulate_cli_applies_the_plant_section(tmp_path: Path) -> None:
+    config = tmp_path / "plant.toml"
+    config.write_text("[plant]\nstart_pose = [0.6, 0.0, 1.5707963267948966]\nforward_speed_scale = 1.1\n")
+    args = [sys.executable, "-m", "qbotd", "simulate", "--table", "builtin:circle_r0.5_T9", "--json"]
+    plain = subprocess.run([*args, "--x0", "0.6,0,1.5707963267948966"], capture_output=True, text=True, timeout=60)
+    applied = subprocess.run([*args, "--config", str(config)], capture_output=True, text=True, timeout=60)
+    assert plain.returncode == 0 and applied.returncode in (0, 1), applied.stderr
+    ours, theirs = json.loads(applied.stdout), json.loads(plain.stdout)
+    assert ours["max_position_error_m"] == pytest.approx(theirs["max_position_error_m"], abs=0.01)  # same start
+    assert ours["rms_position_error_m"] != theirs["rms_position_error_m"]  # a faster plant
