@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import tomllib
 import typing
 from dataclasses import dataclass, field
@@ -43,6 +44,12 @@ def _require(ok: bool, key: str, why: str) -> None:
         raise ConfigError(f"{key}: {why}")
 
 
+# The robot id is one chunk of every zenoh key (qbot/<id>/state) and part of recording file
+# names: zenoh forbids '/', '*', '$', '#' and '?' in a chunk, and qbotd.telemetry.keys allows
+# exactly this (tests/daemon/test_config.py checks the two agree).
+_ROBOT_ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
+
+
 @dataclass(frozen=True)
 class DaemonSection:
     """[daemon]: identity and loop scheduling."""
@@ -57,10 +64,12 @@ class DaemonSection:
 
     def check(self, key: str) -> None:
         """Validate the values."""
+        shown = self.robot_id if len(self.robot_id) <= 40 else f"{self.robot_id[:40]}..."
         _require(
-            self.robot_id.replace("_", "").replace("-", "").isalnum(),
+            _ROBOT_ID.fullmatch(self.robot_id) is not None,
             f"{key}.robot_id",
-            "letters, digits, - and _ only",
+            "must be 1-64 ASCII letters, digits, '_', '.' or '-', starting with a letter or "
+            f"digit (one zenoh key chunk), got {shown!r} ({len(self.robot_id)} characters)",
         )
         _require(0.0 < self.rate_hz <= 1000.0, f"{key}.rate_hz", "must be in (0, 1000]")
         _require(
@@ -237,6 +246,7 @@ class PlantSection:
             "must be >= 0",
         )
         _require(self.pose_noise_m >= 0.0, f"{key}.pose_noise_m", "must be >= 0")
+        _require(self.seed >= 0, f"{key}.seed", f"must be >= 0 (a numpy seed), got {self.seed}")
 
 
 @dataclass(frozen=True)

@@ -113,3 +113,39 @@ def test_fuzzed_configs_give_config_errors_only() -> None:
             parse_config(data)
         except ConfigError:
             pass
+
+
+BAD_ROBOT_IDS = ["a" * 300, "a" * 65, "robôt", "", "a/b", "a*", "a$b", "a#b", "a?b", "-lead", ".lead", "a b", "qbot\n", "@qbot"]
+GOOD_ROBOT_IDS = ["qbot", "q-2", "lab.qbot_7", "A", "a" * 64]
+
+
+@pytest.mark.parametrize("robot_id", BAD_ROBOT_IDS, ids=lambda v: repr(v[:12]) + f"({len(v)})")
+def test_robot_id_must_be_one_zenoh_key_chunk(robot_id: str) -> None:
+    with pytest.raises(ConfigError, match=r"^daemon\.robot_id: must be 1-64 ASCII letters") as info:
+        parse_config({"daemon": {"robot_id": robot_id}})
+    assert "\n" not in str(info.value) and len(str(info.value)) < 250
+
+
+def test_config_and_telemetry_accept_the_same_robot_ids() -> None:
+    from qbotd.telemetry.errors import TelemetryConfigError
+    from qbotd.telemetry.keys import RobotKeys
+
+    for robot_id in BAD_ROBOT_IDS + GOOD_ROBOT_IDS:
+        try:
+            parse_config({"daemon": {"robot_id": robot_id}})
+            by_config = True
+        except ConfigError:
+            by_config = False
+        try:
+            RobotKeys(robot_id)
+            by_keys = True
+        except TelemetryConfigError:
+            by_keys = False
+        assert by_config == by_keys == (robot_id in GOOD_ROBOT_IDS), robot_id
+
+
+def test_plant_seed_must_be_non_negative() -> None:
+    with pytest.raises(ConfigError, match=r"^plant\.seed: must be >= 0 \(a numpy seed\), got -1$"):
+        parse_config({"plant": {"seed": -1}})
+    for seed in (0, 7, 2**63 - 1):
+        assert parse_config({"plant": {"seed": seed}}).plant.seed == seed
