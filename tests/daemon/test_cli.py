@@ -126,3 +126,20 @@ def test_sim_takes_a_negative_pose_in_both_forms(tmp_path: Path, form: list[str]
     summary = json.loads(proc.stdout)
     assert summary["mode"] == "finished", summary
     assert summary["max_position_error_m"] >= 0.95  # started 1 m from the reference's start
+
+
+@pytest.mark.parametrize("form", pose_forms("--pose"), ids=["separate", "equals"])
+def test_kobuki_simulator_takes_a_negative_pose_in_both_forms(tmp_path: Path, form: list[str]) -> None:
+    cmd = [sys.executable, "-m", "drivers.kobuki.mock", "--link", str(tmp_path / "kobuki"), *form]
+    with subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as proc:
+        assert proc.stdin is not None and proc.stdout is not None
+        try:
+            ready = proc.stdout.readline()  # bounded: the process exits (EOF) on a bad argument
+            assert ready.startswith("READY "), (ready, proc.stderr.read() if proc.poll() is not None else "")
+            proc.stdin.write("status\n")
+            proc.stdin.flush()
+            status = json.loads(proc.stdout.readline())
+        finally:
+            proc.terminate()
+            proc.wait(timeout=10)
+    assert status["pose"] == pytest.approx([-0.5, 0.0, -1.5708], abs=1e-3)
