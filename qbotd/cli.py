@@ -30,7 +30,6 @@ __all__ = ["main"]
 logger = logging.getLogger("qbotd")
 
 DEFAULT_TABLE = "builtin:circle_r0.5_T9"
-DEFAULT_X0 = "0.4,0,1.5707963267948966"
 
 
 def _print_summary(result: dict[str, Any], as_json: bool) -> None:
@@ -71,15 +70,19 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 def cmd_sim(args: argparse.Namespace) -> int:
     """The main job: daemon + world simulator over a pty and loopback UDP."""
     from qbotd.service import Service
-    from qbotd.simjob import sim_config, world_process
+    from qbotd.simjob import sim_config, world_arguments, world_process
 
     table = open_table(args.table)
     base = load_config(args.config) if args.config else Config()
-    # One word with '=': a pose starting with '-' would otherwise read as an option there.
-    world_args = [f"--x0={args.x0.x_m},{args.x0.y_m},{args.x0.theta_rad}"]
-    world_args += ["--speed-scale", str(args.speed_scale), "--start-delay", str(args.start_delay)]
-    world_args += ["--pose-noise", str(args.pose_noise), "--bump-period", str(args.bump_period)]
-    world_args += ["--kobuki-latency", str(args.kobuki_latency), "--version", args.natnet_version]
+    world_args = world_arguments(
+        base.plant,
+        x0=args.x0,
+        speed_scale=args.speed_scale,
+        start_delay_s=args.start_delay,
+        pose_noise_m=args.pose_noise,
+    )
+    world_args += ["--bump-period", str(args.bump_period), "--version", args.natnet_version]
+    world_args += ["--kobuki-latency", str(args.kobuki_latency)]
     with world_process(world_args) as world:
         config = sim_config(
             world,
@@ -166,7 +169,8 @@ def make_parser() -> argparse.ArgumentParser:
         help="the thesis's default case against the world simulator (the main job)",
         description="Start the world simulator (simulated Kobuki firmware on a pty, simulated "
         "Motive server on loopback UDP), run the daemon against it through the real drivers on "
-        "r = 0.5 m, T = 9 s, 3 laps from (0.4, 0, pi/2), and print the run summary.",
+        "r = 0.5 m, T = 9 s, 3 laps from (0.4, 0, pi/2), and print the run summary. The "
+        "--config's [plant] section shapes the simulated robot where no flag says otherwise.",
     )
     sim.add_argument(
         "--table",
@@ -176,8 +180,7 @@ def make_parser() -> argparse.ArgumentParser:
     sim.add_argument(
         "--x0",
         type=cliargs.pose,
-        default=cliargs.pose(DEFAULT_X0),
-        help="start pose X,Y,THETA (default 0.4,0,pi/2)",
+        help="start pose X,Y,THETA (default: the config's plant.start_pose, else 0.4,0,pi/2)",
     )
     sim.add_argument(
         "--duration",
@@ -201,19 +204,15 @@ def make_parser() -> argparse.ArgumentParser:
         type=cliargs.positive,
         help="nominal forward-speed correction (thesis Table 3)",
     )
-    world = sim.add_argument_group("world simulator")
-    world.add_argument(
-        "--speed-scale",
-        type=cliargs.positive,
-        default=1.0,
-        help="plant forward-speed error (1: none)",
+    world = sim.add_argument_group(
+        "world simulator (plant flags default to the --config's [plant], else to none)"
     )
-    world.add_argument(
-        "--start-delay", type=cliargs.non_negative, default=0.0, help="base starts late by this, s"
-    )
-    world.add_argument(
-        "--pose-noise", type=cliargs.non_negative, default=0.0, help="mocap position noise, m"
-    )
+    for flag, kind, what in (
+        ("--speed-scale", cliargs.positive, "plant forward-speed error (1: none)"),
+        ("--start-delay", cliargs.non_negative, "base starts late by this, s"),
+        ("--pose-noise", cliargs.non_negative, "mocap position noise, m"),
+    ):
+        world.add_argument(flag, type=kind, help=what)
     world.add_argument(
         "--bump-period",
         type=cliargs.non_negative,

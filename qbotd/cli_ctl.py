@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from drivers.cliargs import pose_argv
 from qbotd.telemetry import (
     DEFAULT_ENDPOINT,
     DEFAULT_ROBOT_ID,
@@ -224,7 +225,7 @@ def run(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(pose_argv(argv))
     if args.command == "watch" and args.count is not None and args.count < 1:
         parser.error("--count must be at least 1")
     if args.config is not None and not args.config.is_file():

@@ -17,10 +17,11 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from qbotd.config import Config
+from drivers.hal import Pose2D
+from qbotd.config import Config, PlantSection
 from qbotd.factory import StartupError
 
-__all__ = ["WorldProcess", "sim_config", "world_process"]
+__all__ = ["WorldProcess", "sim_config", "world_arguments", "world_process"]
 
 logger = logging.getLogger(__name__)
 
@@ -41,6 +42,28 @@ class WorldProcess:
         if self.proc.stdin is not None and self.proc.poll() is None:
             self.proc.stdin.write(line.rstrip("\n") + "\n")
             self.proc.stdin.flush()
+
+
+def world_arguments(
+    plant: PlantSection,
+    *,
+    x0: Pose2D | None = None,
+    speed_scale: float | None = None,
+    start_delay_s: float | None = None,
+    pose_noise_m: float | None = None,
+) -> list[str]:
+    """The world simulator's plant flags: each from its command-line value if given, else
+    from the config's ``[plant]`` (so every key of that section has an effect here too)."""
+    pose = x0 if x0 is not None else Pose2D(*plant.start_pose)
+    return [
+        # One word with '=': a pose starting with '-' would otherwise read as an option.
+        f"--x0={pose.x_m!r},{pose.y_m!r},{pose.theta_rad!r}",
+        f"--speed-scale={plant.forward_speed_scale if speed_scale is None else speed_scale!r}",
+        f"--start-delay={plant.start_delay_s if start_delay_s is None else start_delay_s!r}",
+        f"--pose-noise={plant.pose_noise_m if pose_noise_m is None else pose_noise_m!r}",
+        f"--actuation-latency={plant.actuation_latency_s!r}",
+        f"--seed={plant.seed}",
+    ]
 
 
 @contextmanager

@@ -143,3 +143,29 @@ def test_kobuki_simulator_takes_a_negative_pose_in_both_forms(tmp_path: Path, fo
             proc.terminate()
             proc.wait(timeout=10)
     assert status["pose"] == pytest.approx([-0.5, 0.0, -1.5708], abs=1e-3)
+
+
+@pytest.mark.system
+def test_sim_applies_the_configs_plant_section(tmp_path: Path) -> None:
+    config = tmp_path / "plant.toml"
+    config.write_text("[safety]\nfeedback_timeout_s = 0.5\n[plant]\nstart_pose = [0.45, 0.0, 1.5707963267948966]\nseed = 3\n")
+    proc = qbotd("sim", "--duration", "1", "--no-telemetry", "--no-record", "--json", "--config", str(config), timeout=90)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    summary = json.loads(proc.stdout)
+    # 0.05 m from the reference's start (the default start, 0.4, would be 0.1 m)
+    assert summary["mode"] == "finished" and 0.04 < summary["max_position_error_m"] < 0.07, summary
+
+
+@pytest.mark.parametrize("form", pose_forms(), ids=["separate", "equals"])
+def test_qbotctl_start_takes_a_negative_pose_in_both_forms(form: list[str]) -> None:
+    import socket
+
+    with socket.socket() as sock:  # a port nobody serves: no daemon can answer
+        sock.bind(("127.0.0.1", 0))
+        endpoint = f"tcp/127.0.0.1:{sock.getsockname()[1]}"
+    proc = subprocess.run(
+        [sys.executable, "-m", "qbotd.cli_ctl", "--connect", endpoint, "--timeout", "0.3", "start", *form],
+        capture_output=True, text=True, timeout=60,
+    )
+    assert "expected one argument" not in proc.stderr and "usage:" not in proc.stderr, proc.stderr
+    assert proc.returncode != 2, proc.stderr
