@@ -22,6 +22,7 @@ from drivers import cliargs
 from gains import GainsError
 from qbotd.config import Config, ConfigError, load_config
 from qbotd.factory import StartupError
+from qbotd.simulate import MAX_DT_S, MIN_DT_S
 from qbotd.tables import builtin_names, open_table
 
 __all__ = ["main"]
@@ -29,7 +30,6 @@ __all__ = ["main"]
 logger = logging.getLogger("qbotd")
 
 DEFAULT_TABLE = "builtin:circle_r0.5_T9"
-DEFAULT_X0 = "0.4,0,1.5707963267948966"
 
 
 def _print_summary(result: dict[str, Any], as_json: bool) -> None:
@@ -70,14 +70,19 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 def cmd_sim(args: argparse.Namespace) -> int:
     """The main job: daemon + world simulator over a pty and loopback UDP."""
     from qbotd.service import Service
-    from qbotd.simjob import sim_config, world_process
+    from qbotd.simjob import sim_config, world_arguments, world_process
 
     table = open_table(args.table)
     base = load_config(args.config) if args.config else Config()
-    world_args = ["--x0", f"{args.x0.x_m},{args.x0.y_m},{args.x0.theta_rad}"]
-    world_args += ["--speed-scale", str(args.speed_scale), "--start-delay", str(args.start_delay)]
-    world_args += ["--pose-noise", str(args.pose_noise), "--bump-period", str(args.bump_period)]
-    world_args += ["--kobuki-latency", str(args.kobuki_latency), "--version", args.natnet_version]
+    world_args = world_arguments(
+        base.plant,
+        x0=args.x0,
+        speed_scale=args.speed_scale,
+        start_delay_s=args.start_delay,
+        pose_noise_m=args.pose_noise,
+    )
+    world_args += ["--bump-period", str(args.bump_period), "--version", args.natnet_version]
+    world_args += ["--kobuki-latency", str(args.kobuki_latency)]
     with world_process(world_args) as world:
         config = sim_config(
             world,
@@ -164,7 +169,8 @@ def make_parser() -> argparse.ArgumentParser:
         help="the thesis's default case against the world simulator (the main job)",
         description="Start the world simulator (simulated Kobuki firmware on a pty, simulated "
         "Motive server on loopback UDP), run the daemon against it through the real drivers on "
-        "r = 0.5 m, T = 9 s, 3 laps from (0.4, 0, pi/2), and print the run summary.",
+        "r = 0.5 m, T = 9 s, 3 laps from (0.4, 0, pi/2), and print the run summary. The "
+        "--config's [plant] section shapes the simulated robot where no flag says otherwise.",
     )
     sim.add_argument(
         "--table",
@@ -174,8 +180,7 @@ def make_parser() -> argparse.ArgumentParser:
     sim.add_argument(
         "--x0",
         type=cliargs.pose,
-        default=cliargs.pose(DEFAULT_X0),
-        help="start pose X,Y,THETA (default 0.4,0,pi/2)",
+        help="start pose X,Y,THETA (default: the config's plant.start_pose, else 0.4,0,pi/2)",
     )
     sim.add_argument(
         "--duration",
@@ -199,19 +204,15 @@ def make_parser() -> argparse.ArgumentParser:
         type=cliargs.positive,
         help="nominal forward-speed correction (thesis Table 3)",
     )
-    world = sim.add_argument_group("world simulator")
-    world.add_argument(
-        "--speed-scale",
-        type=cliargs.positive,
-        default=1.0,
-        help="plant forward-speed error (1: none)",
+    world = sim.add_argument_group(
+        "world simulator (plant flags default to the --config's [plant], else to none)"
     )
-    world.add_argument(
-        "--start-delay", type=cliargs.non_negative, default=0.0, help="base starts late by this, s"
-    )
-    world.add_argument(
-        "--pose-noise", type=cliargs.non_negative, default=0.0, help="mocap position noise, m"
-    )
+    for flag, kind, what in (
+        ("--speed-scale", cliargs.positive, "plant forward-speed error (1: none)"),
+        ("--start-delay", cliargs.non_negative, "base starts late by this, s"),
+        ("--pose-noise", cliargs.non_negative, "mocap position noise, m"),
+    ):
+        world.add_argument(flag, type=kind, help=what)
     world.add_argument(
         "--bump-period",
         type=cliargs.non_negative,
@@ -236,16 +237,27 @@ def make_parser() -> argparse.ArgumentParser:
     )
     simulate.add_argument("--table", required=True, help="gain table path or builtin:NAME")
     simulate.add_argument(
-        "--x0", type=cliargs.pose, required=True, help="initial pose X,Y,THETA (m, m, rad)"
+        "--x0",
+        type=cliargs.pose,
+        help="initial pose X,Y,THETA (m, m, rad); default: the config's plant.start_pose, "
+        "else 0.4,0,pi/2",
     )
     simulate.add_argument(
-        "--dt", type=cliargs.positive, default=0.01, help="control period, s (default 0.01)"
+        "--dt",
+        type=cliargs.bounded(MIN_DT_S, MAX_DT_S, "s"),
+        default=0.01,
+        help=f"control period, s, in [{MIN_DT_S:g}, {MAX_DT_S:g}] (default 0.01)",
     )
     simulate.add_argument("--no-gate", action="store_true", help="skip the safe-start-region check")
     simulate.add_argument(
         "--v-correction", type=cliargs.positive, help="nominal forward-speed correction"
     )
-    simulate.add_argument("--config", type=Path, help="config for the controller and limits")
+    simulate.add_argument(
+        "--config",
+        type=Path,
+        help="config for the controller, the limits and the plant ([plant]: speed scale, "
+        "latency, start delay, pose noise, seed, start pose)",
+    )
     simulate.add_argument(
         "--json", action="store_true", help="print the summary as one JSON object"
     )
@@ -264,7 +276,7 @@ def make_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``qbotd`` console script."""
     parser = make_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(cliargs.pose_argv(argv))
     logging.basicConfig(
         level=logging.DEBUG
         if args.verbose
