@@ -241,21 +241,37 @@ class PlantSection:
 
 @dataclass(frozen=True)
 class TelemetrySection:
-    """[telemetry]: zenoh; the default listens on loopback only."""
+    """[telemetry]: zenoh; the default listens on loopback only.
+
+    listen/connect: empty (the default) means the zenoh_config file's endpoints, or without
+    a file the built-in ones (listen on tcp/127.0.0.1:7447, connect nowhere); a non-empty
+    list overrides the file's (deploy/zenoh/README.md, "Precedence").
+    """
 
     enabled: bool = True
-    listen: tuple[str, ...] = ("tcp/127.0.0.1:7447",)
+    listen: tuple[str, ...] = ()
     connect: tuple[str, ...] = ()
     zenoh_config: str = ""
+    command_timeout_s: float = 1.0
+    command_queue: int = 16
+    id_check_s: float = 0.5
 
     def check(self, key: str) -> None:
         """Validate the values."""
-        for endpoint in (*self.listen, *self.connect):
-            _require(
-                "/" in endpoint,
-                f"{key}.listen/connect",
-                f"{endpoint!r} is not a zenoh endpoint like tcp/127.0.0.1:7447",
-            )
+        from qbotd.telemetry.endpoints import check_endpoint
+        from qbotd.telemetry.errors import TelemetryConfigError
+
+        for name, endpoints in (("listen", self.listen), ("connect", self.connect)):
+            for endpoint in endpoints:
+                try:
+                    check_endpoint(endpoint, f"{key}.{name}", listen=name == "listen")
+                except TelemetryConfigError as exc:
+                    raise ConfigError(str(exc)) from None
+        _require(
+            0.0 < self.command_timeout_s <= 30.0, f"{key}.command_timeout_s", "must be in (0, 30]"
+        )
+        _require(1 <= self.command_queue <= 1024, f"{key}.command_queue", "must be in [1, 1024]")
+        _require(0.0 < self.id_check_s <= 10.0, f"{key}.id_check_s", "must be in (0, 10]")
 
 
 @dataclass(frozen=True)

@@ -11,16 +11,20 @@ from __future__ import annotations
 
 import logging
 import math
-import queue
-import threading
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 
 from drivers.hal import DriveCommand
 from gains import GainTable
+from qbotd.commandqueue import (
+    CANCELLED_BY_STOP,
+    CANCELLED_SHUTDOWN,
+    Request,
+    RequestQueue,
+    is_stale,
+)
 from qbotd.config import Config
 from qbotd.controller import ControlParams, control
 from qbotd.fusion import CoastingEstimator, FusedPose
@@ -45,25 +49,6 @@ class Output(Protocol):
     def record_tick(self, rec: TickRecord) -> None: ...
 
     def record_event(self, ev: Event) -> None: ...
-
-
-@dataclass(frozen=True)
-class Request:
-    """A command for the loop thread: start (optionally with a table), stop, or load a table."""
-
-    verb: str
-    table: GainTable | None = None
-    table_name: str | None = None
-    check_gate: bool = True
-    expected_x0: tuple[float, float, float] | None = None
-    reason: str = ""
-
-
-@dataclass
-class _Slot:
-    request: Request
-    done: threading.Event
-    error: str | None = None
 
 
 class Daemon:
@@ -105,7 +90,8 @@ class Daemon:
         self.summary: RunSummary | None = None
         self.on_run_end: Callable[[Daemon], None] | None = None
         self._estimator = CoastingEstimator(config.safety.pose_fresh_s)
-        self._requests: queue.SimpleQueue[_Slot] = queue.SimpleQueue()
+        # Thread-safe on its own; only the loop thread takes from it (see qbotd.commandqueue).
+        self._requests = RequestQueue()
         self._gain = np.zeros((2, 3))
         self._start_s = 0.0
         self._t0_s = 0.0
@@ -134,12 +120,24 @@ class Daemon:
     # -- requests from other threads -----------------------------------------------------
 
     def submit(self, request: Request, *, timeout_s: float = 2.0) -> str | None:
-        """Queue a request for the loop thread and wait for it; returns the refusal or None."""
-        slot = _Slot(request, threading.Event())
-        self._requests.put(slot)
-        if not slot.done.wait(timeout_s):
-            return "the control loop did not take the command in time (is it running?)"
-        return slot.error
+        """Queue a request for the loop thread and wait up to ``timeout_s``.
+
+        None: applied. Otherwise what happened: a refusal, or (and then it never runs)
+        "timed out and cancelled", "cancelled: a stop came first".
+        """
+        return self._requests.submit(request, timeout_s)
+
+    def stop_generation(self) -> int:
+        """Stamp for a start arriving now (Request.stop_generation); later stops cancel it."""
+        return self._requests.stop_generation()
+
+    def note_stop(self) -> None:
+        """A stop has arrived (it is on its way to submit): cancel every start stamped before."""
+        self._requests.note_stop()
+
+    def cancel_pending(self, reason: str = CANCELLED_SHUTDOWN) -> int:
+        """Cancel every queued request (when the loop will not tick again); how many."""
+        return self._requests.cancel_all(reason)
 
     def apply_now(self, request: Request, now_s: float) -> str | None:
         """Apply a request immediately; only from the loop thread (or with no loop at all)."""
@@ -238,15 +236,12 @@ class Daemon:
     # -- requests, applied on the loop thread ------------------------------------------
 
     def _apply_requests(self, now_s: float) -> None:
-        while True:
+        for slot in self._requests.take():  # stops first; stale starts already cancelled
+            result: str | None = "internal error"
             try:
-                slot = self._requests.get_nowait()
-            except queue.Empty:
-                return
-            try:
-                slot.error = self._apply(slot.request, now_s)
+                result = self._apply(slot.request, now_s)
             finally:
-                slot.done.set()
+                slot.finish(result)
 
     def _apply(self, request: Request, now_s: float) -> str | None:
         match request.verb:
@@ -260,6 +255,8 @@ class Daemon:
                 self._load(request)
                 return None
             case "start":
+                if is_stale(request, self._requests.stop_generation()):
+                    return CANCELLED_BY_STOP
                 return self._start(request, now_s)
         return f"unknown request {request.verb!r}"
 

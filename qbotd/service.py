@@ -120,6 +120,7 @@ class Service:
         self._events = _EventLog()
         self._mode_seen = Mode.IDLE
         self._stop_reason = "stopped: the service is shutting down"
+        self._bridge: Any = None  # the zenoh command bridge, once telemetry is up
 
     def request_stop(self) -> None:
         """Ask the service to stop (thread- and signal-safe)."""
@@ -155,15 +156,7 @@ class Service:
             daemon.outputs = outputs
             self._run_loop(daemon)
         finally:
-            self.notifier.stopping("stopping: base stopped")
-            if self.daemon is not None and self.daemon.mode in ACTIVE_MODES:
-                self.daemon.apply_now(Request("stop", reason=self._stop_reason), time.monotonic())
-            self.drivers.close()
-            if telemetry is not None:
-                telemetry.close(drain_timeout_s=0.5)
-            if recordings is not None:
-                recordings.close()
-            self.notifier.close()
+            self._shut_down(telemetry, recordings)
         d = self.daemon
         faults = [
             f"{e.kind}: {e.detail}" for e in self._events.events if e.kind == Mode.FAULT.value
@@ -179,32 +172,51 @@ class Service:
             refusal=self.refusal,
         )
 
+    def _shut_down(self, telemetry: Any, recordings: RunRecordings | None) -> None:
+        """Base stopped first, then everything else, each step bounded: well under 1 s
+        whatever is queued (commands waiting are answered "cancelled", not run)."""
+        self.notifier.stopping("stopping: base stopped")
+        daemon, drivers = self.daemon, self.drivers
+        if daemon is not None:
+            if daemon.mode in ACTIVE_MODES:
+                daemon.apply_now(Request("stop", reason=self._stop_reason), time.monotonic())
+            daemon.cancel_pending()
+        if self._bridge is not None:
+            self._bridge.close(timeout_s=0.2)
+        if drivers is not None:
+            drivers.close()
+        if telemetry is not None:
+            telemetry.close(drain_timeout_s=0.2)
+        if recordings is not None:
+            recordings.close()
+        self.notifier.close()
+
     def _start_telemetry(self) -> Any:
         from qbotd.telemetry import Telemetry, TelemetryError, ZenohSettings
         from qbotd.telemetryglue import CommandBridge
 
         t = self.config.telemetry
         config_path = self.config.resolve(t.zenoh_config) if t.zenoh_config else None
-        settings = ZenohSettings(
-            listen=t.listen if t.listen or config_path is None else None,
-            connect=t.connect if t.connect or config_path is None else None,
-            config_path=config_path,
-        )
         if self.board is None or self.daemon is None:
             raise RuntimeError("telemetry needs the daemon first")
-        telemetry = Telemetry(
-            settings=settings,
-            robot_id=self.config.daemon.robot_id,
-            status_provider=self.board.status,
-            command_handler=CommandBridge(self.daemon, self.config),
-        )
+        bridge = CommandBridge(self.daemon, self.config)
+        self._bridge = bridge
         try:
+            # Precedence: an endpoint list set in [telemetry] wins; else the zenoh_config
+            # file's; else the built-in default (listen on tcp/127.0.0.1:7447).
+            settings = ZenohSettings(
+                listen=t.listen or None, connect=t.connect or None, config_path=config_path
+            )
+            telemetry = Telemetry(
+                settings=settings,
+                robot_id=self.config.daemon.robot_id,
+                status_provider=self.board.status,
+                command_handler=bridge,
+                id_check_s=t.id_check_s,
+            )
             telemetry.start()
-        except TelemetryError as exc:
-            raise StartupError(
-                f"{exc} (is another qbotd listening there? choose another endpoint with "
-                "[telemetry] listen or qbotd sim --zenoh-listen, or disable telemetry)"
-            ) from exc
+        except TelemetryError as exc:  # says what failed: endpoint, file, in use, id taken
+            raise StartupError(f"telemetry: {exc}") from None
         return telemetry
 
     def _run_loop(self, daemon: Daemon) -> None:

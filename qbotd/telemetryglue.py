@@ -1,51 +1,165 @@
-"""Zenoh commands to daemon requests: tables are loaded here, off the loop thread."""
+"""Zenoh commands to daemon requests, off the zenoh threads and never in the way of a stop.
+
+Threads and who owns what:
+- zenoh threads only call :meth:`CommandBridge.accept`, which never blocks: a stop is
+  announced to the daemon at once (every start that arrived before it is now stale) and
+  handed to the stop thread; a start or load joins the bounded work queue.
+- the stop thread (``qbotd-cmd-stop``) submits stops and nothing else, so a stop never waits
+  behind a table load or a start.
+- the work thread (``qbotd-cmd-work``) takes starts and loads in arrival order; tables are
+  read through :class:`TableLoader` (regular files only, a bounded wait).
+``_work`` and ``_closed`` are guarded by ``_lock``; ``_stops`` is a thread-safe queue.
+Every command is answered exactly once: done, refused, timed out, or cancelled.
+"""
 
 from __future__ import annotations
 
-from gains import GainsError, GainTable
+import collections
+import logging
+import queue
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from gains import GainTable
+from qbotd.commandqueue import CANCELLED_BY_STOP, CANCELLED_SHUTDOWN, TIMED_OUT
 from qbotd.config import Config
 from qbotd.daemon import Daemon, Request
-from qbotd.tables import open_table
+from qbotd.tableload import TableLoader, TableLoadError
 from qbotd.telemetry import Command, CommandReply, LoadCommand, StartCommand, StopCommand
+from qbotd.telemetry.commands import Respond
 
 __all__ = ["CommandBridge"]
 
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class _Work:
+    command: StartCommand | LoadCommand
+    respond: Respond
+    deadline_s: float
+    stop_generation: int
+
 
 class CommandBridge:
-    """Implements the telemetry CommandHandler for a Daemon.
+    """Implements the telemetry AsyncCommandHandler for a Daemon.
 
-    A table named in ``start`` or ``load`` is read and validated on the calling (zenoh)
-    thread; the loop thread only swaps the loaded table in.
+    The limits come from ``[telemetry]``: command_timeout_s (how long a command may wait,
+    from its arrival, before it is cancelled unapplied) and command_queue (how many starts
+    and loads may wait; more are refused at once).
     """
 
     def __init__(self, daemon: Daemon, config: Config) -> None:
         self._daemon = daemon
-        self._config = config
+        self._timeout_s = config.telemetry.command_timeout_s
+        self._capacity = config.telemetry.command_queue
+        self._loader = TableLoader(Path(config.base_dir))
+        self._lock = threading.Lock()
+        self._work: collections.deque[_Work] = collections.deque()
+        self._closed = False
+        self._wake = threading.Condition(self._lock)
+        self._stops: queue.SimpleQueue[Respond | None] = queue.SimpleQueue()
+        self._threads = [
+            threading.Thread(target=self._run_stops, name="qbotd-cmd-stop", daemon=True),
+            threading.Thread(target=self._run_work, name="qbotd-cmd-work", daemon=True),
+        ]
+        for thread in self._threads:
+            thread.start()
 
-    def handle(self, command: Command) -> CommandReply:
-        """Apply one validated command; refusals carry the reason."""
+    # -- zenoh threads -------------------------------------------------------------------
+
+    def accept(self, command: Command, respond: Respond) -> None:
+        """Queue one validated command; returns at once."""
+        if isinstance(command, StopCommand):
+            self._daemon.note_stop()
+            with self._lock:
+                stale, self._work = list(self._work), collections.deque()
+            for item in stale:
+                self._answer(item.respond, CANCELLED_BY_STOP)
+            self._stops.put(respond)
+            return
+        with self._lock:
+            if self._closed:
+                refusal: str | None = CANCELLED_SHUTDOWN
+            elif len(self._work) >= self._capacity:
+                refusal = f"busy: {self._capacity} commands already waiting; not applied"
+            else:
+                refusal = None
+                deadline_s = time.monotonic() + self._timeout_s
+                generation = self._daemon.stop_generation()
+                self._work.append(_Work(command, respond, deadline_s, generation))
+                self._wake.notify()
+        if refusal is not None:
+            self._answer(respond, refusal)
+
+    # -- the bridge's threads ------------------------------------------------------------
+
+    def _answer(self, respond: Respond, error: str | None) -> None:
+        mode = self._daemon.mode.value
+        respond(
+            CommandReply(ok=True, mode=mode)
+            if error is None
+            else CommandReply.refused(error, mode=mode)
+        )
+
+    def _run_stops(self) -> None:
+        while (respond := self._stops.get()) is not None:
+            self._answer(respond, self._daemon.submit(Request("stop"), timeout_s=self._timeout_s))
+
+    def _run_work(self) -> None:
+        while True:
+            with self._lock:
+                while not self._work and not self._closed:
+                    self._wake.wait()
+                if self._closed:
+                    return
+                item = self._work.popleft()
+            try:
+                error = self._do(item)
+            except Exception as exc:  # a bug here must not kill the command channel
+                logger.exception("command %r failed", item.command)
+                error = f"internal error: {type(exc).__name__}: {exc}"
+            self._answer(item.respond, error)
+
+    def _do(self, item: _Work) -> str | None:
         daemon = self._daemon
-        match command:
-            case StopCommand():
-                error = daemon.submit(Request("stop"))
-            case LoadCommand(table=spec):
-                try:
-                    table = open_table(spec, self._config.base_dir)
-                except GainsError as exc:
-                    return CommandReply.refused(str(exc), mode=daemon.mode.value)
-                error = daemon.submit(Request("load", table=table, table_name=spec))
-            case StartCommand(table=spec, x0=x0, check_x0=check):
-                new_table: GainTable | None = None
-                if spec is not None:
-                    try:
-                        new_table = open_table(spec, self._config.base_dir)
-                    except GainsError as exc:
-                        return CommandReply.refused(str(exc), mode=daemon.mode.value)
-                error = daemon.submit(
-                    Request(
-                        "start", table=new_table, table_name=spec, check_gate=check, expected_x0=x0
-                    )
+        if item.stop_generation < daemon.stop_generation():
+            return CANCELLED_BY_STOP
+        if time.monotonic() >= item.deadline_s:
+            return TIMED_OUT
+        spec = item.command.table
+        table: GainTable | None = None
+        if spec is not None:
+            try:
+                table = self._loader.load(spec, item.deadline_s - time.monotonic())
+            except TableLoadError as exc:
+                return f"refused: {exc}"
+        remaining_s = item.deadline_s - time.monotonic()
+        match item.command:
+            case LoadCommand():
+                request = Request("load", table=table, table_name=spec)
+            case StartCommand(x0=x0, check_x0=check):
+                request = Request(
+                    "start",
+                    table=table,
+                    table_name=spec,
+                    check_gate=check,
+                    expected_x0=x0,
+                    stop_generation=item.stop_generation,
                 )
-        if error is not None:
-            return CommandReply.refused(error, mode=daemon.mode.value)
-        return CommandReply(ok=True, mode=daemon.mode.value)
+        return daemon.submit(request, timeout_s=remaining_s)
+
+    def close(self, timeout_s: float = 0.5) -> None:
+        """Answer everything still waiting (cancelled), end the threads (bounded join)."""
+        with self._lock:
+            self._closed = True
+            left, self._work = list(self._work), collections.deque()
+            self._wake.notify_all()
+        for item in left:
+            self._answer(item.respond, CANCELLED_SHUTDOWN)
+        self._stops.put(None)
+        deadline = time.monotonic() + timeout_s
+        for thread in self._threads:
+            thread.join(max(0.0, deadline - time.monotonic()))

@@ -13,6 +13,13 @@ import zenoh
 
 from qbotd.telemetry.commands import CommandReply, decode_reply
 from qbotd.telemetry.config import ZenohSettings, make_zenoh_config
+from qbotd.telemetry.diagnose import (
+    connected,
+    endpoints_of,
+    explain_no_answer,
+    not_connected,
+    open_session,
+)
 from qbotd.telemetry.errors import NoReplyError, TelemetryConfigError, TelemetryError
 from qbotd.telemetry.keys import ALL_ALIVE, RobotKeys, robot_id_from_key
 from qbotd.telemetry.schema import decode_map
@@ -43,10 +50,8 @@ class QbotClient:
             raise TelemetryConfigError("timeout_s must be positive")
         self.timeout_s = timeout_s
         config = make_zenoh_config(settings or ZenohSettings(), client=True)
-        try:
-            self._session = zenoh.open(config)
-        except zenoh.ZError as exc:
-            raise TelemetryConfigError(f"cannot open zenoh session: {exc}") from exc
+        self._connect = endpoints_of(config, "connect")
+        self._session = open_session(config)
 
     def close(self) -> None:
         self._session.close()  # type: ignore[no-untyped-call]
@@ -71,6 +76,14 @@ class QbotClient:
                 return sorted(found)
             time.sleep(_POLL_S * 5)
 
+    def connected(self) -> bool:
+        """Whether this session reached any zenoh peer or router."""
+        return connected(self._session)
+
+    def not_connected(self) -> TelemetryError:
+        """The error saying why this session reached nobody."""
+        return not_connected(self._connect)
+
     def _query(self, key: str, payload: bytes | None) -> bytes:
         querier = self._session.declare_querier(key, timeout=self.timeout_s)
         try:
@@ -78,7 +91,10 @@ class QbotClient:
             # Send only once a queryable is known: a command is never retried blindly.
             while not _matching(querier):
                 if time.monotonic() >= deadline:
-                    raise NoReplyError(f"no daemon answers on {key} within {self.timeout_s:g} s")
+                    robot = robot_id_from_key(key) or "?"
+                    raise explain_no_answer(
+                        self._session, key, robot, self._connect, self.timeout_s
+                    )
                 time.sleep(_POLL_S)
             for reply in querier.get(payload=payload):
                 if reply.ok is not None:

@@ -7,7 +7,7 @@ CommandError naming the problem, and the handler is never called.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from enum import StrEnum
 from typing import Any, Final, Protocol
@@ -17,10 +17,12 @@ import msgpack
 from qbotd.telemetry.errors import CommandError
 
 __all__ = [
+    "AsyncCommandHandler",
     "Command",
     "CommandHandler",
     "CommandReply",
     "LoadCommand",
+    "Respond",
     "StartCommand",
     "StopCommand",
     "Verb",
@@ -85,9 +87,20 @@ class CommandReply:
 
 
 class CommandHandler(Protocol):
-    """Implemented by the daemon; called with validated commands only, one at a time."""
+    """A synchronous handler (tools, the toy robot): called with validated commands only, one
+    at a time, on the zenoh thread that received the query, so it must answer quickly."""
 
     def handle(self, command: Command) -> CommandReply: ...
+
+
+Respond = Callable[[CommandReply], None]
+
+
+class AsyncCommandHandler(Protocol):
+    """The daemon's handler: ``accept`` must return at once (it runs on a zenoh thread) and
+    call ``respond`` exactly once, from any thread, when the command is done or cancelled."""
+
+    def accept(self, command: Command, respond: Respond) -> None: ...
 
 
 _FIELDS: Final[Mapping[Verb, frozenset[str]]] = {

@@ -3,27 +3,26 @@
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Final
 
 import zenoh
 
+from qbotd.telemetry.endpoints import check_endpoint
 from qbotd.telemetry.errors import TelemetryConfigError
 
 __all__ = ["DEFAULT_ENDPOINT", "ZenohSettings", "make_zenoh_config"]
 
 DEFAULT_ENDPOINT: Final = "tcp/127.0.0.1:7447"
-_SCHEMES: Final = ("tcp/", "tls/", "udp/", "quic/", "unixsock-stream/", "ws/")
+_SYNTAX_AT: Final = re.compile(r"-->\s*(\d+):(\d+)")
+_SOURCE: Final = re.compile(r"\s+at /\S+\.rs:\d+\.?")
 
 
 def _check_endpoints(endpoints: tuple[str, ...], what: str) -> None:
     for endpoint in endpoints:
-        if not isinstance(endpoint, str) or not endpoint.startswith(_SCHEMES):
-            raise TelemetryConfigError(
-                f"{what} endpoint {endpoint!r} must look like tcp/HOST:PORT "
-                f"(schemes: {', '.join(s.rstrip('/') for s in _SCHEMES)})"
-            )
+        check_endpoint(endpoint, f"{what} endpoint", listen=what == "listen")
 
 
 @dataclass(frozen=True, slots=True)
@@ -57,6 +56,18 @@ def _embedded(*, client: bool) -> dict[str, object]:
     }
 
 
+def _file_error(path: Path, exc: zenoh.ZError) -> str:
+    """One line: a json5 syntax error with its line and column, or zenoh's objection."""
+    text = str(exc)
+    where = _SYNTAX_AT.search(text)
+    if where is not None:
+        expected = text.rsplit("= ", 1)[-1].split(" at /")[0].strip()
+        line, column = where.groups()
+        return f"zenoh config file {path}: json5 syntax error at {line}:{column}: {expected}"
+    detail = " ".join(_SOURCE.sub("", text).split())[:300]
+    return f"zenoh config file {path} is not a valid zenoh configuration: {detail}"
+
+
 def make_zenoh_config(settings: ZenohSettings, *, client: bool = False) -> zenoh.Config:
     """Build the zenoh Config for a daemon (client=False) or a client session."""
     if settings.config_path is not None:
@@ -66,7 +77,7 @@ def make_zenoh_config(settings: ZenohSettings, *, client: bool = False) -> zenoh
         try:
             config = zenoh.Config.from_file(str(path))
         except zenoh.ZError as exc:
-            raise TelemetryConfigError(f"zenoh config file {path} is invalid: {exc}") from exc
+            raise TelemetryConfigError(_file_error(path, exc)) from None
     else:
         config = zenoh.Config.from_json5(json.dumps(_embedded(client=client)))
     try:
@@ -75,5 +86,5 @@ def make_zenoh_config(settings: ZenohSettings, *, client: bool = False) -> zenoh
         if settings.connect is not None:
             config.insert_json5("connect/endpoints", json.dumps(list(settings.connect)))
     except zenoh.ZError as exc:
-        raise TelemetryConfigError(f"zenoh rejected the endpoints: {exc}") from exc
+        raise TelemetryConfigError(f"zenoh rejected the endpoints: {exc}") from None
     return config

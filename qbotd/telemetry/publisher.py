@@ -18,10 +18,11 @@ from typing import Any, Final
 import zenoh
 
 from qbotd.records import Event, TickRecord
-from qbotd.telemetry.commands import CommandHandler
+from qbotd.telemetry.commands import AsyncCommandHandler, CommandHandler
 from qbotd.telemetry.config import ZenohSettings, make_zenoh_config
+from qbotd.telemetry.diagnose import open_session
 from qbotd.telemetry.dispatch import CommandDispatcher
-from qbotd.telemetry.errors import TelemetryConfigError, TelemetryError
+from qbotd.telemetry.errors import RobotIdTakenError, TelemetryConfigError, TelemetryError
 from qbotd.telemetry.keys import DEFAULT_ROBOT_ID, RobotKeys
 from qbotd.telemetry.schema import Status, encode_event, encode_status, encode_tick
 
@@ -53,6 +54,12 @@ class TelemetryCounters:
         return {name: getattr(self, name) for name in self.__slots__}
 
 
+def _id_taken(session: zenoh.Session, alive_key: str, timeout_s: float) -> bool:
+    """Whether another session holds the liveliness token ``alive_key`` (bounded wait)."""
+    replies = session.liveliness().get(alive_key, timeout=timeout_s)
+    return any(reply.ok is not None for reply in replies)
+
+
 class Telemetry:
     """The daemon's zenoh face: state/event publishers, status and command queryables, liveliness.
 
@@ -68,12 +75,14 @@ class Telemetry:
         settings: ZenohSettings | None = None,
         robot_id: str = DEFAULT_ROBOT_ID,
         status_provider: Callable[[], Status] | None = None,
-        command_handler: CommandHandler | None = None,
+        command_handler: CommandHandler | AsyncCommandHandler | None = None,
         tick_queue: int = DEFAULT_TICK_QUEUE,
+        id_check_s: float = 0.5,
     ) -> None:
         if tick_queue < 1:
             raise TelemetryConfigError("tick_queue must be at least 1")
         self.keys = RobotKeys(robot_id)
+        self._id_check_s = id_check_s
         self._settings = settings or ZenohSettings()
         self._status_provider = status_provider
         self._dispatcher = CommandDispatcher(self.keys, command_handler)
@@ -94,13 +103,16 @@ class Telemetry:
         """Open the session, declare everything, start the publisher thread."""
         if self._session is not None:
             raise TelemetryError("telemetry already started")
-        config = make_zenoh_config(self._settings)
-        try:
-            session = zenoh.open(config)
-        except zenoh.ZError as exc:
-            raise TelemetryConfigError(f"cannot open zenoh session: {exc}") from exc
-        self._session = session
+        session = open_session(make_zenoh_config(self._settings))
         keys = self.keys
+        if self._id_check_s > 0.0 and _id_taken(session, keys.alive, self._id_check_s):
+            session.close()  # type: ignore[no-untyped-call]
+            raise RobotIdTakenError(
+                f"robot id {keys.robot_id!r} is already served on this zenoh network (its "
+                f"liveliness token {keys.alive} answered); refusing to serve it twice: set "
+                "another [daemon] robot_id, or stop the other daemon"
+            )
+        self._session = session
         self._state_pub = session.declare_publisher(
             keys.state,
             congestion_control=zenoh.CongestionControl.DROP,
@@ -135,7 +147,7 @@ class Telemetry:
         self._stop.set()
         self._wake.set()
         if self._thread is not None:
-            self._thread.join(timeout=2.0)
+            self._thread.join(timeout=0.2)  # daemon thread: a put stuck in zenoh cannot hold exit
         for entity in reversed(self._declared):
             try:
                 entity.undeclare()
@@ -228,10 +240,13 @@ class Telemetry:
         query.reply(self.keys.status, payload)
 
     def _on_command(self, query: zenoh.Query) -> None:
+        # Never waits for the daemon: an async handler answers later from its own thread.
         key = str(query.key_expr)
         raw = query.payload
         payload = raw.to_bytes() if raw is not None else b""
-        reply = self._dispatcher.dispatch(key, payload)
+        self._dispatcher.submit(key, payload, lambda reply: self._reply(query, key, reply))
+
+    def _reply(self, query: zenoh.Query, key: str, reply: bytes) -> None:
         try:
             query.reply(key, reply)
         except zenoh.ZError:
@@ -240,3 +255,5 @@ class Telemetry:
                 query.reply(self.keys.cmd("invalid"), reply)
             except zenoh.ZError as exc:
                 logger.info("cannot reply to command query on %s: %s", key[:80], exc)
+        finally:
+            query.drop()  # type: ignore[no-untyped-call]  # final now, not when Python frees it

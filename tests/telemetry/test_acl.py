@@ -14,9 +14,10 @@ import pytest
 import zenoh
 from conftest import free_port
 
-from qbotd.telemetry import NoReplyError, QbotClient, Telemetry, ZenohSettings
+from qbotd.telemetry import QbotClient, Telemetry, ZenohSettings
 from qbotd.telemetry.config import make_zenoh_config
 from qbotd.telemetry.demo import ToyRobot, make_tick
+from qbotd.telemetry.errors import AccessDeniedError, AuthenticationError
 
 DEPLOY = Path(__file__).resolve().parents[2] / "deploy" / "zenoh"
 CREDENTIALS = DEPLOY / "credentials.example.txt"
@@ -52,7 +53,7 @@ def check_policy(robot: ToyRobot, endpoint: str, table: Path) -> None:
         assert viewer.alive() == ["qbot"]
         assert viewer.status("qbot")["mode"] == "ready"
         for verb in ("start", "stop", "load"):
-            with pytest.raises(NoReplyError):
+            with pytest.raises(AccessDeniedError, match="access denied"):
                 viewer.command("qbot", verb, {"table": str(table)} if verb == "load" else None)
         assert raw_command_replies(viewer, "qbot/qbot/cmd/start") == 0
         assert raw_command_replies(viewer, "qbot/qbot/cmd/**") == 0
@@ -65,9 +66,9 @@ def check_policy(robot: ToyRobot, endpoint: str, table: Path) -> None:
 
     with client_as(None, endpoint) as stranger:
         assert stranger.alive() == []
-        with pytest.raises(NoReplyError):
+        with pytest.raises(AuthenticationError, match="credentials"):
             stranger.status("qbot")
-        with pytest.raises(NoReplyError):
+        with pytest.raises(AuthenticationError, match="credentials"):
             stranger.command("qbot", "start")
         assert raw_command_replies(stranger, "qbot/qbot/cmd/start") == 0
 

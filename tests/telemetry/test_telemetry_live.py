@@ -38,6 +38,7 @@ def run_ticks(telemetry: Telemetry, *, count: int, rate_hz: float) -> list[float
     return durations
 
 
+@pytest.mark.timing
 def test_subscriber_gets_every_tick_at_the_publish_rate(daemon: Daemon, client: QbotClient) -> None:
     received: list[tuple[float, dict[str, object]]] = []
     sub = client.subscribe(
@@ -62,6 +63,7 @@ def test_subscriber_gets_every_tick_at_the_publish_rate(daemon: Daemon, client: 
     assert counters.published_ticks == count and counters.dropped_ticks == 0
 
 
+@pytest.mark.timing
 def test_slow_subscriber_never_blocks_publish_tick(daemon: Daemon, client: QbotClient) -> None:
     seen: list[int] = []
 
@@ -153,6 +155,6 @@ def test_no_daemon_is_a_clear_error(daemon: Daemon, client: QbotClient, robot: s
     from qbotd.telemetry import NoReplyError
 
     client.timeout_s = 0.5
-    with pytest.raises(NoReplyError, match="no daemon answers"):
+    with pytest.raises(NoReplyError, match="no daemon with robot id .nobody. answers"):
         client.command(robot, "stop")
     assert daemon.robot.commands == []
