@@ -23,6 +23,7 @@ from gains import GainsError
 from qbotd.config import Config, ConfigError, load_config
 from qbotd.factory import StartupError
 from qbotd.tables import builtin_names, open_table
+from qbotd.telemetry.endpoints import listen_endpoint
 
 __all__ = ["main"]
 
@@ -187,7 +188,9 @@ def make_parser() -> argparse.ArgumentParser:
     )
     sim.add_argument("--no-record", action="store_true", help="do not write a recording")
     sim.add_argument(
-        "--zenoh-listen", help="zenoh endpoint to listen on (default tcp/127.0.0.1:7447)"
+        "--zenoh-listen",
+        type=listen_endpoint,
+        help="zenoh endpoint to listen on (default tcp/127.0.0.1:7447)",
     )
     sim.add_argument("--no-telemetry", action="store_true", help="no zenoh session")
     sim.add_argument(

@@ -1,6 +1,8 @@
 """qbotctl: a command-line client for qbotd over zenoh (list, status, start, stop, load, watch).
 
 Exit status: 0 done, 1 no daemon answered / command refused / no data, 2 bad arguments.
+Errors say what failed: nothing listening at the endpoint, credentials refused, access
+denied by the daemon's access control, or no daemon with that robot id.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from qbotd.telemetry import (
     decode_state,
     to_json,
 )
+from qbotd.telemetry.endpoints import connect_endpoint
 
 __all__ = ["main"]
 
@@ -48,14 +51,6 @@ def _pose(text: str) -> list[float]:
     return values
 
 
-def _endpoint(text: str) -> str:
-    try:
-        ZenohSettings(connect=(text,))
-    except TelemetryError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-    return text
-
-
 def _positive(text: str) -> float:
     try:
         value = float(text)
@@ -74,7 +69,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--connect", action="append", metavar="ENDPOINT", type=_endpoint,
+    parser.add_argument("--connect", action="append", metavar="ENDPOINT", type=connect_endpoint,
                         help=f"zenoh endpoint of the daemon or router (default {DEFAULT_ENDPOINT}; "
                         "repeatable; overrides the config file's)")  # fmt: skip
     parser.add_argument("--config", type=Path, metavar="JSON5",
@@ -193,6 +188,8 @@ def run(args: argparse.Namespace) -> int:
         match args.command:
             case "list":
                 robots = client.alive()
+                if not robots and not client.connected():
+                    raise client.not_connected()
                 if args.json:
                     print(to_json({"robots": robots}))
                 else:

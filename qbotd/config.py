@@ -254,6 +254,7 @@ class TelemetrySection:
     zenoh_config: str = ""
     command_timeout_s: float = 1.0
     command_queue: int = 16
+    stop_holdoff_s: float = 2.0
     id_check_s: float = 0.5
 
     def check(self, key: str) -> None:
@@ -271,6 +272,7 @@ class TelemetrySection:
             0.0 < self.command_timeout_s <= 30.0, f"{key}.command_timeout_s", "must be in (0, 30]"
         )
         _require(1 <= self.command_queue <= 1024, f"{key}.command_queue", "must be in [1, 1024]")
+        _require(0.0 <= self.stop_holdoff_s <= 60.0, f"{key}.stop_holdoff_s", "must be in [0, 60]")
         _require(0.0 < self.id_check_s <= 10.0, f"{key}.id_check_s", "must be in (0, 10]")
 
 

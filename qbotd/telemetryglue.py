@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import collections
 import logging
+import math
 import queue
 import threading
 import time
@@ -47,8 +48,10 @@ class CommandBridge:
     """Implements the telemetry AsyncCommandHandler for a Daemon.
 
     The limits come from ``[telemetry]``: command_timeout_s (how long a command may wait,
-    from its arrival, before it is cancelled unapplied) and command_queue (how many starts
-    and loads may wait; more are refused at once).
+    from its arrival, before it is cancelled unapplied), command_queue (how many starts
+    and loads may wait; more are refused at once) and stop_holdoff_s (starts arriving this
+    soon after a stop are refused: they may have been sent before it, by a client that has
+    since given up, and reach the daemon late behind a flood).
     """
 
     def __init__(self, daemon: Daemon, config: Config) -> None:
@@ -59,6 +62,8 @@ class CommandBridge:
         self._lock = threading.Lock()
         self._work: collections.deque[_Work] = collections.deque()
         self._closed = False
+        self._holdoff_s = config.telemetry.stop_holdoff_s
+        self._last_stop_s = -math.inf  # arrival of the latest stop (monotonic); under _lock
         self._wake = threading.Condition(self._lock)
         self._stops: queue.SimpleQueue[Respond | None] = queue.SimpleQueue()
         self._threads = [
@@ -72,22 +77,31 @@ class CommandBridge:
 
     def accept(self, command: Command, respond: Respond) -> None:
         """Queue one validated command; returns at once."""
+        now_s = time.monotonic()
         if isinstance(command, StopCommand):
             self._daemon.note_stop()
             with self._lock:
+                self._last_stop_s = now_s
                 stale, self._work = list(self._work), collections.deque()
             for item in stale:
                 self._answer(item.respond, CANCELLED_BY_STOP)
             self._stops.put(respond)
             return
         with self._lock:
+            since_stop_s = now_s - self._last_stop_s
             if self._closed:
                 refusal: str | None = CANCELLED_SHUTDOWN
+            elif isinstance(command, StartCommand) and since_stop_s < self._holdoff_s:
+                refusal = (
+                    f"refused: a stop came {since_stop_s:.2f} s ago; a start within "
+                    f"stop_holdoff_s ({self._holdoff_s:g} s) of a stop may have been sent "
+                    "before it; send it again"
+                )
             elif len(self._work) >= self._capacity:
                 refusal = f"busy: {self._capacity} commands already waiting; not applied"
             else:
                 refusal = None
-                deadline_s = time.monotonic() + self._timeout_s
+                deadline_s = now_s + self._timeout_s
                 generation = self._daemon.stop_generation()
                 self._work.append(_Work(command, respond, deadline_s, generation))
                 self._wake.notify()

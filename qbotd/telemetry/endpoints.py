@@ -6,12 +6,13 @@ setting's name; :func:`check_endpoint` raises TelemetryConfigError naming the ke
 
 from __future__ import annotations
 
+import argparse
 import re
 from typing import Final
 
 from qbotd.telemetry.errors import TelemetryConfigError
 
-__all__ = ["IP_PROTOCOLS", "check_endpoint", "host_port"]
+__all__ = ["IP_PROTOCOLS", "check_endpoint", "connect_endpoint", "host_port", "listen_endpoint"]
 
 IP_PROTOCOLS: Final = ("tcp", "udp", "tls", "quic", "ws")
 PATH_PROTOCOLS: Final = ("unixsock-stream",)
@@ -56,3 +57,19 @@ def check_endpoint(endpoint: object, key: str, *, listen: bool) -> str:
             f"{key}: {shown} has port {port[:12]!r}; a port is {lowest} to 65535"
         )
     return endpoint
+
+
+def listen_endpoint(text: str) -> str:
+    """argparse type for a listen endpoint option (``--zenoh-listen``)."""
+    try:
+        return check_endpoint(text, "endpoint", listen=True).strip()
+    except TelemetryConfigError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("endpoint: ")) from None
+
+
+def connect_endpoint(text: str) -> str:
+    """argparse type for a connect endpoint option (``qbotctl --connect``)."""
+    try:
+        return check_endpoint(text, "endpoint", listen=False).strip()
+    except TelemetryConfigError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("endpoint: ")) from None

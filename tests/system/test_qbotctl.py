@@ -66,4 +66,4 @@ def test_qbotctl_without_a_daemon_fails_cleanly(command: list[str]) -> None:
     assert done.returncode == 1, done
     assert "Traceback" not in done.stderr
     message = done.stdout + done.stderr
-    assert "no robots alive" in message or "qbotctl: error: no daemon answers" in message, message
+    assert "qbotctl: error: nothing answers at tcp/127.0.0.1:" in message, message
