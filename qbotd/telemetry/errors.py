@@ -3,12 +3,12 @@
 TelemetryError(RuntimeError)
 ├── TelemetryConfigError(TelemetryError, ValueError)   bad endpoint, robot id, config file syntax
 ├── EndpointInUseError(TelemetryError, OSError)        a listen address is taken
-├── NotConnectedError(TelemetryError, ConnectionError) nothing answers at the connect endpoints
-├── AuthenticationError(TelemetryError, PermissionError) the peer refused our credentials
-├── AccessDeniedError(TelemetryError, PermissionError)   the daemon's access control hides it
 ├── RobotIdTakenError(TelemetryError)                  another daemon serves this robot id
 ├── CommandError(TelemetryError, ValueError)           a command payload failed validation
 └── NoReplyError(TelemetryError, TimeoutError)         no daemon answered within the timeout
+    ├── NotConnectedError(NoReplyError, ConnectionError)   nothing answers at the endpoints
+    ├── AuthenticationError(NoReplyError, PermissionError) our credentials were refused
+    └── AccessDeniedError(NoReplyError, PermissionError)   the daemon's access control hides it
 """
 
 from __future__ import annotations
@@ -38,15 +38,19 @@ class EndpointInUseError(TelemetryError, OSError):
     """A listen endpoint's address is already in use (another process listens there)."""
 
 
-class NotConnectedError(TelemetryError, ConnectionError):
+class NoReplyError(TelemetryError, TimeoutError):
+    """No daemon replied to a query before the timeout."""
+
+
+class NotConnectedError(NoReplyError, ConnectionError):
     """The session reached nothing at its connect endpoints."""
 
 
-class AuthenticationError(TelemetryError, PermissionError):
+class AuthenticationError(NoReplyError, PermissionError):
     """The endpoint accepts connections but refused this session's credentials."""
 
 
-class AccessDeniedError(TelemetryError, PermissionError):
+class AccessDeniedError(NoReplyError, PermissionError):
     """The daemon is there, but its access control keeps this query from it."""
 
 
@@ -56,7 +60,3 @@ class RobotIdTakenError(TelemetryError):
 
 class CommandError(TelemetryError, ValueError):
     """A command payload is malformed; the message names the problem."""
-
-
-class NoReplyError(TelemetryError, TimeoutError):
-    """No daemon replied to a query before the timeout."""

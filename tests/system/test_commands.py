@@ -10,21 +10,21 @@ from typing import Any
 
 import pytest
 
-from qbotd.telemetry import NoReplyError
 from qbotd.telemetry.commands import decode_reply
+from qbotd.telemetry.errors import AccessDeniedError, AuthenticationError
 from tests.system.conftest import (
     DEPLOY_ZENOH,
     ROBOT,
     Spawn,
     StateLog,
     client,
-    client_when_up,
     free_port,
     plant_config,
     sim_args,
     wait_status,
 )
 from tests.system.fuzz import malformed_commands
+from tests.system.zenohwait import client_when_up
 
 pytestmark = pytest.mark.system
 
@@ -125,13 +125,14 @@ def refused_everything(port: int, who: str | None) -> None:
     """A viewer (who="viewer") or a session without credentials (None) cannot start or stop."""
     config = None if who is None else DEPLOY_ZENOH / f"{who}.json5"
     with client_when_up(port, config_path=config, timeout_s=1.0) as c:
+        denied = AccessDeniedError if who == "viewer" else AuthenticationError
         for verb in ("start", "stop"):
-            with pytest.raises(NoReplyError):
+            with pytest.raises(denied):
                 c.command(ROBOT, verb)
         if who == "viewer":
             assert c.status(ROBOT)["mode"] in ("idle", "running")  # viewers may read
         else:
-            with pytest.raises(NoReplyError):
+            with pytest.raises(AuthenticationError):
                 c.status(ROBOT)
 
 
