@@ -216,7 +216,7 @@ class Service:
             )
             telemetry.start()
         except TelemetryError as exc:  # says what failed: endpoint, file, in use, id taken
-            raise StartupError(f"telemetry: {exc}") from None
+            raise StartupError(str(exc)) from None
         return telemetry
 
     def _run_loop(self, daemon: Daemon) -> None:

@@ -41,6 +41,7 @@ __all__ = [
 ]
 
 _PROBE_S: Final = 0.5
+_CANNOT_OPEN: Final = "cannot open zenoh session"
 _SOURCE: Final = re.compile(r"\s+at /\S+\.rs:\d+\.?")
 _BOUND: Final = re.compile(r"bound to (\S+?):? ")
 _ENDPOINT_ERRORS: Final = ("invalid port", "not supported for", "lookup address", "Invalid")
@@ -98,15 +99,16 @@ def open_session(config: zenoh.Config) -> zenoh.Session:
             bound = _BOUND.search(message)
             where = bound.group(1) if bound else ", ".join(endpoints_of(config, "listen"))
             raise EndpointInUseError(
-                f"cannot listen on {where}: the address is already in use (is another qbotd "
-                "listening there? choose another endpoint with [telemetry] listen or "
-                "qbotd sim --zenoh-listen)"
+                f"{_CANNOT_OPEN}: {where} is already in use (is another qbotd listening "
+                "there? choose another endpoint with [telemetry] listen or qbotd sim "
+                "--zenoh-listen)"
             ) from None
         if any(marker in message for marker in _ENDPOINT_ERRORS):
-            raise TelemetryConfigError(f"invalid zenoh endpoint: {message}") from None
+            raise TelemetryConfigError(f"{_CANNOT_OPEN}: invalid endpoint: {message}") from None
         if "Unable to connect" in message:
-            raise not_connected(endpoints_of(config, "connect")) from None
-        raise TelemetryError(f"cannot open the zenoh session: {message}") from None
+            error = not_connected(endpoints_of(config, "connect"))
+            raise type(error)(f"{_CANNOT_OPEN}: {error}") from None
+        raise TelemetryError(f"{_CANNOT_OPEN}: {message}") from None
 
 
 def connected(session: zenoh.Session) -> bool:
