@@ -95,10 +95,21 @@ def test_a_fifo_table_never_wedges_stop_or_shutdown(spawn: Spawn, tmp_path: Path
         reply = c.command(ROBOT, "stop")
         assert reply.ok and reply.mode == "stopped", reply
         assert time.monotonic() - began < 1.0
-    began = time.monotonic()
-    daemon.signal_group(signal.SIGTERM)
-    status = daemon.wait(10.0)
-    exit_s = time.monotonic() - began
+    flooder = zenoh.open(session_config(port))
+    try:  # and shut down with commands queued: loads of the FIFO and starts
+        time.sleep(0.5)  # let the flooder's session connect (it retries every 50 ms)
+        key = f"qbot/{ROBOT}/cmd/"
+        load = msgpack.packb({"table": str(fifo)}, use_bin_type=True)
+        empty = msgpack.packb({}, use_bin_type=True)
+        for i in range(300):
+            verb, payload = ("load", load) if i % 2 else ("start", empty)
+            flooder.get(key + verb, payload=payload, timeout=5.0)
+        began = time.monotonic()
+        daemon.signal_group(signal.SIGTERM)
+        status = daemon.wait(10.0)
+        exit_s = time.monotonic() - began
+    finally:
+        flooder.close()  # type: ignore[no-untyped-call]
     assert status == 0, daemon.stderr()[-2000:]
     # Required: within 1 s. Measured 0.15 to 0.4 s beside other test runs; the margin is for
     # a busy CI machine. The old daemon took 22 s to more than 60 s.

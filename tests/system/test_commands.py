@@ -39,6 +39,7 @@ def mode_is(*modes: str) -> Any:
     return lambda state: state.get("mode") in modes
 
 
+@pytest.mark.timing  # state rate / run duration on a shared machine
 def test_fuzzed_commands_leave_an_idle_daemon_idle_and_still(spawn: Spawn, tmp_path: Path) -> None:
     port = free_port()
     config = plant_config(tmp_path / "robot", port, max_duration_s=1.5)
@@ -85,6 +86,7 @@ def test_fuzzed_commands_leave_an_idle_daemon_idle_and_still(spawn: Spawn, tmp_p
     assert daemon.wait(10.0) == 0
 
 
+@pytest.mark.timing  # state rate / run duration on a shared machine
 def test_fuzzed_commands_never_disturb_a_running_sim(spawn: Spawn, tmp_path: Path) -> None:
     port = free_port()
     duration_s = 10.0

@@ -25,6 +25,7 @@ def qbotctl(port: int, *args: str, timeout_s: float = 30.0) -> subprocess.Comple
     )  # fmt: skip
 
 
+@pytest.mark.timing  # state rate / run duration on a shared machine
 def test_qbotctl_lists_shows_watches_and_stops_a_running_sim(spawn: Spawn, tmp_path: Path) -> None:
     port = free_port()
     path = tmp_path / "stopped.rrd"
