@@ -151,8 +151,10 @@ class Service:
                 )
                 outputs.append(recordings)
             if cfg.telemetry.enabled:
+                from qbotd.telemetryglue import TelemetryOutput
+
                 telemetry = self._start_telemetry()
-                outputs.append(_TelemetryOutput(telemetry))
+                outputs.append(TelemetryOutput(telemetry))
             daemon.outputs = outputs
             self._run_loop(daemon)
         finally:
@@ -192,29 +194,13 @@ class Service:
         self.notifier.close()
 
     def _start_telemetry(self) -> Any:
-        from qbotd.telemetry import Telemetry, TelemetryError, ZenohSettings
-        from qbotd.telemetryglue import CommandBridge
+        from qbotd.telemetry import TelemetryError
+        from qbotd.telemetryglue import start_telemetry
 
-        t = self.config.telemetry
-        config_path = self.config.resolve(t.zenoh_config) if t.zenoh_config else None
         if self.board is None or self.daemon is None:
             raise RuntimeError("telemetry needs the daemon first")
-        bridge = CommandBridge(self.daemon, self.config)
-        self._bridge = bridge
         try:
-            # Precedence: an endpoint list set in [telemetry] wins; else the zenoh_config
-            # file's; else the built-in default (listen on tcp/127.0.0.1:7447).
-            settings = ZenohSettings(
-                listen=t.listen or None, connect=t.connect or None, config_path=config_path
-            )
-            telemetry = Telemetry(
-                settings=settings,
-                robot_id=self.config.daemon.robot_id,
-                status_provider=self.board.status,
-                command_handler=bridge,
-                id_check_s=t.id_check_s,
-            )
-            telemetry.start()
+            telemetry, self._bridge = start_telemetry(self.config, self.daemon, self.board.status)
         except TelemetryError as exc:  # says what failed: endpoint, file, in use, id taken
             raise StartupError(str(exc)) from None
         return telemetry
@@ -284,18 +270,3 @@ class Service:
         if self.exit_after_run and daemon.runs > 0 and daemon.mode in _END_MODES:
             return False
         return not self._stop.is_set()
-
-
-class _TelemetryOutput:
-    """Adapts Telemetry's publish_* to the daemon's Output protocol."""
-
-    def __init__(self, telemetry: Any) -> None:
-        self._t = telemetry
-
-    def record_tick(self, rec: TickRecord) -> None:
-        """Queue the tick for zenoh."""
-        self._t.publish_tick(rec)
-
-    def record_event(self, ev: Event) -> None:
-        """Queue the event for zenoh."""
-        self._t.publish_event(ev)

@@ -20,6 +20,7 @@ import math
 import queue
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,11 +28,21 @@ from gains import GainTable
 from qbotd.commandqueue import CANCELLED_BY_STOP, CANCELLED_SHUTDOWN, TIMED_OUT
 from qbotd.config import Config
 from qbotd.daemon import Daemon, Request
+from qbotd.records import Event, TickRecord
 from qbotd.tableload import TableLoader, TableLoadError
-from qbotd.telemetry import Command, CommandReply, LoadCommand, StartCommand, StopCommand
+from qbotd.telemetry import (
+    Command,
+    CommandReply,
+    LoadCommand,
+    StartCommand,
+    Status,
+    StopCommand,
+    Telemetry,
+    ZenohSettings,
+)
 from qbotd.telemetry.commands import Respond
 
-__all__ = ["CommandBridge"]
+__all__ = ["CommandBridge", "TelemetryOutput", "start_telemetry"]
 
 logger = logging.getLogger(__name__)
 
@@ -177,3 +188,47 @@ class CommandBridge:
         deadline = time.monotonic() + timeout_s
         for thread in self._threads:
             thread.join(max(0.0, deadline - time.monotonic()))
+
+
+def start_telemetry(
+    config: Config, daemon: Daemon, status: Callable[[], Status]
+) -> tuple[Telemetry, CommandBridge]:
+    """The daemon's zenoh face, up, and its command bridge; raises TelemetryError naming
+    what failed (nothing is left running then)."""
+    t = config.telemetry
+    bridge = CommandBridge(daemon, config)
+    try:
+        # Precedence: an endpoint list set in [telemetry] wins; else the zenoh_config file's;
+        # else the built-in default (listen on tcp/127.0.0.1:7447, connect nowhere).
+        settings = ZenohSettings(
+            listen=t.listen or None,
+            connect=t.connect or None,
+            config_path=config.resolve(t.zenoh_config) if t.zenoh_config else None,
+        )
+        telemetry = Telemetry(
+            settings=settings,
+            robot_id=config.daemon.robot_id,
+            status_provider=status,
+            command_handler=bridge,
+            id_check_s=t.id_check_s,
+        )
+        telemetry.start()
+    except BaseException:
+        bridge.close(timeout_s=0.2)
+        raise
+    return telemetry, bridge
+
+
+class TelemetryOutput:
+    """Adapts Telemetry's publish_* to the daemon's Output protocol (both never block)."""
+
+    def __init__(self, telemetry: Telemetry) -> None:
+        self._t = telemetry
+
+    def record_tick(self, rec: TickRecord) -> None:
+        """Queue the tick for zenoh."""
+        self._t.publish_tick(rec)
+
+    def record_event(self, ev: Event) -> None:
+        """Queue the event for zenoh."""
+        self._t.publish_event(ev)
