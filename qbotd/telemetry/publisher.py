@@ -20,7 +20,7 @@ import zenoh
 from qbotd.records import Event, TickRecord
 from qbotd.telemetry.commands import AsyncCommandHandler, CommandHandler
 from qbotd.telemetry.config import ZenohSettings, make_zenoh_config
-from qbotd.telemetry.diagnose import open_session
+from qbotd.telemetry.diagnose import connected, endpoints_of, open_session
 from qbotd.telemetry.dispatch import CommandDispatcher
 from qbotd.telemetry.errors import RobotIdTakenError, TelemetryConfigError, TelemetryError
 from qbotd.telemetry.keys import DEFAULT_ROBOT_ID, RobotKeys
@@ -33,6 +33,7 @@ logger = logging.getLogger(__name__)
 DEFAULT_TICK_QUEUE: Final = 256
 EVENT_QUEUE: Final = 128
 _IDLE_WAIT_S: Final = 0.1
+_ID_POLL_S: Final = 0.05
 
 
 @dataclass(frozen=True, slots=True)
@@ -54,10 +55,20 @@ class TelemetryCounters:
         return {name: getattr(self, name) for name in self.__slots__}
 
 
-def _id_taken(session: zenoh.Session, alive_key: str, timeout_s: float) -> bool:
-    """Whether another session holds the liveliness token ``alive_key`` (bounded wait)."""
-    replies = session.liveliness().get(alive_key, timeout=timeout_s)
-    return any(reply.ok is not None for reply in replies)
+def _id_taken(session: zenoh.Session, alive_key: str, timeout_s: float, *, peers: bool) -> bool:
+    """Whether another session holds the liveliness token ``alive_key``. With connect
+    endpoints (peers=True) it keeps looking for timeout_s: the connection and the other
+    side's declarations may still be on their way; without, one query answers."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        remaining_s = max(deadline - time.monotonic(), 0.01)
+        if connected(session) or not peers:
+            replies = session.liveliness().get(alive_key, timeout=remaining_s)
+            if any(reply.ok is not None for reply in replies):
+                return True
+        if not peers or time.monotonic() >= deadline:
+            return False
+        time.sleep(_ID_POLL_S)
 
 
 class Telemetry:
@@ -103,9 +114,11 @@ class Telemetry:
         """Open the session, declare everything, start the publisher thread."""
         if self._session is not None:
             raise TelemetryError("telemetry already started")
-        session = open_session(make_zenoh_config(self._settings))
+        config = make_zenoh_config(self._settings)
+        session = open_session(config)
         keys = self.keys
-        if self._id_check_s > 0.0 and _id_taken(session, keys.alive, self._id_check_s):
+        peers = bool(endpoints_of(config, "connect"))
+        if self._id_check_s > 0.0 and _id_taken(session, keys.alive, self._id_check_s, peers=peers):
             session.close()  # type: ignore[no-untyped-call]
             raise RobotIdTakenError(
                 f"robot id {keys.robot_id!r} is already served on this zenoh network (its "
