@@ -25,6 +25,7 @@ def qbotctl(port: int, *args: str, timeout_s: float = 30.0) -> subprocess.Comple
     )  # fmt: skip
 
 
+@pytest.mark.timing  # state rate / run duration on a shared machine
 def test_qbotctl_lists_shows_watches_and_stops_a_running_sim(spawn: Spawn, tmp_path: Path) -> None:
     port = free_port()
     path = tmp_path / "stopped.rrd"
@@ -66,4 +67,4 @@ def test_qbotctl_without_a_daemon_fails_cleanly(command: list[str]) -> None:
     assert done.returncode == 1, done
     assert "Traceback" not in done.stderr
     message = done.stdout + done.stderr
-    assert "no robots alive" in message or "qbotctl: error: no daemon answers" in message, message
+    assert "qbotctl: error: nothing answers at tcp/127.0.0.1:" in message, message
