@@ -88,9 +88,11 @@ class RunSection:
     max_duration_s: float = 0.0
     max_wheel_speed_mps: float = 0.7
     wheel_base_m: float = 0.235
+    path_floor_m: float = 0.1  # the summary's odometer counts steps of at least this (noise)
 
     def check(self, key: str) -> None:
         """Validate the values."""
+        _require(0.0 < self.path_floor_m <= 1.0, f"{key}.path_floor_m", "must be in (0, 1] m")
         _require(0.0 < self.v_correction <= 2.0, f"{key}.v_correction", "must be in (0, 2]")
         _require(0.0 < self.omega_correction <= 2.0, f"{key}.omega_correction", "must be in (0, 2]")
         _require(

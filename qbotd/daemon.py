@@ -316,7 +316,9 @@ class Daemon:
     def _end(self, mode: Mode, reason: str, now_s: float) -> None:
         self.base.stop()
         self._set_mode(mode, reason, now_s)
-        self.summary = self._log.summary()
+        self.summary = self._log.summary(
+            finished=mode is Mode.FINISHED, path_floor_m=self.config.run.path_floor_m
+        )
         if self.on_run_end is not None:
             self.on_run_end(self)
 

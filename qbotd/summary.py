@@ -2,6 +2,15 @@
 
 Samples are stored into preallocated arrays by the loop thread (no allocation per tick);
 the summary is computed once, after the run.
+
+Path length does not integrate measurement noise: summing every tick's displacement adds
+each sample's noise (16.7 m for a 9.3 m path at 3 mm of mocap noise). The track is
+decimated instead: a displacement counts once the pose is ``path_floor_m`` away from the
+last counted point, and the partial step to the last sample is added at the end. The
+endpoints' noise along the track cancels from one step to the next; what is left is the
+across-track noise, a relative bias of about (sigma / floor)^2, and the chord's shortfall
+on a curve of radius r, about floor^2 / (24 r^2). On the 27 s circle (r = 0.5 m) with the
+default 0.1 m floor: -0.2 % without noise, within 0.2 % at 3 mm and 1 to 2 % at 10 mm.
 """
 
 from __future__ import annotations
@@ -12,10 +21,14 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["POSITION_SETTLE_M", "HEADING_SETTLE_RAD", "RunLog", "RunSummary"]
+__all__ = [
+    "DEFAULT_PATH_FLOOR_M", "HEADING_SETTLE_RAD", "POSITION_SETTLE_M", "RunLog", "RunSummary",
+    "path_length_m", "summarise",
+]  # fmt: skip
 
 POSITION_SETTLE_M = 0.01
 HEADING_SETTLE_RAD = 0.02
+DEFAULT_PATH_FLOOR_M = 0.1  # the default of [run] path_floor_m
 
 
 @dataclass(frozen=True)
@@ -23,7 +36,9 @@ class RunSummary:
     """What a run achieved (DESIGN section 3.4).
 
     settle_time_s: earliest trajectory time after which the position error stays below
-    1 cm and the heading error below 0.02 rad to the end of the run (None if never).
+    1 cm and the heading error below 0.02 rad to the end of the run (None if never, and
+    None for a run that did not finish: stopped or faulted; so is rms_position_error_m).
+    path_length_m: the measured track's length, decimated at the noise floor (see above).
     """
 
     settle_time_s: float | None
@@ -64,23 +79,49 @@ class RunLog:
             row[4], row[5], row[6] = error
             self._n += 1
 
-    def summary(self) -> RunSummary:
-        """The summary of what was stored."""
+    def summary(
+        self, *, finished: bool = True, path_floor_m: float = DEFAULT_PATH_FLOOR_M
+    ) -> RunSummary:
+        """The summary of what was stored; ``finished``: the run completed its trajectory."""
         d = self._data[: self._n]
         if self._n == 0:
             return RunSummary(None, None, math.nan, 0.0, [math.nan] * 3, 0.0, 0)
-        return summarise(d[:, 0], d[:, 1:3], d[:, 4:7])
+        return summarise(
+            d[:, 0], d[:, 1:3], d[:, 4:7], finished=finished, path_floor_m=path_floor_m
+        )
 
 
-def summarise(t_s: np.ndarray, xy_m: np.ndarray, error: np.ndarray) -> RunSummary:
+def path_length_m(xy_m: np.ndarray, floor_m: float = DEFAULT_PATH_FLOOR_M) -> float:
+    """Length of the track ``xy_m`` (N, 2; non-finite rows skipped), decimated at ``floor_m``."""
+    valid = xy_m[np.isfinite(xy_m).all(axis=1)]
+    if len(valid) < 2:
+        return 0.0
+    total = 0.0
+    ax, ay = float(valid[0, 0]), float(valid[0, 1])
+    for x, y in valid[1:].tolist():
+        step = math.hypot(x - ax, y - ay)
+        if step >= floor_m:
+            total += step
+            ax, ay = x, y
+    x, y = valid[-1].tolist()
+    return total + math.hypot(x - ax, y - ay)
+
+
+def summarise(
+    t_s: np.ndarray,
+    xy_m: np.ndarray,
+    error: np.ndarray,
+    *,
+    finished: bool = True,
+    path_floor_m: float = DEFAULT_PATH_FLOOR_M,
+) -> RunSummary:
     """Summary of a run given as arrays: times (N,), positions (N, 2), errors (N, 3)."""
     pos_err = np.hypot(error[:, 0], error[:, 1])
     bad = ~((pos_err < POSITION_SETTLE_M) & (np.abs(error[:, 2]) < HEADING_SETTLE_RAD))
-    valid_xy = xy_m[np.isfinite(xy_m).all(axis=1)]
-    path = float(np.hypot(*np.diff(valid_xy, axis=0).T).sum()) if len(valid_xy) > 1 else 0.0
+    path = path_length_m(xy_m, path_floor_m)
     settle: float | None
     rms: float | None
-    if bad[-1]:
+    if bad[-1] or not finished:
         settle, rms = None, None
     else:
         first = int(np.flatnonzero(bad)[-1]) + 1 if bad.any() else 0
