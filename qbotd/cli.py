@@ -112,6 +112,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
         "overruns": loop.overruns,
         "faults": result.faults,
         "recording": result.recordings[0] if result.recordings else None,
+        "recording_error": result.recording_errors[0] if result.recording_errors else None,
     }
     _print_summary(out, args.json)
     if result.recordings and not args.json:

@@ -53,21 +53,34 @@ class ServiceResult:
     recordings: list[str]
     events: list[Event]
     refusal: str | None = None
+    recording_errors: tuple[str, ...] = ()  # why runs were not (fully) recorded
 
 
 class _EventLog:
-    """Keeps the events of the process (bounded) for the summary's fault list."""
+    """Keeps the events of the process (bounded) for the summary's fault list.
+
+    Written by the loop thread and the recordings thread (recording_failed), hence the lock.
+    """
 
     def __init__(self) -> None:
         self.events: list[Event] = []
+        self._lock = threading.Lock()
 
     def record_tick(self, rec: TickRecord) -> None:
         """Ticks are not kept."""
 
     def record_event(self, ev: Event) -> None:
         """Keep the first 1000 events."""
-        if len(self.events) < 1000:
-            self.events.append(ev)
+        with self._lock:
+            if len(self.events) < 1000:
+                self.events.append(ev)
+
+
+def _forward(ev: Event, outputs: Sequence[Any]) -> None:
+    """Hand an event from the recordings thread to every output but the recordings."""
+    for output in outputs:
+        if not isinstance(output, RunRecordings):
+            output.record_event(ev)
 
 
 def nominal_path(table: GainTable, points: int = 2000) -> np.ndarray:
@@ -139,7 +152,6 @@ class Service:
                 cfg, self.table, self.drivers.base, self.drivers.pose, table_name=self.table_name
             )
             self.daemon = daemon
-            self.board = StatusBoard(daemon, self.stats, self.drivers)
             if cfg.recording.enabled:
                 recordings = RunRecordings(
                     directory=cfg.resolve(cfg.recording.directory),
@@ -147,8 +159,10 @@ class Service:
                     path=self.record_path,
                     viewer_url=cfg.recording.connect_viewer or None,
                     robot_id=cfg.daemon.robot_id,
+                    report=lambda ev: _forward(ev, outputs),
                 )
                 outputs.append(recordings)
+            self.board = StatusBoard(daemon, self.stats, self.drivers, recordings=recordings)
             if cfg.telemetry.enabled:
                 telemetry = self._start_telemetry()
                 outputs.append(_TelemetryOutput(telemetry))
@@ -165,6 +179,7 @@ class Service:
                 recordings.close()
             self.notifier.close()
         d = self.daemon
+        runs = recordings.results if recordings is not None else []
         faults = [
             f"{e.kind}: {e.detail}" for e in self._events.events if e.kind == Mode.FAULT.value
         ]
@@ -174,9 +189,10 @@ class Service:
             summary=d.summary if d else None,
             loop=self.stats.snapshot(),
             faults=faults,
-            recordings=[str(p) for p in (recordings.paths if recordings else [])],
+            recordings=[str(r.path) for r in runs if r.path is not None],
             events=list(self._events.events),
             refusal=self.refusal,
+            recording_errors=tuple(r.error for r in runs if r.error is not None),
         )
 
     def _start_telemetry(self) -> Any:

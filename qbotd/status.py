@@ -11,6 +11,7 @@ from typing import Any
 from qbotd.daemon import Daemon
 from qbotd.factory import Drivers
 from qbotd.loopstats import LoopStats
+from qbotd.runrecording import RunRecordings
 from qbotd.telemetry import Status
 
 __all__ = ["StatusBoard"]
@@ -19,10 +20,14 @@ __all__ = ["StatusBoard"]
 class StatusBoard:
     """Builds a Status from the daemon, the loop statistics and the drivers' health."""
 
-    def __init__(self, daemon: Daemon, stats: LoopStats, drivers: Drivers) -> None:
+    def __init__(
+        self, daemon: Daemon, stats: LoopStats, drivers: Drivers, *,
+        recordings: RunRecordings | None = None,
+    ) -> None:  # fmt: skip
         self._daemon = daemon
         self._stats = stats
         self._drivers = drivers
+        self._recordings = recordings
 
     def status(self) -> Status:
         """A snapshot for one status query."""
@@ -38,6 +43,8 @@ class StatusBoard:
         extra: dict[str, Any] = {"reason": d.reason, "runs": d.runs, "t": d.t_s, "seq": d.seq}
         if d.summary is not None:
             extra["last_run"] = {k: v for k, v in d.summary.to_dict().items() if k != "final_error"}
+        rec = self._recordings
+        extra["recording"] = {"state": "off"} if rec is None else rec.state.to_dict()
         return Status(
             mode=d.mode.value,
             pose_age_s=None if not math.isfinite(fused.age_s) else fused.age_s,

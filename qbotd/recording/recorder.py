@@ -4,6 +4,11 @@ The loop calls record_tick/record_event, which only append to a bounded queue (o
 and counted when full). The recorder thread sends ticks in column batches (rr.send_columns)
 on the ``trajectory_time`` (s) and ``tick`` timelines and flushes the stream to the file at
 least every flush_interval_s, so a killed process loses at most about that much data.
+
+A write failure (a full disk: Rerun's file writer stops with "File-writer thread shut down
+prematurely") ends this recorder only: the thread keeps the error in ``failure``, later
+records are dropped and counted, and ``close()`` releases the stream and raises
+RecordingError. What reached the file before the failure stays there, repairable.
 """
 
 from __future__ import annotations
@@ -21,7 +26,8 @@ from typing import Final
 import numpy as np
 import rerun as rr
 
-from qbotd.recording.blueprint import TIMELINE, make_blueprint
+from qbotd.recording.blueprint import make_blueprint
+from qbotd.recording.columns import log_event, log_static, send_ticks
 from qbotd.recording.errors import RecordingError
 from qbotd.records import Event, TickRecord
 
@@ -32,8 +38,7 @@ logger = logging.getLogger(__name__)
 DEFAULT_QUEUE: Final = 8192
 DEFAULT_FLUSH_INTERVAL_S: Final = 0.25
 MAX_BATCH: Final = 256  # bounds how long one batch holds the GIL
-GAIN_NAMES: Final = ("k_v_x", "k_v_y", "k_v_theta", "k_omega_x", "k_omega_y", "k_omega_theta")
-_FAULT_KINDS: Final = frozenset({"fault", "estop", "error", "overrun", "pose_lost"})
+DISCONNECT_TIMEOUT_S: Final = 5.0  # a healthy stream closes in well under 0.1 s
 
 
 def default_recording_path(directory: Path, *, robot_id: str = "qbot") -> Path:
@@ -98,6 +103,7 @@ class Recorder:
         self._thread: threading.Thread | None = None
         self._stream: rr.RecordingStream | None = None
         self._written_ticks = self._written_events = self._dropped = self._flushes = 0
+        # written once by the recorder thread (or close()), read by any thread
         self.failure: BaseException | None = None
 
     # -- lifecycle -------------------------------------------------------------------------
@@ -124,11 +130,16 @@ class Recorder:
             sinks.append(rr.FileSink(self.path))
         if self._viewer_url is not None:
             sinks.append(rr.GrpcSink(self._viewer_url))
-        stream.set_sinks(*sinks, default_blueprint=make_blueprint())
-        if self._name:
-            stream.send_recording_name(self._name)
-        self._log_static(stream, reference)
-        stream.flush(timeout_sec=5.0)
+        try:
+            stream.set_sinks(*sinks, default_blueprint=make_blueprint())
+            if self._name:
+                stream.send_recording_name(self._name)
+            log_static(stream, reference)
+            stream.flush(timeout_sec=5.0)
+        except (RuntimeError, OSError) as exc:  # e.g. no space left for the header
+            _disconnect(stream)
+            self._remove_if_empty()
+            raise RecordingError(f"cannot start recording to {self._where()}: {exc}") from exc
         self._stream = stream
         self._stop.clear()
         self._thread = threading.Thread(target=self._run, name="qbotd-recorder", daemon=True)
@@ -136,18 +147,44 @@ class Recorder:
         logger.info("recording to %s", self.path or self._viewer_url)
 
     def close(self, *, timeout_s: float = 10.0) -> None:
-        """Write everything queued, flush, and close the sinks (the file gets its footer)."""
-        if self._stream is None:
+        """Write everything queued, flush, and close the sinks (the file gets its footer).
+
+        Raises RecordingError if writing failed at any point (the stream is released anyway).
+        """
+        stream = self._stream
+        if stream is None:
             return
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=timeout_s)
             if self._thread.is_alive():
                 logger.error("recorder thread did not finish within %.1f s", timeout_s)
-        self._drain(self._stream)
-        self._stream.flush(timeout_sec=timeout_s)
-        self._stream.disconnect()
-        self._stream = None
+        try:
+            if self.failure is None:
+                self._drain(stream)
+                stream.flush(timeout_sec=timeout_s)
+        except (RuntimeError, OSError) as exc:
+            self.failure = exc
+        finally:
+            _disconnect(stream)
+            self._stream = None
+        if self.failure is not None:
+            raise RecordingError(f"writing {self._where()} failed: {self.failure}")
+
+    @property
+    def failed(self) -> bool:
+        """Whether writing failed (set by the recorder thread; the run is not fully recorded)."""
+        return self.failure is not None
+
+    def _where(self) -> str:
+        return str(self.path or self._viewer_url)
+
+    def _remove_if_empty(self) -> None:
+        try:
+            if self.path is not None and self.path.stat().st_size == 0:
+                self.path.unlink()
+        except OSError:
+            pass
 
     def __enter__(self) -> Recorder:
         return self
@@ -165,6 +202,9 @@ class Recorder:
 
     def _put(self, item: TickRecord | Event) -> None:
         with self._qlock:
+            if self.failure is not None:  # nothing more reaches the file
+                self._dropped += 1
+                return
             if len(self._queue) == self._queue.maxlen:
                 self._dropped += 1
             self._queue.append(item)
@@ -199,65 +239,39 @@ class Recorder:
                     next_flush = time.monotonic() + self._flush_interval_s
         except Exception as exc:  # rerun failures must end recording, not the daemon
             self.failure = exc
-            logger.exception("recorder stopped after an error")
+            logger.error("recording to %s stopped: %s", self._where(), exc)
 
     def _drain(self, stream: rr.RecordingStream) -> None:
         while batch := self._take():
             ticks = [item for item in batch if isinstance(item, TickRecord)]
             if ticks:
-                _send_ticks(stream, ticks)
+                send_ticks(stream, ticks)
                 self._written_ticks += len(ticks)
             for item in batch:
                 if isinstance(item, Event):
-                    _log_event(stream, item)
+                    log_event(stream, item)
                     self._written_events += 1
 
-    @staticmethod
-    def _log_static(stream: rr.RecordingStream, reference: np.ndarray) -> None:
-        stream.log("xy/reference", rr.LineStrips2D([reference], colors=[(120, 120, 120)],
-                                                   radii=[0.004]), static=True)  # fmt: skip
-        stream.log("xy/actual", rr.Points2D.from_fields(colors=[(30, 120, 230)], radii=[0.005]),
-                   static=True)  # fmt: skip
-        for name in ("ex", "ey", "etheta"):
-            stream.log(f"error/{name}", rr.SeriesLines(names=[name]), static=True)
-        for name in ("v", "omega"):
-            stream.log(f"u/{name}", rr.SeriesLines(names=[name]), static=True)
-        for name in GAIN_NAMES:
-            stream.log(f"gains/{name}", rr.SeriesLines(names=[name]), static=True)
-        for name in ("pose_age_s", "lateness_s", "compute_s"):
-            stream.log(f"timing/{name}", rr.SeriesLines(names=[name]), static=True)
 
+def _disconnect(stream: rr.RecordingStream, timeout_s: float = DISCONNECT_TIMEOUT_S) -> None:
+    """Close the stream's sinks, waiting at most ``timeout_s``.
 
-def _send_ticks(stream: rr.RecordingStream, ticks: list[TickRecord]) -> None:
-    indexes = [
-        rr.TimeColumn(TIMELINE, duration=np.array([r.t_s for r in ticks])),
-        rr.TimeColumn("tick", sequence=np.array([r.seq for r in ticks])),
-    ]
-    pose = np.array([r.pose for r in ticks], dtype=np.float64)
-    error = np.array([r.error for r in ticks], dtype=np.float64)
-    u = np.array([r.u for r in ticks], dtype=np.float64)
-    gains = np.array([r.gains for r in ticks], dtype=np.float64)
-    timing = np.array([(r.pose_age_s, r.lateness_s, r.compute_s) for r in ticks])
-    stream.send_columns(
-        "xy/actual", indexes=indexes, columns=rr.Points2D.columns(positions=pose[:, :2])
-    )
-    heading = 0.08 * np.column_stack((np.cos(pose[:, 2]), np.sin(pose[:, 2])))
-    stream.send_columns(
-        "xy/robot", indexes=indexes,
-        columns=rr.Arrows2D.columns(origins=pose[:, :2], vectors=heading),
-    )  # fmt: skip
-    columns = {
-        "error/ex": error[:, 0], "error/ey": error[:, 1], "error/etheta": error[:, 2],
-        "u/v": u[:, 0], "u/omega": u[:, 1],
-        "timing/pose_age_s": timing[:, 0], "timing/lateness_s": timing[:, 1],
-        "timing/compute_s": timing[:, 2],
-        **{f"gains/{name}": gains[:, i] for i, name in enumerate(GAIN_NAMES)},
-    }  # fmt: skip
-    for entity, values in columns.items():
-        stream.send_columns(entity, indexes=indexes, columns=rr.Scalars.columns(scalars=values))
+    Rerun's disconnect flushes the old sinks without a time limit, and a file sink whose
+    writer failed (a full disk) can leave that flush waiting for good; it then runs on in a
+    thread of its own, abandoned, so the caller (the recordings manager) goes on.
+    """
 
+    def run() -> None:
+        try:
+            stream.disconnect()
+        except (RuntimeError, OSError) as exc:
+            logger.debug("disconnecting a recording stream: %s", exc)
 
-def _log_event(stream: rr.RecordingStream, ev: Event) -> None:
-    stream.set_time(TIMELINE, duration=ev.t_s)
-    level = rr.TextLogLevel.WARN if ev.kind in _FAULT_KINDS else rr.TextLogLevel.INFO
-    stream.log("events", rr.TextLog(f"[{ev.kind}] {ev.detail}", level=level))
+    closer = threading.Thread(target=run, name="qbotd-recorder-close", daemon=True)
+    closer.start()
+    closer.join(timeout_s)
+    if closer.is_alive():
+        logger.warning("a recording stream did not close within %.1f s; abandoned", timeout_s)
+        # Rerun's own at-exit shutdown would wait for that stream too and hang the exit;
+        # qbotd closes every healthy recording itself before it exits, so drop the hook.
+        rr.unregister_shutdown()
