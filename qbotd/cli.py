@@ -106,8 +106,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
         "mode": result.mode,
         "reason": result.reason,
         "loop_rate_hz": loop.rate_hz_measured,
-        "lateness_p50_s": loop.lateness_p50_s,
-        "lateness_p99_s": loop.lateness_p99_s,
+        "lateness_p50_s": summary.get("lateness_p50_s"),  # the run's, as in its recording
+        "lateness_p99_s": summary.get("lateness_p99_s"),
         "compute_p99_s": loop.compute_p99_s,
         "overruns": loop.overruns,
         "faults": result.faults,

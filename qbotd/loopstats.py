@@ -4,6 +4,13 @@
 few counters), so it can run on every tick. Percentiles are computed only by
 ``snapshot()``, off the hot path, over the last ``window_s`` of ticks; maxima, counts and
 drift cover the whole run.
+
+One definition of lateness, reported the same everywhere (the run summary, the status,
+each tick's ``lateness_s`` in the recording and the zenoh state samples): how late a tick
+woke after the deadline the loop slept for, before any skipping (a 25 ms stall at 100 Hz
+is 25 ms, and its skipped deadlines are counted apart). Its percentiles are nearest-rank
+(:func:`quantile`: the smallest sample not exceeded by q of the samples, numpy's
+``inverted_cdf``), so a p99 is always a lateness some tick really had.
 """
 
 from __future__ import annotations
@@ -15,9 +22,17 @@ from typing import Final
 
 import numpy as np
 
-__all__ = ["DEFAULT_WINDOW_S", "LoopStats", "LoopStatsSnapshot"]
+__all__ = ["DEFAULT_WINDOW_S", "QUANTILE_METHOD", "LoopStats", "LoopStatsSnapshot", "quantile"]
 
 DEFAULT_WINDOW_S: Final = 60.0
+QUANTILE_METHOD: Final = "inverted_cdf"
+
+
+def quantile(samples: np.ndarray, percent: float) -> float:
+    """The nearest-rank ``percent`` percentile of ``samples`` (NaN when there are none)."""
+    if len(samples) == 0:
+        return math.nan
+    return float(np.percentile(samples, percent, method=QUANTILE_METHOD))
 
 
 @dataclass(frozen=True, slots=True)
@@ -130,8 +145,8 @@ class LoopStats:
         if window:
             lat = np.frombuffer(self._lateness, dtype=np.float64)[:window]
             comp = np.frombuffer(self._compute, dtype=np.float64)[:window]
-            lat50, lat99 = (float(v) for v in np.percentile(lat, (50.0, 99.0)))
-            comp50, comp99 = (float(v) for v in np.percentile(comp, (50.0, 99.0)))
+            lat50, lat99 = quantile(lat, 50.0), quantile(lat, 99.0)
+            comp50, comp99 = quantile(comp, 50.0), quantile(comp, 99.0)
         else:
             lat50 = lat99 = comp50 = comp99 = math.nan
         elapsed_s = self._last_woke_s - self._first_woke_s if n else math.nan

@@ -23,6 +23,7 @@ import numpy as np
 from gains import GainTable
 from qbotd.config import Config
 from qbotd.daemon import Daemon, Request
+from qbotd.eventlog import EventLog, forward_event
 from qbotd.factory import Drivers, StartupError, make_drivers
 from qbotd.loop import FixedRateLoop, TickTiming
 from qbotd.loopstats import LoopStats, LoopStatsSnapshot
@@ -31,6 +32,7 @@ from qbotd.notify import Notifier
 from qbotd.records import Event, TickRecord
 from qbotd.rt import apply_realtime, prepare_gc
 from qbotd.runrecording import RunRecordings
+from qbotd.runtiming import RunTiming, tick_lateness_s
 from qbotd.status import StatusBoard
 from qbotd.summary import RunSummary
 
@@ -54,33 +56,6 @@ class ServiceResult:
     events: list[Event]
     refusal: str | None = None
     recording_errors: tuple[str, ...] = ()  # why runs were not (fully) recorded
-
-
-class _EventLog:
-    """Keeps the events of the process (bounded) for the summary's fault list.
-
-    Written by the loop thread and the recordings thread (recording_failed), hence the lock.
-    """
-
-    def __init__(self) -> None:
-        self.events: list[Event] = []
-        self._lock = threading.Lock()
-
-    def record_tick(self, rec: TickRecord) -> None:
-        """Ticks are not kept."""
-
-    def record_event(self, ev: Event) -> None:
-        """Keep the first 1000 events."""
-        with self._lock:
-            if len(self.events) < 1000:
-                self.events.append(ev)
-
-
-def _forward(ev: Event, outputs: Sequence[Any]) -> None:
-    """Hand an event from the recordings thread to every output but the recordings."""
-    for output in outputs:
-        if not isinstance(output, RunRecordings):
-            output.record_event(ev)
 
 
 def nominal_path(table: GainTable, points: int = 2000) -> np.ndarray:
@@ -130,7 +105,9 @@ class Service:
         self._ready_sent = False
         self._last_plant_s: float | None = None
         self._autostart_pending = self.autostart
-        self._events = _EventLog()
+        self._events = EventLog()
+        self._run_timing = RunTiming()
+        self._skipped_seen = 0
         self._mode_seen = Mode.IDLE
         self._stop_reason = "stopped: the service is shutting down"
 
@@ -144,7 +121,7 @@ class Service:
         """Bring everything up, run the loop, tear down; raises StartupError on bad drivers."""
         cfg = self.config
         self.drivers = make_drivers(cfg)
-        outputs: list[Any] = [self._events, *self.extra_outputs]
+        outputs: list[Any] = [self._events, self._run_timing, *self.extra_outputs]
         recordings: RunRecordings | None = None
         telemetry: Any = None
         try:
@@ -152,6 +129,7 @@ class Service:
                 cfg, self.table, self.drivers.base, self.drivers.pose, table_name=self.table_name
             )
             self.daemon = daemon
+            daemon.on_run_end = self._on_run_end
             if cfg.recording.enabled:
                 recordings = RunRecordings(
                     directory=cfg.resolve(cfg.recording.directory),
@@ -159,7 +137,7 @@ class Service:
                     path=self.record_path,
                     viewer_url=cfg.recording.connect_viewer or None,
                     robot_id=cfg.daemon.robot_id,
-                    report=lambda ev: _forward(ev, outputs),
+                    report=lambda ev: forward_event(ev, outputs),
                 )
                 outputs.append(recordings)
             self.board = StatusBoard(daemon, self.stats, self.drivers, recordings=recordings)
@@ -258,6 +236,11 @@ class Service:
         self._stop_reason = f"stopped by {name}"
         self.request_stop()
 
+    def _on_run_end(self, daemon: Daemon) -> None:
+        """Add the run's lateness to its summary (on the loop thread, as the run ends)."""
+        if daemon.summary is not None:
+            daemon.summary = self._run_timing.summarised(daemon.summary)
+
     def _tick(self, timing: TickTiming) -> bool:
         daemon, drivers = self.daemon, self.drivers
         if daemon is None or drivers is None:
@@ -268,7 +251,12 @@ class Service:
             if self._last_plant_s is not None:
                 plant.step(now - self._last_plant_s)
             self._last_plant_s = now
-        daemon.tick(now, timing.lateness_s, timing.compute_s)
+        # every output gets the lateness the loop statistics hold (qbotd.loopstats)
+        late_s = tick_lateness_s(
+            timing.lateness_s, timing.skipped, self._skipped_seen, 1.0 / self.stats.rate_hz
+        )
+        self._skipped_seen = timing.skipped
+        daemon.tick(now, late_s, timing.compute_s)
         valid = daemon.last_fused.pose is not None and daemon.last_fused.source == "mocap"
         if not self._ready_sent and valid:
             self._ready_sent = True

@@ -48,6 +48,9 @@ class RunSummary:
     final_error: list[float]
     duration_s: float
     samples: int
+    lateness_p50_s: float | None = None  # the run's wake-up lateness (qbotd.loopstats);
+    lateness_p99_s: float | None = None  # None where no real-time loop ran (simulate)
+    lateness_max_s: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-ready values."""

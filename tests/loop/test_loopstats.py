@@ -10,6 +10,12 @@ import pytest
 from qbotd.loopstats import LoopStats
 
 
+def nearest_rank(samples: np.ndarray, percent: float) -> float:
+    """The textbook nearest-rank percentile: the ceil(p/100 n)-th smallest sample."""
+    ordered = np.sort(samples)
+    return float(ordered[max(0, math.ceil(percent / 100.0 * len(ordered)) - 1)])
+
+
 @pytest.mark.parametrize("n", [1, 17, 999, 6000, 14_321])
 def test_percentiles_match_numpy_over_the_window(n: int) -> None:
     rng = np.random.default_rng(1234 + n)
@@ -22,10 +28,11 @@ def test_percentiles_match_numpy_over_the_window(n: int) -> None:
     window = min(n, 6000)
     lat_w, comp_w = lateness[n - window :], compute[n - window :]
     assert snap.ticks == n and snap.window_ticks == window
-    assert snap.lateness_p50_s == pytest.approx(np.percentile(lat_w, 50), rel=1e-12)
-    assert snap.lateness_p99_s == pytest.approx(np.percentile(lat_w, 99), rel=1e-12)
-    assert snap.compute_p50_s == pytest.approx(np.percentile(comp_w, 50), rel=1e-12)
-    assert snap.compute_p99_s == pytest.approx(np.percentile(comp_w, 99), rel=1e-12)
+    # nearest rank: the percentiles are samples some tick really had
+    assert snap.lateness_p50_s == nearest_rank(lat_w, 50) and snap.lateness_p50_s in lat_w
+    assert snap.lateness_p99_s == nearest_rank(lat_w, 99) and snap.lateness_p99_s in lat_w
+    assert snap.compute_p50_s == nearest_rank(comp_w, 50)
+    assert snap.compute_p99_s == nearest_rank(comp_w, 99)
     # Maxima cover the whole run, not only the window.
     assert snap.lateness_max_s == pytest.approx(lateness.max())
     assert snap.compute_max_s == pytest.approx(compute.max())

@@ -9,6 +9,7 @@ import signal
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import rerun.chunk
 
@@ -100,3 +101,39 @@ def test_sigkill_loses_under_a_second_and_is_repaired(spawn: Spawn, tmp_path: Pa
     daemon.signal_group(signal.SIGTERM)
     assert daemon.wait(10.0) == 0
     assert "repaired the cut-short recording" in daemon.stderr()
+
+
+def lateness_in(path: Path) -> dict[int, float]:
+    """Each recorded tick's ``timing/lateness_s``, by tick sequence number."""
+    out: dict[int, float] = {}
+    for chunk in rerun.chunk.RrdReader(path).stream():
+        if "tick" in chunk.timeline_names and str(chunk.entity_path) == "/timing/lateness_s":
+            batch = chunk.to_record_batch()
+            values = batch.column("Scalars:scalars").to_pylist()
+            for seq, value in zip(batch.column("tick").to_pylist(), values, strict=True):
+                out[seq] = value[0]
+    return out
+
+
+def test_lateness_is_one_figure_in_summary_recording_and_telemetry(
+    spawn: Spawn, tmp_path: Path
+) -> None:
+    port = free_port()
+    path = tmp_path / "late.rrd"
+    with StateLog(port) as log:
+        sim = spawn(*sim_args(tmp_path, port, 3.0, "--record", str(path)), name="late")
+        summary = sim.summary()
+        samples = log.samples()
+    assert summary["mode"] == "finished", (summary["reason"], summary["faults"])
+    recorded = lateness_in(path)
+    assert len(recorded) >= 300  # 3 s at 100 Hz, every tick of the run
+    values = np.array(list(recorded.values()))
+    # the summary's p99 is the nearest-rank p99 of the recording's per-tick lateness
+    assert summary["lateness_p99_s"] == float(np.percentile(values, 99, method="inverted_cdf"))
+    assert summary["lateness_p50_s"] == float(np.percentile(values, 50, method="inverted_cdf"))
+    assert summary["lateness_p99_s"] in values  # a lateness some tick really had
+    # and zenoh's state samples carry the same per-tick values
+    published = {s.state["seq"]: s.state["lateness"] for s in samples}
+    common = recorded.keys() & published.keys()
+    assert len(common) >= 0.9 * len(recorded)
+    assert all(published[seq] == recorded[seq] for seq in common)
