@@ -25,6 +25,7 @@ from tests.system.conftest import (
     client_when_up,
     free_port,
     plant_config,
+    sim_args,
     wait_status,
 )
 from tests.system.smalldisk import FsizeDisk, TmpfsDisk, open_disk
@@ -120,3 +121,19 @@ def test_a_full_disk_is_reported_and_the_next_run_records(
     assert not has_footer(first)
     repair_rrd(first)
     assert 0 < ticks_in(first) < 180
+
+
+def test_qbotd_sim_on_a_full_disk_says_its_run_is_not_recorded(
+    spawn: Spawn, tmp_path: Path, disk: TmpfsDisk | FsizeDisk
+) -> None:
+    path = disk.path / "run.rrd"
+    if isinstance(disk, TmpfsDisk):
+        disk.fill(0)
+    sim = spawn(*sim_args(tmp_path, None, 3.0, "--record", str(path)), name=f"sim-{disk.kind}")
+    if isinstance(disk, FsizeDisk):
+        disk.fill(sim.proc.pid)  # before its run starts: the world simulator comes up first
+    summary = sim.summary()
+    assert summary["mode"] == "finished", (summary["reason"], summary["faults"])
+    assert summary["recording"] is None
+    assert str(path) in summary["recording_error"], summary["recording_error"]
+    assert "run 1 is not recorded" in sim.stderr()
