@@ -42,6 +42,7 @@ def rerun_cli(*args: str) -> subprocess.CompletedProcess[str]:
     )
 
 
+@pytest.mark.timing  # timing: a 500 Hz real-time feed, no drop, each hand-over < 50 ms
 def test_completed_run_verifies_and_holds_everything(tmp_path: Path) -> None:
     path = tmp_path / "run.rrd"
     recorder = Recorder(path)
@@ -73,6 +74,7 @@ def test_completed_run_verifies_and_holds_everything(tmp_path: Path) -> None:
     assert "/xy/reference" in printed and "/events" in printed
 
 
+@pytest.mark.timing  # timing: the hand-over of a burst within 2 s
 def test_keeps_up_with_a_burst(tmp_path: Path) -> None:
     path = tmp_path / "burst.rrd"
     with Recorder(path) as recorder:
@@ -95,6 +97,7 @@ def test_bad_arguments(tmp_path: Path) -> None:
         Recorder(tmp_path / "x.rrd").start(np.zeros((3, 3)))
 
 
+@pytest.mark.timing  # timing: the loss bound is wall-clock (flush interval vs the kill)
 def test_sigkill_loses_less_than_a_second_and_repairs(tmp_path: Path) -> None:
     path = tmp_path / "killed.rrd"
     child = subprocess.Popen(

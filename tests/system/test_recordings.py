@@ -54,6 +54,7 @@ def test_completed_run_verifies(spawn: Spawn, tmp_path: Path) -> None:
     assert printed.returncode == 0 and "/xy/reference" in printed.stdout
 
 
+@pytest.mark.timing  # the loss bound is wall-clock (flush interval vs the kill)
 def test_sigkill_loses_under_a_second_and_is_repaired(spawn: Spawn, tmp_path: Path) -> None:
     port = free_port()
     path = tmp_path / "killed.rrd"
