@@ -225,8 +225,8 @@ class RunRecordings:
             reason = (
                 str(exc) if isinstance(exc, RecordingError) else f"cannot record to {path}: {exc}"
             )
-            self.results.append(RunRecording(None, reason))
             self._failed(reason + _free_space(path), path)
+            self.results.append(RunRecording(None, self.state.error))
             return
         self._recorder = recorder
         self._recorder_failed = False
@@ -271,7 +271,7 @@ class RunRecordings:
         except RecordingError as exc:
             if not self._recorder_failed:
                 self._failed(f"{exc}{_free_space(recorder.path)}", recorder.path)
-            self.results.append(RunRecording(None, str(exc)))
+            self.results.append(RunRecording(None, self.state.error or str(exc)))
             return
         self.results.append(RunRecording(recorder.path, None))
         self.state = RecordingState("recorded", str(recorder.path))
