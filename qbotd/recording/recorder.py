@@ -39,6 +39,7 @@ DEFAULT_QUEUE: Final = 8192
 DEFAULT_FLUSH_INTERVAL_S: Final = 0.25
 MAX_BATCH: Final = 256  # bounds how long one batch holds the GIL
 DISCONNECT_TIMEOUT_S: Final = 5.0  # a healthy stream closes in well under 0.1 s
+FAILED_DISCONNECT_S: Final = 0.5  # a failed one at once, or never (then it is abandoned)
 
 
 def default_recording_path(directory: Path, *, robot_id: str = "qbot") -> Path:
@@ -166,7 +167,8 @@ class Recorder:
         except (RuntimeError, OSError) as exc:
             self.failure = exc
         finally:
-            _disconnect(stream)
+            # a failed sink has nothing left to write: do not wait long for it to let go
+            _disconnect(stream, FAILED_DISCONNECT_S if self.failure else DISCONNECT_TIMEOUT_S)
             self._stream = None
         if self.failure is not None:
             raise RecordingError(f"writing {self._where()} failed: {self.failure}")
