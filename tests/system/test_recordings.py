@@ -127,7 +127,9 @@ def test_lateness_is_one_figure_in_summary_recording_and_telemetry(
         samples = log.samples()
     assert summary["mode"] == "finished", (summary["reason"], summary["faults"])
     recorded = lateness_in(path)
-    assert len(recorded) >= 300  # 3 s at 100 Hz, every tick of the run
+    # every tick of the run, none missing (a loaded machine skips deadlines, not ticks:
+    # 289 ticks for the 3 s run were seen at load 7)
+    assert len(recorded) >= 200 and max(recorded) - min(recorded) + 1 == len(recorded)
     values = np.array(list(recorded.values()))
     # the summary's p99 is the nearest-rank p99 of the recording's per-tick lateness
     assert summary["lateness_p99_s"] == float(np.percentile(values, 99, method="inverted_cdf"))
