@@ -23,6 +23,7 @@ import numpy as np
 from gains import GainTable
 from qbotd.config import Config
 from qbotd.daemon import Daemon, Request
+from qbotd.eventlog import EventLog, forward_event
 from qbotd.factory import Drivers, StartupError, make_drivers
 from qbotd.loop import FixedRateLoop, TickTiming
 from qbotd.loopstats import LoopStats, LoopStatsSnapshot
@@ -31,6 +32,7 @@ from qbotd.notify import Notifier
 from qbotd.records import Event, TickRecord
 from qbotd.rt import apply_realtime, prepare_gc
 from qbotd.runrecording import RunRecordings
+from qbotd.runtiming import RunTiming, tick_lateness_s
 from qbotd.status import StatusBoard
 from qbotd.summary import RunSummary
 
@@ -53,21 +55,7 @@ class ServiceResult:
     recordings: list[str]
     events: list[Event]
     refusal: str | None = None
-
-
-class _EventLog:
-    """Keeps the events of the process (bounded) for the summary's fault list."""
-
-    def __init__(self) -> None:
-        self.events: list[Event] = []
-
-    def record_tick(self, rec: TickRecord) -> None:
-        """Ticks are not kept."""
-
-    def record_event(self, ev: Event) -> None:
-        """Keep the first 1000 events."""
-        if len(self.events) < 1000:
-            self.events.append(ev)
+    recording_errors: tuple[str, ...] = ()  # why runs were not (fully) recorded
 
 
 def nominal_path(table: GainTable, points: int = 2000) -> np.ndarray:
@@ -117,7 +105,9 @@ class Service:
         self._ready_sent = False
         self._last_plant_s: float | None = None
         self._autostart_pending = self.autostart
-        self._events = _EventLog()
+        self._events = EventLog()
+        self._run_timing = RunTiming()
+        self._skipped_seen = 0
         self._mode_seen = Mode.IDLE
         self._stop_reason = "stopped: the service is shutting down"
         self._bridge: Any = None  # the zenoh command bridge, once telemetry is up
@@ -132,7 +122,7 @@ class Service:
         """Bring everything up, run the loop, tear down; raises StartupError on bad drivers."""
         cfg = self.config
         self.drivers = make_drivers(cfg)
-        outputs: list[Any] = [self._events, *self.extra_outputs]
+        outputs: list[Any] = [self._events, self._run_timing, *self.extra_outputs]
         recordings: RunRecordings | None = None
         telemetry: Any = None
         try:
@@ -140,7 +130,7 @@ class Service:
                 cfg, self.table, self.drivers.base, self.drivers.pose, table_name=self.table_name
             )
             self.daemon = daemon
-            self.board = StatusBoard(daemon, self.stats, self.drivers)
+            daemon.on_run_end = self._on_run_end
             if cfg.recording.enabled:
                 recordings = RunRecordings(
                     directory=cfg.resolve(cfg.recording.directory),
@@ -148,8 +138,10 @@ class Service:
                     path=self.record_path,
                     viewer_url=cfg.recording.connect_viewer or None,
                     robot_id=cfg.daemon.robot_id,
+                    report=lambda ev: forward_event(ev, outputs),
                 )
                 outputs.append(recordings)
+            self.board = StatusBoard(daemon, self.stats, self.drivers, recordings=recordings)
             if cfg.telemetry.enabled:
                 from qbotd.telemetryglue import TelemetryOutput
 
@@ -160,6 +152,7 @@ class Service:
         finally:
             self._shut_down(telemetry, recordings)
         d = self.daemon
+        runs = recordings.results if recordings is not None else []
         faults = [
             f"{e.kind}: {e.detail}" for e in self._events.events if e.kind == Mode.FAULT.value
         ]
@@ -169,9 +162,10 @@ class Service:
             summary=d.summary if d else None,
             loop=self.stats.snapshot(),
             faults=faults,
-            recordings=[str(p) for p in (recordings.paths if recordings else [])],
+            recordings=[str(r.path) for r in runs if r.path is not None],
             events=list(self._events.events),
             refusal=self.refusal,
+            recording_errors=tuple(r.error for r in runs if r.error is not None),
         )
 
     def _shut_down(self, telemetry: Any, recordings: RunRecordings | None) -> None:
@@ -240,6 +234,11 @@ class Service:
         self._stop_reason = f"stopped by {name}"
         self.request_stop()
 
+    def _on_run_end(self, daemon: Daemon) -> None:
+        """Add the run's lateness to its summary (on the loop thread, as the run ends)."""
+        if daemon.summary is not None:
+            daemon.summary = self._run_timing.summarised(daemon.summary)
+
     def _tick(self, timing: TickTiming) -> bool:
         daemon, drivers = self.daemon, self.drivers
         if daemon is None or drivers is None:
@@ -250,7 +249,12 @@ class Service:
             if self._last_plant_s is not None:
                 plant.step(now - self._last_plant_s)
             self._last_plant_s = now
-        daemon.tick(now, timing.lateness_s, timing.compute_s)
+        # every output gets the lateness the loop statistics hold (qbotd.loopstats)
+        late_s = tick_lateness_s(
+            timing.lateness_s, timing.skipped, self._skipped_seen, 1.0 / self.stats.rate_hz
+        )
+        self._skipped_seen = timing.skipped
+        daemon.tick(now, late_s, timing.compute_s)
         valid = daemon.last_fused.pose is not None and daemon.last_fused.source == "mocap"
         if not self._ready_sent and valid:
             self._ready_sent = True
