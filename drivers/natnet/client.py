@@ -4,6 +4,12 @@ A single background thread owns both sockets: it (re)sends NAT_CONNECT until ser
 arrives, sends keep-alives in unicast, fetches model definitions, drains every datagram
 that is waiting and keeps only the newest frame per rigid body. Callers read snapshots
 (``latest_body``, ``stats``, ``diagnose``) and are never blocked on the network.
+
+Only the server's datagrams are used (``drivers.natnet.origin``): frames from the server's
+address, replies from its command port; the rest are dropped and counted as ``foreign``.
+Frame numbers are ordered by ``drivers.natnet.sequence`` (late frames dropped, a numbering
+that moved adopted after a few frames). While something is wrong (no server, no frames,
+the rigid body missing) the thread logs the diagnosis, rate-limited.
 """
 
 from __future__ import annotations
@@ -17,7 +23,8 @@ from collections.abc import Callable
 from typing import Final
 
 from drivers.errors import NotConnectedError
-from drivers.natnet.diagnosis import ClientSetup, diagnose
+from drivers.natnet.addresses import resolve_ipv4
+from drivers.natnet.diagnosis import FIRST_LOG_S, ClientSetup, diagnose
 from drivers.natnet.frame import FrameOfData
 from drivers.natnet.messages import (
     ConnectForm,
@@ -28,6 +35,7 @@ from drivers.natnet.messages import (
     encode_packet,
 )
 from drivers.natnet.models import ModelDefinitions
+from drivers.natnet.origin import ServerOrigin
 from drivers.natnet.protocol import (
     DEFAULT_COMMAND_PORT,
     DEFAULT_DATA_PORT,
@@ -36,7 +44,8 @@ from drivers.natnet.protocol import (
     NatNetDecodeError,
     NatNetVersion,
 )
-from drivers.natnet.samples import ClientStats, LatencySource, RigidBodySample
+from drivers.natnet.samples import ClientStats, LatencySource, RigidBodySample, estimate_latency
+from drivers.natnet.sequence import RESYNC_FRAMES, FrameSequence, Verdict
 from drivers.natnet.sockets import open_command_socket, open_data_socket
 
 __all__ = ["NatNetClient"]
@@ -47,8 +56,7 @@ CLIENT_NAME: Final = "qbotd"
 CLIENT_VERSION: Final = (4, 2, 0, 0)
 POLL_S: Final = 0.02
 MODEL_REQUEST_MIN_INTERVAL_S: Final = 0.5
-FRAME_RESET_WINDOW: Final = 1000  # a frame this far behind the newest means Motive restarted
-MAX_SERVER_LATENCY_S: Final = 1.0
+DIAGNOSIS_LOG_PERIOD_S: Final = 30.0
 
 FrameCallback = Callable[[FrameOfData, float], None]
 
@@ -66,7 +74,12 @@ class NatNetClient:
     keepalive_period_s: unicast keep-alive period (<= 1 s). connect_retry_s: NAT_CONNECT
     repeat period until server info arrives. version: force a bitstream version instead of
     the server info's. on_frame: called on the receive thread for every accepted frame,
-    with its receive time; it must be quick and must not raise.
+    with its receive time; it must be quick and must not raise. resync_frames: late frames
+    in a row after which the numbering is adopted again (``drivers.natnet.sequence``).
+    rigid_body_id: the body the caller wants, named by the logged diagnosis.
+    diagnosis_log_period_s: the receive thread logs the diagnosis (WARNING) while there is
+    one, first ``FIRST_LOG_S`` after start, then every this many seconds (0: never).
+    A ``server_host`` that does not resolve raises NatNetAddressError.
     """
 
     def __init__(
@@ -83,16 +96,26 @@ class NatNetClient:
         connect_retry_s: float = 1.0,
         version: NatNetVersion | None = None,
         on_frame: FrameCallback | None = None,
+        resync_frames: int = RESYNC_FRAMES,
+        rigid_body_id: int | None = None,
+        diagnosis_log_period_s: float = DIAGNOSIS_LOG_PERIOD_S,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         if not 0.0 < keepalive_period_s <= 1.0:
             raise ValueError(f"keepalive_period_s must be in (0, 1], got {keepalive_period_s}")
         if fixed_latency_s < 0.0 or network_latency_s < 0.0:
             raise ValueError("latencies must be >= 0")
+        if diagnosis_log_period_s < 0.0:
+            raise ValueError(f"diagnosis_log_period_s must be >= 0, got {diagnosis_log_period_s}")
         self._setup = ClientSetup(
             server_host, command_port, data_port, multicast_group, local_interface
         )
-        self._server = (socket.gethostbyname(server_host), command_port)
+        self._server = (resolve_ipv4(server_host), command_port)
+        self._origin = ServerOrigin(*self._server)
+        self._sequence = FrameSequence(resync_frames)
+        self._rigid_body_id = rigid_body_id
+        self._diagnosis_period_s = diagnosis_log_period_s
+        self._next_diagnosis_s = 0.0
         self._fixed_latency_s = fixed_latency_s
         self._network_latency_s = network_latency_s
         self._keepalive_period_s = keepalive_period_s
@@ -108,11 +131,10 @@ class NatNetClient:
         self._models: ModelDefinitions | None = None
         self._info: ServerInfo | None = None
         self._counts = dict.fromkeys(
-            ("packets", "frames", "gaps", "duplicates", "out_of_order", "garbled", "early",
-             "connects", "keepalives", "model_requests", "models"),
+            ("packets", "frames", "garbled", "early", "connects", "keepalives",
+             "model_requests", "models"),
             0,
         )  # fmt: skip
-        self._last_frame: int | None = None
         self._last_frame_s: float | None = None
         self._started_s: float | None = None
         self._last_connect_s = -1e9
@@ -134,6 +156,7 @@ class NatNetClient:
             raise
         self._sockets = [command, data]
         self._started_s = self._clock()
+        self._next_diagnosis_s = self._started_s + FIRST_LOG_S
         self._thread = threading.Thread(target=self._run, name="natnet-client", daemon=True)
         self._thread.start()
 
@@ -197,18 +220,21 @@ class NatNetClient:
     def stats(self) -> ClientStats:
         """A snapshot of the counters."""
         now = self._clock()
+        seq, origin = self._sequence, self._origin
         with self._lock:
             c = dict(self._counts)
             ids = tuple(sorted(self._latest))
             last_s = self._last_frame_s
         return ClientStats(
-            packets=c["packets"], frames=c["frames"], gaps=c["gaps"], duplicates=c["duplicates"],
-            out_of_order=c["out_of_order"], garbled=c["garbled"],
+            packets=c["packets"], frames=c["frames"], gaps=seq.gaps, duplicates=seq.duplicates,
+            out_of_order=seq.out_of_order, garbled=c["garbled"],
             undecodable_before_server_info=c["early"], connects_sent=c["connects"],
             keepalives_sent=c["keepalives"], model_definition_requests=c["model_requests"],
             model_definitions_received=c["models"], server_info=self._info,
-            server_version=self.version, last_frame_number=self._last_frame,
+            server_version=self.version, last_frame_number=seq.newest,
             last_frame_age_s=None if last_s is None else now - last_s, rigid_body_ids=ids,
+            resyncs=seq.resyncs, foreign=origin.foreign, last_foreign_source=origin.last_foreign,
+            server_address=origin.host,
         )  # fmt: skip
 
     def diagnose(self, rigid_body_id: int | None = None) -> list[str]:
@@ -216,7 +242,15 @@ class NatNetClient:
         if self._started_s is None:
             return ["the client is not started"]
         running_s = self._clock() - self._started_s
-        return diagnose(self._setup, self.stats(), running_s=running_s, rigid_body_id=rigid_body_id)
+        return diagnose(
+            self._setup, self.stats(), running_s=running_s, rigid_body_id=rigid_body_id,
+            models=self._models,
+        )  # fmt: skip
+
+    def latency_of(self, frame: FrameOfData) -> tuple[float, LatencySource]:
+        """Estimated mid-exposure-to-reception latency of ``frame`` and where it came from."""
+        clock_hz = self._info.high_res_clock_hz if self._info is not None else None
+        return estimate_latency(frame, clock_hz, self._fixed_latency_s, self._network_latency_s)
 
     # ---- the receive thread ----------------------------------------------------------------
     def _send(self, packet: bytes) -> None:
@@ -257,12 +291,21 @@ class NatNetClient:
             self._last_model_request_s = now
             self._want_models = False
             self._counts["model_requests"] += 1
+        if self._diagnosis_period_s > 0.0 and now >= self._next_diagnosis_s:
+            self._next_diagnosis_s = now + self._diagnosis_period_s
+            self._log_diagnosis()
+
+    def _log_diagnosis(self) -> None:
+        lines = self.diagnose(self._rigid_body_id)
+        if lines:
+            host, port = self._server
+            logger.warning("NatNet server %s:%d: %s", host, port, " ".join(lines))
 
     def _drain(self, sock: socket.socket) -> None:
         newest: tuple[FrameOfData, float] | None = None
         while True:
             try:
-                data = sock.recv(MAX_PACKET_BYTES)
+                data, source = sock.recvfrom(MAX_PACKET_BYTES)
             except (BlockingIOError, InterruptedError):
                 break
             except OSError as exc:  # e.g. ICMP port unreachable surfaced as ECONNREFUSED
@@ -270,6 +313,8 @@ class NatNetClient:
                 break
             received_s = self._clock()
             self._counts["packets"] += 1
+            if not self._origin.admits(source, data):
+                continue
             frame = self._handle(data, received_s)
             if frame is not None:
                 newest = (frame, received_s)
@@ -308,17 +353,11 @@ class NatNetClient:
         return None
 
     def _accept(self, frame: FrameOfData, received_s: float) -> FrameOfData | None:
-        number, last = frame.frame_number, self._last_frame
-        if last is not None:
-            if number == last:
-                self._counts["duplicates"] += 1
-                return None
-            if last - FRAME_RESET_WINDOW < number < last:
-                self._counts["out_of_order"] += 1
-                return None
-            if number > last:
-                self._counts["gaps"] += number - last - 1
-        self._last_frame = number
+        verdict = self._sequence.admit(frame.frame_number)
+        if verdict is Verdict.DUPLICATE or verdict is Verdict.OUT_OF_ORDER:
+            return None
+        if verdict is Verdict.RESYNC:
+            logger.info("NatNet frame numbering resynchronised at frame %d", frame.frame_number)
         self._counts["frames"] += 1
         if frame.models_changed:
             self._want_models = True
@@ -326,17 +365,8 @@ class NatNetClient:
             self._on_frame(frame, received_s)
         return frame
 
-    def _latency(self, frame: FrameOfData) -> tuple[float, LatencySource]:
-        clock_hz = self._info.high_res_clock_hz if self._info is not None else None
-        mid, transmit = frame.mid_exposure_ticks, frame.transmit_ticks
-        if clock_hz and mid and transmit and transmit >= mid:
-            server_s = (transmit - mid) / clock_hz
-            if server_s < MAX_SERVER_LATENCY_S:
-                return server_s + self._network_latency_s, LatencySource.SERVER
-        return self._fixed_latency_s, LatencySource.FIXED
-
     def _publish(self, frame: FrameOfData, received_s: float) -> None:
-        latency_s, source = self._latency(frame)
+        latency_s, source = self.latency_of(frame)
         version = frame.version or NatNetVersion(0, 0)
         samples = {
             body.id: RigidBodySample(

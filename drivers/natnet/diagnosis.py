@@ -5,12 +5,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Final
 
+from drivers.natnet.models import ModelDefinitions
 from drivers.natnet.samples import ClientStats
 
-__all__ = ["ClientSetup", "diagnose"]
+__all__ = ["FIRST_LOG_S", "ClientSetup", "diagnose"]
 
 GRACE_S: Final = 1.5  # how long to wait before calling silence a problem
 STALE_S: Final = 0.5
+FIRST_LOG_S: Final = 3.0  # the client logs its first diagnosis this long after start
 
 
 @dataclass(frozen=True, slots=True)
@@ -85,8 +87,10 @@ def diagnose(
     *,
     running_s: float,
     rigid_body_id: int | None = None,
+    models: ModelDefinitions | None = None,
 ) -> list[str]:
-    """Sentences describing what is wrong; empty when frames arrive normally."""
+    """Sentences describing what is wrong; empty when frames arrive normally. models: the
+    server's model definitions, to name the rigid bodies seen."""
     lines: list[str] = []
     if running_s < GRACE_S and stats.frames == 0:
         return lines
@@ -111,10 +115,27 @@ def diagnose(
             f"{stats.undecodable_before_server_info} frames arrived before any server info, so "
             "their version was unknown: the command port may be wrong or blocked."
         )
+    if stats.foreign:
+        source = stats.last_foreign_source
+        where = f"{source[0]}:{source[1]}" if source else "unknown"
+        lines.append(
+            f"{stats.foreign} datagrams not from the server {stats.server_address} were dropped "
+            f"(the last from {where}): if that is Motive (a second network card), give its "
+            "address as the server; otherwise someone else sends NatNet to this host."
+        )
     if rigid_body_id is not None and stats.frames and rigid_body_id not in stats.rigid_body_ids:
         lines.append(
-            f"rigid body {rigid_body_id} is not in the frames (streaming ids seen: "
-            f"{list(stats.rigid_body_ids)}): check the rigid body's Streaming ID in Motive and "
-            "that it is enabled."
+            f"rigid body {rigid_body_id} is not in the frames ({_bodies_seen(stats, models)}): "
+            "check the rigid body's Streaming ID in Motive and that it is enabled."
         )
     return lines
+
+
+def _bodies_seen(stats: ClientStats, models: ModelDefinitions | None) -> str:
+    if not stats.rigid_body_ids:
+        return "the frames carry no rigid bodies"
+    names = {d.id: d.name for d in models.rigid_bodies()} if models is not None else {}
+    seen = ", ".join(
+        f"{i} {names[i]!r}" if i in names else str(i) for i in stats.rigid_body_ids
+    )
+    return f"streaming ids seen: {seen}"

@@ -4,12 +4,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import Enum
+from typing import Final
 
+from drivers.natnet.frame import FrameOfData
 from drivers.natnet.messages import ServerInfo
 from drivers.natnet.protocol import NatNetVersion
 from drivers.natnet.wire import Quat, Vec3
 
-__all__ = ["ClientStats", "LatencySource", "RigidBodySample"]
+__all__ = ["ClientStats", "LatencySource", "RigidBodySample", "estimate_latency"]
+
+MAX_SERVER_LATENCY_S: Final = 1.0  # a longer server-side latency is a bad timestamp
 
 
 class LatencySource(Enum):
@@ -57,6 +61,10 @@ class ClientStats:
     gaps: frame numbers skipped (sum of the holes). duplicates: repeated frame numbers.
     out_of_order: frames older than the newest, dropped. garbled: datagrams that did not
     decode. last_frame_age_s: seconds since the newest accepted frame, None before one.
+    resyncs: times the frame numbering was adopted again (drivers.natnet.sequence).
+    foreign: datagrams dropped because they did not come from the server (drivers.natnet.
+    origin); last_foreign_source: the (host, port) of the newest of them.
+    server_address: the server's resolved address, the only source accepted.
     """
 
     packets: int
@@ -75,3 +83,20 @@ class ClientStats:
     last_frame_number: int | None
     last_frame_age_s: float | None
     rigid_body_ids: tuple[int, ...]
+    resyncs: int = 0
+    foreign: int = 0
+    last_foreign_source: tuple[str, int] | None = None
+    server_address: str = ""
+
+
+def estimate_latency(
+    frame: FrameOfData, clock_hz: int | None, fixed_latency_s: float, network_latency_s: float
+) -> tuple[float, LatencySource]:
+    """Mid-exposure to reception: the frame's (transmit - mid-exposure) ticks over the server's
+    clock plus the network allowance, else the fixed latency."""
+    mid, transmit = frame.mid_exposure_ticks, frame.transmit_ticks
+    if clock_hz and mid and transmit and transmit >= mid:
+        server_s = (transmit - mid) / clock_hz
+        if server_s < MAX_SERVER_LATENCY_S:
+            return server_s + network_latency_s, LatencySource.SERVER
+    return fixed_latency_s, LatencySource.FIXED

@@ -1,0 +1,191 @@
+"""Spoofed and renumbered mocap over real loopback UDP: only the server's datagrams steer.
+
+The simulated Motive serves on 127.0.0.1; the spoofer is an ordinary socket on 127.0.0.2
+(another host, as a lab would see it: Linux routes all of 127/8 to the loopback card), or
+on 127.0.0.1 with another port where the port rule is what is tested.
+"""
+
+from __future__ import annotations
+
+import socket
+import threading
+from collections.abc import Iterator
+from typing import Any
+
+import pytest
+
+from drivers.hal import Pose2D
+from drivers.natnet.client import NatNetClient
+from drivers.natnet.frame import FrameOfData, RigidBody
+from drivers.natnet.frame_codec import write_frame
+from drivers.natnet.messages import ServerInfo, encode_packet, encode_server_info
+from drivers.natnet.models import ModelDefinitions, RigidBodyDescription
+from drivers.natnet.models_codec import write_model_definitions
+from drivers.natnet.protocol import MessageId, NatNetVersion
+from drivers.natnet.sequence import FrameSequence, Verdict
+from drivers.natnet.sim import MotiveServer
+from tests.natnet.conftest import free_udp_port, wait_until
+
+V41 = NatNetVersion(4, 1)
+TRUE_POSE = Pose2D(0.3, -0.2, 1.0)
+OFFSET_M = 0.15  # the attack of issue 9: the true pose shifted by 0.15 m
+SPOOFER_HOST = "127.0.0.2"
+SPOOFED_FRAMES = 200
+
+
+def spoofed_frame(number: int, body_id: int = 1) -> bytes:
+    """A well-formed 4.1 frame putting the body 0.15 m off its true place (Y-up: x, -z)."""
+    x, z = TRUE_POSE.x_m + OFFSET_M, -TRUE_POSE.y_m
+    body = RigidBody(body_id, (x, 0.12, z), (0.0, 0.0, 0.0, 1.0), 0.0001, 1)
+    frame = FrameOfData(number, rigid_bodies=(body,), timestamp_s=number / 120.0, params=0,
+                        mid_exposure_ticks=1, data_received_ticks=2, transmit_ticks=3,
+                        precision_s=0, precision_fraction=0, version=V41)  # fmt: skip
+    return encode_packet(MessageId.FRAME_OF_DATA, write_frame(frame, V41))
+
+
+class Recorder:
+    """Every frame the client accepted (its on_frame callback, on the receive thread)."""
+
+    def __init__(self) -> None:
+        self.lock = threading.Lock()
+        self.frames: list[FrameOfData] = []
+
+    def __call__(self, frame: FrameOfData, received_s: float) -> None:
+        with self.lock:
+            self.frames.append(frame)
+
+    def positions_x(self) -> list[float]:
+        with self.lock:
+            return [b.position[0] for f in self.frames for b in f.rigid_bodies]
+
+    def numbers(self) -> list[int]:
+        with self.lock:
+            return [f.frame_number for f in self.frames]
+
+
+@pytest.fixture
+def setup() -> Iterator[Any]:
+    started: list[Any] = []
+
+    def make(*, multicast: bool = False, resync_frames: int = 3) -> tuple[Any, ...]:
+        group = f"239.255.77.{1 + free_udp_port() % 250}" if multicast else None
+        data_port = free_udp_port()
+        server = MotiveServer(lambda: TRUE_POSE, command_port=0, data_port=data_port,
+                              multicast_group=group)  # fmt: skip
+        server.start()
+        started.append(server)
+        recorder = Recorder()
+        client = NatNetClient("127.0.0.1", command_port=server.command_address[1],
+                              data_port=data_port, multicast_group=group, on_frame=recorder,
+                              resync_frames=resync_frames)  # fmt: skip
+        client.start()
+        started.append(client)
+        assert wait_until(lambda: client.stats().frames >= 10)
+        return server, client, recorder, (group, data_port)
+
+    yield make
+    for item in reversed(started):
+        item.close() if isinstance(item, NatNetClient) else item.stop()
+
+
+def spoofer(host: str = SPOOFER_HOST) -> socket.socket:
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind((host, 0))
+    sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_IF, socket.inet_aton("127.0.0.1"))
+    sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_LOOP, 1)
+    return sock
+
+
+def assert_never_spoofed(client: NatNetClient, recorder: Recorder) -> None:
+    xs = recorder.positions_x()
+    assert xs and all(x == pytest.approx(TRUE_POSE.x_m, abs=1e-6) for x in xs)
+    sample = client.latest_body(1)
+    assert sample is not None and sample.position[0] == pytest.approx(TRUE_POSE.x_m, abs=1e-6)
+
+
+@pytest.mark.parametrize("multicast", [False, True], ids=["unicast", "multicast"])
+def test_spoofed_frames_from_another_host_never_reach_the_pose(setup: Any, multicast: bool) -> None:
+    server, client, recorder, (group, data_port) = setup(multicast=multicast)
+    target = (group, data_port) if multicast else client.command_address
+    with spoofer() as attacker:
+        for i in range(SPOOFED_FRAMES):
+            newest = client.stats().last_frame_number or 0
+            attacker.sendto(spoofed_frame(newest + 1 + i % 3), target)
+            if i % 20 == 0:  # let real frames interleave with the spoofed ones
+                frames = client.stats().frames
+                assert wait_until(lambda f=frames: client.stats().frames > f, 2.0)
+    frames = client.stats().frames
+    assert wait_until(lambda: client.stats().frames > frames + 10)
+    assert_never_spoofed(client, recorder)
+    assert wait_until(lambda: client.stats().foreign >= SPOOFED_FRAMES, 5.0)
+    stats = client.stats()
+    assert stats.foreign == SPOOFED_FRAMES and stats.last_foreign_source is not None
+    assert stats.last_foreign_source[0] == SPOOFER_HOST and stats.garbled == 0
+    assert_never_spoofed(client, recorder)
+    assert any(f"{SPOOFED_FRAMES} datagrams not from the server 127.0.0.1" in line
+               for line in client.diagnose(1))  # fmt: skip
+
+
+def test_replies_only_count_from_the_command_port(setup: Any) -> None:
+    """The port rule: on the server's own address, server info and model definitions from any
+    port but the command port are dropped (a forged 3.0 server info would garble every 4.1
+    frame; forged model definitions would rename the body)."""
+    server, client, recorder, _ = setup()
+    forged_info = ServerInfo("Motive", (3, 1, 0, 0), (3, 0, 0, 0), 1, 1511, False, "239.255.42.99")
+    forged_models = ModelDefinitions((RigidBodyDescription("forged", 1),))
+    assert wait_until(lambda: client.model_definitions() is not None)
+    with spoofer("127.0.0.1") as attacker:
+        for _ in range(5):
+            attacker.sendto(encode_server_info(forged_info), client.command_address)
+            attacker.sendto(
+                encode_packet(MessageId.MODEL_DEF, write_model_definitions(forged_models, V41)),
+                client.command_address,
+            )
+    frames = client.stats().frames
+    assert wait_until(lambda: client.stats().frames > frames + 10)
+    assert client.version == V41 and client.stats().garbled == 0
+    description = client.model_definitions().rigid_body(1)  # type: ignore[union-attr]
+    assert description is not None and description.name == "qbot"
+    assert_never_spoofed(client, recorder)
+    assert wait_until(lambda: client.stats().foreign >= 10, 5.0)
+
+
+@pytest.mark.parametrize("resync_frames", [3, 5])
+def test_a_frame_999_ahead_stops_real_frames_for_a_bounded_number_of_frames(
+    setup: Any, resync_frames: int
+) -> None:
+    """Issue 9: one frame numbered 999 ahead (from the server's address) made every real
+    frame out of order for 13 s. Now the numbering is adopted again after resync_frames."""
+    server, client, recorder, _ = setup(resync_frames=resync_frames)
+    before = client.stats()
+    with spoofer("127.0.0.1") as jumper:
+        bogus = (before.last_frame_number or 0) + 999
+        jumper.sendto(spoofed_frame(bogus), client.command_address)
+        assert wait_until(lambda: bogus in recorder.numbers(), 2.0)
+    assert wait_until(lambda: (s := client.latest_body(1)) is not None and s.frame_number < bogus)
+    assert wait_until(lambda: client.stats().resyncs == 1, 5.0)
+    stats = client.stats()
+    numbers = recorder.numbers()
+    after = numbers[numbers.index(bogus) + 1 :]
+    assert after and all(n < bogus for n in after) and after == sorted(after)
+    # exactly resync_frames - 1 real frames were dropped, the next one was used
+    assert stats.out_of_order - before.out_of_order == resync_frames - 1
+    assert stats.foreign == 0
+
+
+def test_sequence_rule() -> None:
+    seq = FrameSequence(3)
+    assert [seq.admit(n) for n in (10, 11, 13)] == [Verdict.NEW] * 3 and seq.gaps == 1
+    assert seq.admit(13) is Verdict.DUPLICATE
+    assert seq.admit(12) is Verdict.OUT_OF_ORDER  # one late datagram: dropped
+    assert seq.admit(14) is Verdict.NEW
+    assert [seq.admit(n) for n in (1014, 15, 16, 17, 18)] == [
+        Verdict.NEW, Verdict.OUT_OF_ORDER, Verdict.OUT_OF_ORDER, Verdict.RESYNC, Verdict.NEW,
+    ]  # fmt: skip
+    assert seq.newest == 18 and seq.resyncs == 1
+    # late frames that do not ascend are not a new numbering
+    assert [seq.admit(n) for n in (5, 4, 3, 2)] == [Verdict.OUT_OF_ORDER] * 4
+    # a restart of Motive (numbering from 0): adopted after three frames
+    assert [seq.admit(n) for n in (0, 1, 2)][-1] is Verdict.RESYNC
+    with pytest.raises(ValueError):
+        FrameSequence(1)
