@@ -13,9 +13,19 @@ import dataclasses
 import math
 import tomllib
 import typing
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from drivers.natnet.addresses import (
+    NatNetAddressError,
+    check_host,
+    check_ipv4,
+    check_local_address,
+    check_multicast_group,
+    resolve_ipv4,
+)
 
 __all__ = [
     "Config",
@@ -174,7 +184,13 @@ class SafetySection:
 
 @dataclass(frozen=True)
 class NatNetSection:
-    """[natnet]: the Motive server and the rigid body."""
+    """[natnet]: the Motive server and the rigid body.
+
+    ``check`` validates the values' form at load time; ``check_host`` what depends on this
+    machine (the server's name resolves, the local interface is one of its addresses),
+    called before the NatNet client starts, so that ``qbotd stop-base`` and checking a
+    lab's config elsewhere never depend on the network.
+    """
 
     server: str = "127.0.0.1"
     command_port: int = 1510
@@ -186,6 +202,9 @@ class NatNetSection:
     yaw_offset_rad: float = 0.0
     fixed_latency_s: float = 0.01
     connect_timeout_s: float = 3.0
+    resync_frames: int = 3
+    first_pose_timeout_s: float = 20.0
+    diagnosis_log_period_s: float = 30.0
 
     def check(self, key: str) -> None:
         """Validate the values."""
@@ -193,9 +212,40 @@ class NatNetSection:
         _require(
             0 <= self.data_port < 65536, f"{key}.data_port", "must be a UDP port (0: any free)"
         )
+        _address(check_host, self.server, f"{key}.server")
+        _address(check_ipv4, self.local_interface, f"{key}.local_interface")
+        if self.multicast_group:
+            _address(check_multicast_group, self.multicast_group, f"{key}.multicast_group")
         _require(self.up_axis in ("y", "z"), f"{key}.up_axis", "must be 'y' or 'z'")
         _require(self.fixed_latency_s >= 0.0, f"{key}.fixed_latency_s", "must be >= 0")
         _require(self.connect_timeout_s > 0.0, f"{key}.connect_timeout_s", "must be > 0")
+        _require(
+            2 <= self.resync_frames <= 1000,
+            f"{key}.resync_frames",
+            "must be in [2, 1000] (late frames in a row before the numbering is adopted)",
+        )
+        _require(
+            self.first_pose_timeout_s >= 0.0,
+            f"{key}.first_pose_timeout_s",
+            "must be >= 0 (0: wait for the rigid body forever)",
+        )
+        _require(
+            self.diagnosis_log_period_s >= 0.0,
+            f"{key}.diagnosis_log_period_s",
+            "must be >= 0 (0: never log the diagnosis)",
+        )
+
+    def check_host(self, key: str) -> None:
+        """Validate what depends on this machine: the server resolves, the interface exists."""
+        _address(resolve_ipv4, self.server, f"{key}.server")
+        _address(check_local_address, self.local_interface, f"{key}.local_interface")
+
+
+def _address(check: Callable[[str], object], value: str, key: str) -> None:
+    try:
+        check(value)
+    except NatNetAddressError as exc:
+        raise ConfigError(f"{key}: {exc}") from None
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,7 @@ from qbotd.hal import Base, PoseSourceLike
 from qbotd.modes import ACTIVE_MODES, Mode
 from qbotd.records import Event, TickRecord
 from qbotd.safety import base_event_reason, base_health_reason, geofence_reason, pose_reason
-from qbotd.startgate import start_mismatch, start_refusal
+from qbotd.startgate import start_mismatch, start_refusal, untracked_reason
 from qbotd.summary import RunLog, RunSummary
 
 __all__ = ["Daemon", "Output", "Request"]
@@ -284,13 +284,14 @@ class Daemon:
         fused = self._estimator.update(self.pose_source.latest(), self.base.odometry(), now_s)
         pose = None if fused.pose is None or fused.source != "mocap" else fused.pose
         xyt = None if pose is None else (pose.x_m, pose.y_m, pose.theta_rad)
+        untracked = untracked_reason(self.pose_source) if xyt is None else ""
         if request.check_gate:
-            reason = start_refusal(xyt, self.table, self.config.start_gate)
+            reason = start_refusal(xyt, self.table, self.config.start_gate, untracked=untracked)
             if reason is not None:
                 self._emit("start_refused", reason, now_s)
                 return f"refused: {reason}"
         elif xyt is None:
-            return "refused: no valid pose: the robot is not tracked"
+            return f"refused: no valid pose: {untracked}"
         if request.expected_x0 is not None and xyt is not None:
             reason = start_mismatch(xyt, request.expected_x0, self.config.start_gate)
             if reason is not None:

@@ -70,6 +70,9 @@ def _natnet(config: Config) -> MocapPoseSource:
         multicast_group=n.multicast_group or None,
         local_interface=n.local_interface,
         fixed_latency_s=n.fixed_latency_s,
+        resync_frames=n.resync_frames,
+        rigid_body_id=n.rigid_body_id,
+        diagnosis_log_period_s=n.diagnosis_log_period_s,
     )
     client.start()
     if not client.wait_for_server_info(n.connect_timeout_s):
@@ -98,6 +101,8 @@ def make_drivers(config: Config) -> Drivers:
         )
         source = PlantPoseSource(plant, noise_m=p.pose_noise_m, seed=p.seed)
         return Drivers(PlantBase(plant), source, plant, {"base": "plant", "pose": "plant"})
+    if config.pose_source == "natnet":
+        config.natnet.check_host("natnet")  # ConfigError before waiting for the base
     base = _kobuki(config)
     try:
         if config.pose_source == "natnet":

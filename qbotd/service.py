@@ -4,6 +4,7 @@ Used by ``qbotd run`` (systemd starts it) and ``qbotd sim``. Systemd's notify pr
 READY=1 after the drivers are up and the first valid tick, WATCHDOG=1 from the loop
 itself (a stuck loop starves the watchdog), STATUS= on every mode change, STOPPING=1 on
 the way out. SIGTERM or SIGINT stops the base, flushes and returns within a second.
+Until the first valid pose STATUS= says why (bounded with mocap: ``qbotd.posewait``).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from qbotd.loop import FixedRateLoop, TickTiming
 from qbotd.loopstats import LoopStats, LoopStatsSnapshot
 from qbotd.modes import ACTIVE_MODES, Mode
 from qbotd.notify import Notifier
+from qbotd.posewait import FirstPoseWait
 from qbotd.records import Event, TickRecord
 from qbotd.rt import apply_realtime, prepare_gc
 from qbotd.runrecording import RunRecordings
@@ -120,6 +122,9 @@ class Service:
         self._events = _EventLog()
         self._mode_seen = Mode.IDLE
         self._stop_reason = "stopped: the service is shutting down"
+        limit_s = config.natnet.first_pose_timeout_s if config.pose_source == "natnet" else 0.0
+        self._pose_wait = FirstPoseWait(self.notifier, limit_s)  # the loop thread's
+        self._pose_failure: str | None = None
 
     def request_stop(self) -> None:
         """Ask the service to stop (thread- and signal-safe)."""
@@ -164,6 +169,8 @@ class Service:
             if recordings is not None:
                 recordings.close()
             self.notifier.close()
+        if self._pose_failure is not None:
+            raise StartupError(self._pose_failure)
         d = self.daemon
         faults = [
             f"{e.kind}: {e.detail}" for e in self._events.events if e.kind == Mode.FAULT.value
@@ -254,6 +261,10 @@ class Service:
             self._last_plant_s = now
         daemon.tick(now, timing.lateness_s, timing.compute_s)
         valid = daemon.last_fused.pose is not None and daemon.last_fused.source == "mocap"
+        if not self._ready_sent and not valid:
+            self._pose_failure = self._pose_wait.update(now, drivers.pose)
+            if self._pose_failure is not None:
+                return False
         if not self._ready_sent and valid:
             self._ready_sent = True
             self.notifier.ready(f"ready: {daemon.mode.value}, table {self.table_name}")

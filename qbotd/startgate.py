@@ -14,9 +14,17 @@ import math
 from gains import GainTable
 from qbotd.config import StartGateSection
 
-__all__ = ["gate_ellipse", "start_mismatch", "start_refusal"]
+__all__ = ["gate_ellipse", "start_mismatch", "start_refusal", "untracked_reason"]
 
 _NON_CIRCLE_RADIUS_M = 0.3
+_UNTRACKED = "the robot is not tracked"
+
+
+def untracked_reason(pose_source: object) -> str:
+    """Why ``pose_source`` has no pose: its own explanation (a mocap source names its rigid
+    body and what the stream contains) or a generic one."""
+    explain = getattr(pose_source, "untracked_reason", None)
+    return str(explain()) if callable(explain) else _UNTRACKED
 
 
 def gate_ellipse(table: GainTable, gate: StartGateSection) -> tuple[float, float, float, float]:
@@ -34,11 +42,16 @@ def gate_ellipse(table: GainTable, gate: StartGateSection) -> tuple[float, float
 
 
 def start_refusal(
-    pose: tuple[float, float, float] | None, table: GainTable, gate: StartGateSection
+    pose: tuple[float, float, float] | None,
+    table: GainTable,
+    gate: StartGateSection,
+    *,
+    untracked: str = _UNTRACKED,
 ) -> str | None:
-    """Why a run may not start from ``pose`` (None: it may)."""
+    """Why a run may not start from ``pose`` (None: it may); ``untracked`` says why there is
+    no pose (see ``untracked_reason``)."""
     if pose is None or not all(math.isfinite(v) for v in pose):
-        return "no valid pose: the robot is not tracked"
+        return f"no valid pose: {untracked}"
     if gate.kind == "none":
         return None
     cx, cy, ax, ay = gate_ellipse(table, gate)

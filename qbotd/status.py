@@ -36,6 +36,9 @@ class StatusBoard:
         fused = d.last_fused
         pose = "none" if fused.pose is None else f"{fused.source}, age {fused.age_s * 1000:.0f} ms"
         extra: dict[str, Any] = {"reason": d.reason, "runs": d.runs, "t": d.t_s, "seq": d.seq}
+        mocap = getattr(self._drivers.pose, "counters", None)
+        if callable(mocap):  # NatNet: frames, rigid bodies seen, foreign datagrams dropped
+            extra["mocap"] = mocap()
         if d.summary is not None:
             extra["last_run"] = {k: v for k, v in d.summary.to_dict().items() if k != "final_error"}
         return Status(

@@ -69,6 +69,34 @@ class MocapPoseSource:
                 self._sample = self.pipeline.process(obs, now)
             return self.pipeline.fresh(self._sample, now)
 
+    def untracked_reason(self) -> str:
+        """Why there is no valid pose now, naming the rigid body (for refusals and start-up;
+        not for every tick: it asks the client for its diagnosis)."""
+        body = self.rigid_body_id
+        obs = self._client.latest_body(body)
+        if obs is None:
+            explain = getattr(self._client, "diagnose", None)
+            lines: list[str] = list(explain(body)) if callable(explain) else []
+            why = " ".join(lines) if lines else f"rigid body {body} is not in the mocap frames"
+            return f"rigid body {body} is not tracked: {why}"
+        if not obs.tracking_valid:
+            return f"rigid body {body} is not tracked: Motive streams it as not tracked (occluded)"
+        return f"rigid body {body} is not tracked: its pose is stale or implausible (gated)"
+
+    def counters(self) -> dict[str, object]:
+        """The mocap client's counters for the daemon's status (empty if it has none)."""
+        stats = getattr(self._client, "stats", None)
+        if not callable(stats):
+            return {}
+        s = stats()
+        return {
+            "rigid_body_id": self.rigid_body_id, "frames": s.frames,
+            "rigid_body_ids": list(s.rigid_body_ids), "foreign": s.foreign,
+            "last_foreign_source": None if s.last_foreign_source is None
+            else f"{s.last_foreign_source[0]}:{s.last_foreign_source[1]}",
+            "out_of_order": s.out_of_order, "resyncs": s.resyncs, "garbled": s.garbled,
+        }  # fmt: skip
+
     def age_s(self) -> float | None:
         """Age of the newest accepted pose now, None if there is none."""
         sample = self._sample
