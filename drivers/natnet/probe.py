@@ -9,6 +9,7 @@ import queue
 import sys
 import time
 
+from drivers.natnet.addresses import NatNetAddressError
 from drivers.natnet.client import NatNetClient
 from drivers.natnet.frame import FrameOfData
 from drivers.natnet.protocol import DEFAULT_DATA_PORT
@@ -21,8 +22,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         prog="python -m drivers.natnet.probe",
         description="Connect to a Motive server (unicast unless --multicast) and print one JSON "
         "object per frame: frame, x, y, yaw (world ground frame, metres/radians), valid, "
-        "natnet_version, timestamp_s, latency_s. x, y, yaw are null when tracking is invalid. "
-        "Exits 0 after --count frames; exits 1 with a diagnosis when none arrive in --timeout.",
+        "natnet_version, timestamp_s, latency_s (mid-exposure to reception: the server's "
+        "timestamps plus 0.5 ms of network, or the fixed 10 ms when the stream has none), "
+        "latency_source (server|fixed), gaps, foreign (datagrams not from the server, dropped). "
+        "x, y, yaw are null when tracking is invalid. Exits 0 after --count frames; exits 1 "
+        "with a diagnosis when none arrive in --timeout.",
     )
     p.add_argument("--server", required=True, help="Motive's address")
     p.add_argument("--command-port", type=int, default=1510, help="Motive's command port (1510)")
@@ -51,14 +55,19 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, stream=sys.stderr)
     projection = GroundProjection(UpAxis.Z if args.z_up else UpAxis.Y, args.yaw_offset)
     frames: queue.Queue[tuple[FrameOfData, float]] = queue.Queue()
-    client = NatNetClient(
-        args.server,
-        command_port=args.command_port,
-        data_port=args.data_port,
-        multicast_group=args.multicast,
-        local_interface=args.local_interface,
-        on_frame=lambda frame, received_s: frames.put((frame, received_s)),
-    )
+    try:
+        client = NatNetClient(
+            args.server,
+            command_port=args.command_port,
+            data_port=args.data_port,
+            multicast_group=args.multicast,
+            local_interface=args.local_interface,
+            on_frame=lambda frame, received_s: frames.put((frame, received_s)),
+            diagnosis_log_period_s=0.0,  # the probe prints its own diagnosis
+        )
+    except NatNetAddressError as exc:
+        print(f"error: --server: {exc}", file=sys.stderr)
+        return 1
     try:
         client.start()
     except OSError as exc:
@@ -79,6 +88,7 @@ def main(argv: list[str] | None = None) -> int:
                 projection.project(body.position, body.orientation) if body.tracking_valid else None
             )
             stats = client.stats()
+            latency_s, latency_source = client.latency_of(frame)
             record = {
                 "frame": frame.frame_number,
                 "x": None if pose is None else pose.x_m,
@@ -87,7 +97,10 @@ def main(argv: list[str] | None = None) -> int:
                 "valid": pose is not None,
                 "natnet_version": str(frame.version),
                 "timestamp_s": frame.timestamp_s,
+                "latency_s": latency_s,
+                "latency_source": latency_source.value,
                 "gaps": stats.gaps,
+                "foreign": stats.foreign,
             }
             print(json.dumps(record), flush=True)
             printed += 1

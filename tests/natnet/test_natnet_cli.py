@@ -74,6 +74,10 @@ def test_probe_prints_the_simulators_truth(
     truth = {r["frame"]: r for r in map(json.loads, log.read_text().splitlines())}
     for record in records:
         assert record["valid"] and record["natnet_version"] == version
+        # the simulator stamps mid-exposure 5 ms before transmit (its --latency), plus 0.5 ms
+        # of network allowance; the help promises this field (issue 9, defect 18)
+        assert record["latency_s"] == pytest.approx(0.0055, abs=1e-4)
+        assert record["latency_source"] == "server" and record["foreign"] == 0
         expected = truth[record["frame"]]
         assert abs(record["x"] - expected["x"]) < 1e-5
         assert abs(record["y"] - expected["y"]) < 1e-5
@@ -85,6 +89,7 @@ def test_probe_prints_the_simulators_truth(
 
 
 @pytest.mark.system
+@pytest.mark.timing  # the probe process must start and read 5 frames inside a 3 s dropout
 def test_stdin_dropout_clears_the_valid_bit(sim_process: Any) -> None:
     sim = sim_process("--command-port", "0", "--data-port", str(free_udp_port()))
     assert sim.send("dropout 3") == "OK dropout 3"
@@ -167,6 +172,10 @@ def test_help_documents_the_runtime_commands() -> None:
         assert word in result.stdout
     probe = run_probe("--help")
     assert probe.returncode == 0 and "--rigid-body-id" in probe.stdout
+    assert "latency_s" in probe.stdout.replace("\n", " ")
+    unresolvable = run_probe("--server", "motive.invalid", "--rigid-body-id", "1")
+    assert unresolvable.returncode == 1 and "cannot resolve 'motive.invalid'" in unresolvable.stderr
+    assert "Traceback" not in unresolvable.stderr
     assert (
         run_probe("--server", "127.0.0.1", "--rigid-body-id", "1", "--count", "0").returncode == 2
     )

@@ -86,6 +86,7 @@ def test_client_receives_frames(stack, version: tuple[int, int], multicast: bool
     assert client.diagnose(1) == []
 
 
+@pytest.mark.timing  # must observe a 0.5 s dropout within 2 s: a starved test thread misses it
 def test_plant_truth_and_dropout_and_removal(stack) -> None:  # type: ignore[no-untyped-def]
     plant = DiffDrivePlant(pose=Pose2D(0.3, -0.2, 1.0))
     server, client = stack(truth=plant)

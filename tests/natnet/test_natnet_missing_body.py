@@ -155,11 +155,14 @@ def world_with_other_body(tmp_path: Path) -> Iterator[WorldSim]:
 
 
 @pytest.mark.system
+@pytest.mark.timing  # the client's first diagnosis (3 s after its start) must precede the limit
 def test_qbotd_run_fails_naming_the_missing_body_instead_of_idling(
     tmp_path: Path, world_with_other_body: WorldSim
 ) -> None:
     world = world_with_other_body
-    config = write_config(tmp_path / "robot.toml", world, first_pose_timeout_s=4.0)
+    # The first diagnosis was logged 2.99 s after the server info (idle machine); the limit
+    # runs from the first tick, after that: 6 s leaves a 3 s margin for a loaded machine.
+    config = write_config(tmp_path / "robot.toml", world, first_pose_timeout_s=6.0)
     notify = NotifySocket(tmp_path / "notify.sock")
     env = {**os.environ, "NOTIFY_SOCKET": notify.path}
     proc = subprocess.Popen([sys.executable, "-m", "qbotd", "run", "--config", str(config)],
@@ -174,7 +177,7 @@ def test_qbotd_run_fails_naming_the_missing_body_instead_of_idling(
     assert proc.returncode == 1, stderr
     assert world.firmware.active_command().speed_mmps == 0
     last = stderr.strip().splitlines()[-1]
-    assert last.startswith("qbotd run: cannot start: no valid pose within 4 s: ")
+    assert last.startswith("qbotd run: cannot start: no valid pose within 6 s: ")
     assert f"rigid body {WANTED} is not in the frames (streaming ids seen: {STREAMED} 'qbot')" in last
     assert "Traceback" not in stderr
     # the NatNet client's thread logged the diagnosis; systemd saw why, never READY
@@ -206,7 +209,7 @@ def test_first_pose_timeout_zero_waits_and_keeps_saying_why(
             line.startswith("STATUS=waiting for a valid pose") for line in notify.drain()
         ):
             assert proc.poll() is None
-        # well past what a 4 s limit would allow, it still waits
+        # well past what a limit of a few seconds would allow, it still waits
         time.sleep(5.0)
         assert proc.poll() is None
         proc.send_signal(signal.SIGTERM)

@@ -39,17 +39,24 @@ from tests.natnet.conftest import RandomContent, f32
 FRAMES_PER_VERSION = 900  # x 12 versions = 10,800 frames
 
 
-@pytest.mark.parametrize("version", SUPPORTED_VERSIONS, ids=str)
-def test_random_frames_round_trip(version: NatNetVersion) -> None:
-    content = RandomContent(seed=1000 + version.major * 100 + version.minor)
-    for _ in range(FRAMES_PER_VERSION):
-        frame = content.frame(version)
-        packet = encode_packet(MessageId.FRAME_OF_DATA, write_frame(frame, version))
-        assert decode_packet(packet, version) == frame
-
-
-def test_round_trips_cover_ten_thousand_frames() -> None:
-    assert FRAMES_PER_VERSION * len(SUPPORTED_VERSIONS) >= 10_000
+def test_ten_thousand_random_frames_round_trip_in_every_version() -> None:
+    """Counts what actually round-tripped (issue 9: this used to assert arithmetic on the
+    constants): frames whose decode equals the original, per version, and how many of them
+    carried rigid bodies, so an empty or shrunken stream of frames cannot pass."""
+    round_tripped: dict[str, int] = {}
+    with_bodies = 0
+    for version in SUPPORTED_VERSIONS:
+        content = RandomContent(seed=1000 + version.major * 100 + version.minor)
+        for _ in range(FRAMES_PER_VERSION):
+            frame = content.frame(version)
+            packet = encode_packet(MessageId.FRAME_OF_DATA, write_frame(frame, version))
+            decoded = decode_packet(packet, version)
+            assert decoded == frame, f"NatNet {version}: frame {frame.frame_number} differs"
+            round_tripped[str(version)] = round_tripped.get(str(version), 0) + 1
+            with_bodies += bool(frame.rigid_bodies)
+    assert set(round_tripped) == {str(v) for v in SUPPORTED_VERSIONS}
+    assert sum(round_tripped.values()) >= 10_000
+    assert with_bodies >= 5_000  # about three in four frames carry 1 to 3 bodies
 
 
 def rigid_body_description(c: RandomContent, v: NatNetVersion) -> RigidBodyDescription:

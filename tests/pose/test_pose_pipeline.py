@@ -77,6 +77,7 @@ def test_pipeline_unwraps_and_marks_stale() -> None:
     assert pipeline.stats().stale == 1
 
 
+@pytest.mark.timing  # >= 100 fresh frames polled in 6 s, and a 0.5 s dropout seen
 def test_mocap_pose_source_over_udp() -> None:
     server = MotiveServer(CircleTruth(0.5, 2.0), command_port=0, data_port=0, rigid_body_id=4)
     server.start()
