@@ -26,14 +26,7 @@ from drivers.errors import NotConnectedError
 from drivers.natnet.addresses import resolve_ipv4
 from drivers.natnet.diagnosis import FIRST_LOG_S, ClientSetup, diagnose
 from drivers.natnet.frame import FrameOfData
-from drivers.natnet.messages import (
-    ConnectForm,
-    ConnectRequest,
-    ServerInfo,
-    decode_packet,
-    encode_connect,
-    encode_packet,
-)
+from drivers.natnet.messages import ServerInfo, decode_packet, encode_packet
 from drivers.natnet.models import ModelDefinitions
 from drivers.natnet.origin import ServerOrigin
 from drivers.natnet.protocol import (
@@ -44,18 +37,22 @@ from drivers.natnet.protocol import (
     NatNetDecodeError,
     NatNetVersion,
 )
-from drivers.natnet.samples import ClientStats, LatencySource, RigidBodySample, estimate_latency
+from drivers.natnet.samples import (
+    ClientStats,
+    LatencySource,
+    RigidBodySample,
+    estimate_latency,
+    samples_of,
+)
 from drivers.natnet.sequence import RESYNC_FRAMES, FrameSequence, Verdict
 from drivers.natnet.sockets import open_command_socket, open_data_socket
+from drivers.natnet.upkeep import Upkeep
 
 __all__ = ["NatNetClient"]
 
 logger = logging.getLogger(__name__)
 
-CLIENT_NAME: Final = "qbotd"
-CLIENT_VERSION: Final = (4, 2, 0, 0)
 POLL_S: Final = 0.02
-MODEL_REQUEST_MIN_INTERVAL_S: Final = 0.5
 DIAGNOSIS_LOG_PERIOD_S: Final = 30.0
 
 FrameCallback = Callable[[FrameOfData, float], None]
@@ -101,8 +98,6 @@ class NatNetClient:
         diagnosis_log_period_s: float = DIAGNOSIS_LOG_PERIOD_S,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
-        if not 0.0 < keepalive_period_s <= 1.0:
-            raise ValueError(f"keepalive_period_s must be in (0, 1], got {keepalive_period_s}")
         if fixed_latency_s < 0.0 or network_latency_s < 0.0:
             raise ValueError("latencies must be >= 0")
         if diagnosis_log_period_s < 0.0:
@@ -118,8 +113,11 @@ class NatNetClient:
         self._next_diagnosis_s = 0.0
         self._fixed_latency_s = fixed_latency_s
         self._network_latency_s = network_latency_s
-        self._keepalive_period_s = keepalive_period_s
-        self._connect_retry_s = connect_retry_s
+        self._upkeep = Upkeep(
+            unicast=multicast_group is None,
+            keepalive_period_s=keepalive_period_s,
+            connect_retry_s=connect_retry_s,
+        )
         self._forced_version = version
         self._on_frame = on_frame
         self._clock = clock
@@ -130,17 +128,9 @@ class NatNetClient:
         self._latest: dict[int, RigidBodySample] = {}
         self._models: ModelDefinitions | None = None
         self._info: ServerInfo | None = None
-        self._counts = dict.fromkeys(
-            ("packets", "frames", "garbled", "early", "connects", "keepalives",
-             "model_requests", "models"),
-            0,
-        )  # fmt: skip
+        self._counts = dict.fromkeys(("packets", "frames", "garbled", "early", "models"), 0)
         self._last_frame_s: float | None = None
         self._started_s: float | None = None
-        self._last_connect_s = -1e9
-        self._last_keepalive_s = -1e9
-        self._last_model_request_s = -1e9
-        self._want_models = False
 
     # ---- lifecycle -------------------------------------------------------------------------
     def start(self) -> None:
@@ -220,7 +210,7 @@ class NatNetClient:
     def stats(self) -> ClientStats:
         """A snapshot of the counters."""
         now = self._clock()
-        seq, origin = self._sequence, self._origin
+        seq, origin, upkeep = self._sequence, self._origin, self._upkeep
         with self._lock:
             c = dict(self._counts)
             ids = tuple(sorted(self._latest))
@@ -228,8 +218,8 @@ class NatNetClient:
         return ClientStats(
             packets=c["packets"], frames=c["frames"], gaps=seq.gaps, duplicates=seq.duplicates,
             out_of_order=seq.out_of_order, garbled=c["garbled"],
-            undecodable_before_server_info=c["early"], connects_sent=c["connects"],
-            keepalives_sent=c["keepalives"], model_definition_requests=c["model_requests"],
+            undecodable_before_server_info=c["early"], connects_sent=upkeep.connects,
+            keepalives_sent=upkeep.keepalives, model_definition_requests=upkeep.model_requests,
             model_definitions_received=c["models"], server_info=self._info,
             server_version=self.version, last_frame_number=seq.newest,
             last_frame_age_s=None if last_s is None else now - last_s, rigid_body_ids=ids,
@@ -274,23 +264,8 @@ class NatNetClient:
             selector.close()
 
     def _periodic(self, now: float) -> None:
-        if self._info is None and now - self._last_connect_s >= self._connect_retry_s:
-            request = ConnectRequest(
-                ConnectForm.SENDER_OPTIONS, CLIENT_NAME, CLIENT_VERSION, CLIENT_VERSION
-            )
-            self._send(encode_connect(request))
-            self._last_connect_s = now
-            self._counts["connects"] += 1
-        unicast = self._setup.multicast_group is None
-        if unicast and now - self._last_keepalive_s >= self._keepalive_period_s:
-            self._send(encode_packet(MessageId.KEEP_ALIVE))
-            self._last_keepalive_s = now
-            self._counts["keepalives"] += 1
-        if self._want_models and now - self._last_model_request_s >= MODEL_REQUEST_MIN_INTERVAL_S:
-            self._send(encode_packet(MessageId.REQUEST_MODEL_DEF))
-            self._last_model_request_s = now
-            self._want_models = False
-            self._counts["model_requests"] += 1
+        for packet in self._upkeep.due(now, have_server_info=self._info is not None):
+            self._send(packet)
         if self._diagnosis_period_s > 0.0 and now >= self._next_diagnosis_s:
             self._next_diagnosis_s = now + self._diagnosis_period_s
             self._log_diagnosis()
@@ -345,7 +320,7 @@ class NatNetClient:
                     message.app_version,
                     message.version,
                 )
-                self._want_models = True
+                self._upkeep.want_models = True
             self._info = message
         elif isinstance(message, ModelDefinitions):
             self._models = message
@@ -360,30 +335,13 @@ class NatNetClient:
             logger.info("NatNet frame numbering resynchronised at frame %d", frame.frame_number)
         self._counts["frames"] += 1
         if frame.models_changed:
-            self._want_models = True
+            self._upkeep.want_models = True
         if self._on_frame is not None:
             self._on_frame(frame, received_s)
         return frame
 
     def _publish(self, frame: FrameOfData, received_s: float) -> None:
-        latency_s, source = self.latency_of(frame)
-        version = frame.version or NatNetVersion(0, 0)
-        samples = {
-            body.id: RigidBodySample(
-                body.id,
-                frame.frame_number,
-                received_s,
-                body.position,
-                body.orientation,
-                body.tracking_valid,
-                body.mean_error,
-                latency_s,
-                source,
-                frame.timestamp_s,
-                version,
-            )  # fmt: skip
-            for body in frame.rigid_bodies
-        }
+        samples = samples_of(frame, received_s, *self.latency_of(frame))
         with self._lock:
             # Bodies missing from the newest frame were removed or disabled in Motive.
             self._latest = samples

@@ -11,7 +11,7 @@ from drivers.natnet.messages import ServerInfo
 from drivers.natnet.protocol import NatNetVersion
 from drivers.natnet.wire import Quat, Vec3
 
-__all__ = ["ClientStats", "LatencySource", "RigidBodySample", "estimate_latency"]
+__all__ = ["ClientStats", "LatencySource", "RigidBodySample", "estimate_latency", "samples_of"]
 
 MAX_SERVER_LATENCY_S: Final = 1.0  # a longer server-side latency is a bad timestamp
 
@@ -100,3 +100,17 @@ def estimate_latency(
         if server_s < MAX_SERVER_LATENCY_S:
             return server_s + network_latency_s, LatencySource.SERVER
     return fixed_latency_s, LatencySource.FIXED
+
+
+def samples_of(
+    frame: FrameOfData, received_s: float, latency_s: float, source: LatencySource
+) -> dict[int, RigidBodySample]:
+    """One sample per rigid body of ``frame``, by streaming id."""
+    version = frame.version or NatNetVersion(0, 0)
+    return {
+        body.id: RigidBodySample(
+            body.id, frame.frame_number, received_s, body.position, body.orientation,
+            body.tracking_valid, body.mean_error, latency_s, source, frame.timestamp_s, version,
+        )  # fmt: skip
+        for body in frame.rigid_bodies
+    }
