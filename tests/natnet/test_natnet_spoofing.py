@@ -7,6 +7,7 @@ on 127.0.0.1 with another port where the port rule is what is tested.
 
 from __future__ import annotations
 
+import logging
 import socket
 import threading
 from collections.abc import Iterator
@@ -189,3 +190,54 @@ def test_sequence_rule() -> None:
     assert [seq.admit(n) for n in (0, 1, 2)][-1] is Verdict.RESYNC
     with pytest.raises(ValueError):
         FrameSequence(1)
+
+
+def test_the_daemon_status_shows_the_foreign_datagrams_and_the_config_reaches_the_client(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    """Through the factory, as the daemon builds it: natnet.resync_frames and
+    natnet.diagnosis_log_period_s have their effect, and the spoofed-datagram counter is in
+    the status a `qbotctl status` shows."""
+    from drivers.plant import DiffDrivePlant
+    from qbotd.config import Config
+    from qbotd.daemon import Daemon
+    from qbotd.factory import Drivers, _natnet
+    from qbotd.hal import PlantBase
+    from qbotd.loopstats import LoopStats
+    from qbotd.status import StatusBoard
+    from qbotd.tables import open_table
+
+    caplog.set_level(logging.WARNING, logger="drivers.natnet.client")
+    server = MotiveServer(lambda: TRUE_POSE, command_port=0, data_port=0)
+    server.start()
+    config = Config().replace(
+        natnet__command_port=server.command_address[1], natnet__data_port=0,
+        natnet__resync_frames=4, natnet__rigid_body_id=9, natnet__diagnosis_log_period_s=0.2,
+    )  # fmt: skip
+    source = _natnet(config)
+    try:
+        client = source._client
+        assert isinstance(client, NatNetClient)
+        assert wait_until(lambda: client.stats().frames >= 10)
+        base = PlantBase(DiffDrivePlant(pose=TRUE_POSE))
+        daemon = Daemon(config, open_table("builtin:circle_r0.5_T9"), base, source)
+        board = StatusBoard(daemon, LoopStats(100.0), Drivers(base, source))
+        with spoofer() as attacker:
+            for _ in range(50):
+                attacker.sendto(spoofed_frame(10**6), client.command_address)
+        assert wait_until(lambda: board.status().extra["mocap"]["foreign"] == 50, 5.0)
+        mocap = board.status().extra["mocap"]
+        assert mocap["last_foreign_source"].startswith(f"{SPOOFER_HOST}:")
+        assert mocap["rigid_body_id"] == 9 and mocap["rigid_body_ids"] == [1]
+        before = client.stats().out_of_order
+        with spoofer("127.0.0.1") as jumper:
+            jumper.sendto(spoofed_frame((client.stats().last_frame_number or 0) + 999),
+                          client.command_address)  # fmt: skip
+        assert wait_until(lambda: board.status().extra["mocap"]["resyncs"] == 1, 5.0)
+        assert client.stats().out_of_order - before == 4 - 1
+        # rate-limited diagnosis every 0.2 s from the client's thread, naming body 9
+        assert wait_until(lambda: sum("rigid body 9 is not in the frames" in r.getMessage()
+                                      for r in caplog.records) >= 2, 10.0)  # fmt: skip
+    finally:
+        source.close()
+        server.stop()
