@@ -53,6 +53,9 @@ __all__ = ["NatNetClient"]
 logger = logging.getLogger(__name__)
 
 POLL_S: Final = 0.02
+# Datagrams read per wake-up before the newest frame is published and the periodic work
+# runs: a flood (foreign or not) can delay the pose by one batch, never starve it.
+DRAIN_BATCH: Final = 64
 DIAGNOSIS_LOG_PERIOD_S: Final = 30.0
 
 FrameCallback = Callable[[FrameOfData, float], None]
@@ -278,7 +281,7 @@ class NatNetClient:
 
     def _drain(self, sock: socket.socket) -> None:
         newest: tuple[FrameOfData, float] | None = None
-        while True:
+        for _ in range(DRAIN_BATCH):
             try:
                 data, source = sock.recvfrom(MAX_PACKET_BYTES)
             except (BlockingIOError, InterruptedError):

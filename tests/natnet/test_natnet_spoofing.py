@@ -9,7 +9,10 @@ from __future__ import annotations
 
 import logging
 import socket
+import subprocess
+import sys
 import threading
+import time
 from collections.abc import Iterator
 from typing import Any
 
@@ -241,3 +244,52 @@ def test_the_daemon_status_shows_the_foreign_datagrams_and_the_config_reaches_th
     finally:
         source.close()
         server.stop()
+
+
+FLOODERS = 3
+FLOODER = """
+import socket, sys, time
+packet, host, port = bytes.fromhex(sys.argv[1]), sys.argv[2], int(sys.argv[3])
+sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+sock.bind(("127.0.0.2", 0))
+sent, end = 0, time.monotonic() + float(sys.argv[4])
+while time.monotonic() < end and sent < 5_000_000:
+    for _ in range(100):
+        try:
+            sock.sendto(packet, (host, port))
+            sent += 1
+        except OSError:
+            pass
+print(sent)
+"""
+
+
+@pytest.mark.timing
+def test_a_flood_of_foreign_datagrams_does_not_starve_the_pose(setup: Any) -> None:
+    """Processes flood spoofed frames as fast as they can (2e5 to 5e5 a second here).
+    Measured on a loaded 2-core machine (load 6 to 10), 6 runs with 2 flooders: the newest
+    pose was at most 57 to 119 ms old (p50 8 to 16 ms); before the client read in batches
+    of DRAIN_BATCH it was 0.52 to 1.8 s old (it published only once its socket was empty),
+    past the 0.5 s mocap timeout. With 3 flooders this test failed 2 runs of 3 without the
+    batches (0.59, 0.79 s) and passed 3 of 3 with them: whether a flood outpaces the
+    reader depends on the CPU each gets, so it cannot fail every time."""
+    server, client, recorder, _ = setup()
+    host, port = client.command_address
+    flooders = [
+        subprocess.Popen([sys.executable, "-c", FLOODER, spoofed_frame(10**7).hex(), host,
+                          str(port), "2.5"], stdout=subprocess.PIPE, text=True)
+        for _ in range(FLOODERS)
+    ]  # fmt: skip
+    try:
+        assert wait_until(lambda: client.stats().foreign > 10_000, 10.0)
+        ages: list[float] = []
+        end = time.monotonic() + 1.5
+        while time.monotonic() < end:
+            sample = client.latest_body(1)
+            assert sample is not None
+            ages.append(time.monotonic() - sample.received_s)
+            time.sleep(0.01)
+    finally:
+        sent = sum(int(f.communicate(timeout=30)[0] or 0) for f in flooders)
+    assert sent > 10_000 and max(ages) < 0.4, f"newest pose {max(ages):.3f} s old"
+    assert_never_spoofed(client, recorder)
