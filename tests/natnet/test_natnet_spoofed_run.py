@@ -22,7 +22,11 @@ from tests.hil.conftest import Hil, hil  # noqa: F401 - the fixture
 V41 = NatNetVersion(4, 1)
 OFFSET_M = 0.15
 SPOOF_PERIOD_S = 1.0 / 240.0  # twice Motive's rate
-MAX_TRACKING_GAP_M = 0.05  # measured pose vs truth; latency x speed is about 5 mm
+# Measured pose (the newest tick's) against the truth when the spoofer sends. Measured, 3
+# runs, load 5 to 7: median 4.8 mm (pose latency x speed), max 15 to 40 mm (a tick that
+# came late under load); before the fix, 0.15 m once the spoofed frames took over.
+P90_GAP_M = 0.05
+MEDIAN_GAP_M = 0.02
 
 
 def shifted_frame(number: int, x_m: float, y_m: float, theta_rad: float) -> bytes:
@@ -68,7 +72,11 @@ def test_spoofed_frames_during_a_run_do_not_steer_the_robot(hil: Callable[..., H
         stop.set()
         thread.join(5.0)
     assert sent[0] > 500 and len(gaps) > 500
-    assert max(gaps) < MAX_TRACKING_GAP_M, f"measured pose left the truth by {max(gaps):.3f} m"
+    gaps.sort()
+    median, p90 = gaps[len(gaps) // 2], gaps[int(0.9 * len(gaps))]
+    assert median < MEDIAN_GAP_M and p90 < P90_GAP_M, (
+        f"measured pose off the truth by {median:.3f} m (median), {p90:.3f} m (p90)"
+    )
     assert result.mode == "finished", (result.mode, result.reason)
     client = rig.service.drivers.pose._client  # type: ignore[union-attr]
     assert client.stats().foreign >= sent[0] - 5  # the last few may still be in flight
