@@ -219,3 +219,44 @@ def test_first_pose_timeout_zero_waits_and_keeps_saying_why(
             proc.kill()
             proc.wait()
     assert "READY=1" not in notify.drain()
+
+
+class StatusLines:
+    """Collects STATUS= texts (stands in for the notify socket, which is tested above)."""
+
+    def __init__(self) -> None:
+        self.lines: list[str] = []
+
+    def status(self, text: str) -> bool:
+        self.lines.append(text)
+        return True
+
+
+class Untracked:
+    """A pose source explaining itself, as MocapPoseSource does."""
+
+    reason = "rigid body 7 is not tracked: rigid body 7 is not in the frames"
+
+    def untracked_reason(self) -> str:
+        return self.reason
+
+
+def test_first_pose_wait_reports_on_change_at_most_once_a_second_then_fails() -> None:
+    from qbotd.posewait import POSE_WAIT_STATUS_PERIOD_S, FirstPoseWait
+
+    sink, source = StatusLines(), Untracked()
+    wait = FirstPoseWait(sink, limit_s=5.0)
+    ticks = [i * 0.01 for i in range(499)]  # 100 Hz up to 4.98 s
+    assert all(wait.update(t, source) is None for t in ticks[:300])
+    assert sink.lines == [f"waiting for a valid pose: {source.reason}"]  # unchanged: said once
+    source.reason = "rigid body 7 is not tracked: Motive streams it as not tracked (occluded)"
+    assert all(wait.update(t, source) is None for t in ticks[300:])
+    assert len(sink.lines) == 2 and sink.lines[1].endswith("(occluded)")
+    failure = wait.update(5.0, source)
+    assert failure == f"no valid pose within 5 s: {source.reason}" and sink.lines[-1] == failure
+    assert POSE_WAIT_STATUS_PERIOD_S == 1.0
+    forever = FirstPoseWait(StatusLines(), limit_s=0.0)
+    assert all(forever.update(t * 0.5, source) is None for t in range(1000))
+    generic = FirstPoseWait(sink, limit_s=1.0)
+    assert generic.update(0.0, object()) is None
+    assert generic.update(1.0, object()) == "no valid pose within 1 s: the robot is not tracked"
