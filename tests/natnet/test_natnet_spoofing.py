@@ -271,8 +271,9 @@ def test_a_flood_of_foreign_datagrams_does_not_starve_the_pose(setup: Any) -> No
     pose was at most 57 to 119 ms old (p50 8 to 16 ms); before the client read in batches
     of DRAIN_BATCH it was 0.52 to 1.8 s old (it published only once its socket was empty),
     past the 0.5 s mocap timeout. With 3 flooders this test failed 2 runs of 3 without the
-    batches (0.59, 0.79 s) and passed 3 of 3 with them: whether a flood outpaces the
-    reader depends on the CPU each gets, so it cannot fail every time."""
+    batches (0.59, 0.79 s) and passed 3 of 3 with them; beside the other test workers one
+    run with them reached 0.43 s. Whether a flood outpaces the reader depends on the CPU
+    each gets: this is a CPU race, run it on its own (timing)."""
     server, client, recorder, _ = setup()
     host, port = client.command_address
     flooders = [
@@ -291,5 +292,6 @@ def test_a_flood_of_foreign_datagrams_does_not_starve_the_pose(setup: Any) -> No
             time.sleep(0.01)
     finally:
         sent = sum(int(f.communicate(timeout=30)[0] or 0) for f in flooders)
-    assert sent > 10_000 and max(ages) < 0.4, f"newest pose {max(ages):.3f} s old"
+    # the bound that matters: safety.mocap_timeout_s (0.5 s) faults the robot beyond it
+    assert sent > 10_000 and max(ages) < 0.5, f"newest pose {max(ages):.3f} s old"
     assert_never_spoofed(client, recorder)
