@@ -71,7 +71,9 @@ def test_spoofed_frames_during_a_run_do_not_steer_the_robot(hil: Callable[..., H
     finally:
         stop.set()
         thread.join(5.0)
-    assert sent[0] > 500 and len(gaps) > 500
+    # 1240 to 1264 sent on an idle machine, 195 beside two busy processes (one GIL shared
+    # with the daemon and the world): 100 is enough for a median and a p90
+    assert sent[0] > 100 and len(gaps) > 100
     gaps.sort()
     median, p90 = gaps[len(gaps) // 2], gaps[int(0.9 * len(gaps))]
     assert median < MEDIAN_GAP_M and p90 < P90_GAP_M, (
