@@ -204,13 +204,21 @@ def apply_realtime(
 
 
 def prepare_gc(*, disable: bool = False) -> GcReport:
-    """Collect once, then freeze everything alive into the permanent generation.
+    """Collect the young generations, then freeze everything alive into the permanent one.
 
     Call after start-up (drivers open, table loaded) and before the loop runs. With
     ``disable`` automatic collection is also switched off; the caller must then call
     ``collect_young()`` at safe points (between runs) and ``gc.enable()`` at shutdown.
+
+    No full collection: it holds the GIL from start to end, and by now the drivers'
+    reception threads are live. With numpy, zenoh and rerun loaded (about 90 000 tracked
+    objects) one took 75 to 110 ms of CPU, 0.3 to 0.8 s of wall time on a 2-core machine
+    under load, and every daemon started beside others faulted on "base feedback silent"
+    at its first tick. The young generations take under a millisecond; the start-up
+    garbage already in the oldest generation (a few hundred objects) is frozen with the
+    rest, a bounded one-off cost.
     """
-    gc.collect()
+    gc.collect(1)  # generations 0 and 1 only
     gc.freeze()
     if disable:
         gc.disable()

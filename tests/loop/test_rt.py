@@ -129,3 +129,37 @@ def test_timer_slack_round_trips_in_a_thread() -> None:
     t.start()
     t.join(10)
     assert seen == [1000]
+
+
+GC_CHILD = textwrap.dedent(
+    """
+    import gc, json
+    from qbotd import rt
+    generations = []
+    gc.callbacks.append(
+        lambda phase, info: generations.append(info["generation"]) if phase == "start" else None
+    )
+    report = rt.prepare_gc()
+    gc.callbacks.clear()
+    print(json.dumps({"generations": generations, "frozen": report.frozen_objects,
+                      "enabled": gc.isenabled()}))
+    gc.unfreeze()
+    """
+)
+
+
+def test_prepare_gc_runs_no_full_collection() -> None:
+    """A full collection holds the GIL for its whole length (75 to 110 ms of CPU with the
+    daemon's modules loaded; 0.3 to 0.8 s wall under load): the drivers' reception threads
+    are live when prepare_gc runs, so it must only collect the young generations."""
+    proc = subprocess.run(
+        [sys.executable, "-c", GC_CHILD],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=True,
+        env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)},
+    )
+    report = json.loads(proc.stdout)
+    assert report["generations"] and max(report["generations"]) < 2
+    assert report["frozen"] > 1000 and report["enabled"] is True
