@@ -2,7 +2,10 @@
 
 The kobuki firmware simulator commands its wheels, the Motive simulator reads its pose,
 and the world simulator puts one instance behind both. It is thread-safe: one thread may
-step it while others command or read it.
+step it while others command or read it. Given a ``clock`` it steps itself instead: every
+command and every read first advances it to ``clock()``, so a real-time simulator needs
+no thread waking hundreds of times a second to step it (the integration is exact for
+piecewise-constant wheel speeds, so when it is stepped does not change where it goes).
 
 Model: each wheel follows its commanded speed (saturated at ``max_wheel_speed_mps``)
 after a pure ``actuation_latency_s`` delay; the body moves as a unicycle with
@@ -18,6 +21,7 @@ from __future__ import annotations
 import math
 import threading
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from drivers.hal import Pose2D
@@ -77,11 +81,23 @@ class PlantState:
 
 
 class DiffDrivePlant:
-    """A thread-safe differential-drive robot with exact unicycle integration."""
+    """A thread-safe differential-drive robot with exact unicycle integration.
 
-    def __init__(self, params: PlantParams | None = None, *, pose: Pose2D | None = None) -> None:
+    clock: if given (e.g. ``time.monotonic``), the plant is self-clocked: it advances to
+    ``clock()`` before every command and read, and ``step`` is refused (one owner of time).
+    """
+
+    def __init__(
+        self,
+        params: PlantParams | None = None,
+        *,
+        pose: Pose2D | None = None,
+        clock: Callable[[], float] | None = None,
+    ) -> None:
         self.params = params or PlantParams()
         start = pose or Pose2D(0.0, 0.0, 0.0)
+        self._clock = clock
+        self._clock_s = clock() if clock is not None else 0.0
         self._lock = threading.Lock()
         self._time_s = 0.0
         self._x_m, self._y_m, self._theta_rad = start.x_m, start.y_m, start.theta_rad
@@ -98,6 +114,7 @@ class DiffDrivePlant:
             left_mps = right_mps = 0.0
         wheels = (max(-limit, min(limit, left_mps)), max(-limit, min(limit, right_mps)))
         with self._lock:
+            self._catch_up()
             if self._moving_from_s is None and wheels != (0.0, 0.0):
                 self._moving_from_s = self._time_s + self.params.start_delay_s
             self._pending.append((self._time_s + self.params.actuation_latency_s, wheels))
@@ -110,6 +127,7 @@ class DiffDrivePlant:
     def reset(self, pose: Pose2D) -> None:
         """Put the robot at ``pose`` and stop it (the wheel distances keep counting)."""
         with self._lock:
+            self._catch_up()
             self._x_m, self._y_m, self._theta_rad = pose.x_m, pose.y_m, pose.theta_rad
             self._pending.clear()
             self._wheels_mps = (0.0, 0.0)
@@ -119,20 +137,35 @@ class DiffDrivePlant:
         """Advance the plant by ``dt_s`` seconds and return the new state."""
         if not dt_s >= 0.0:
             raise ValueError(f"dt_s must be >= 0, got {dt_s}")
+        if self._clock is not None:
+            raise RuntimeError("a self-clocked plant steps itself; read state() instead")
         with self._lock:
-            end_s = self._time_s + dt_s
-            # Apply the commands that fall due inside this step at their own times.
-            while self._pending and self._pending[0][0] <= end_s:
-                due_s, wheels = self._pending.popleft()
-                self._advance(max(0.0, due_s - self._time_s))
-                self._wheels_mps = wheels
-            self._advance(end_s - self._time_s)
+            self._step(dt_s)
             return self._snapshot()
 
     def state(self) -> PlantState:
-        """The current state, without stepping."""
+        """The current state (a self-clocked plant first advances to its clock's now)."""
         with self._lock:
+            self._catch_up()
             return self._snapshot()
+
+    def _catch_up(self) -> None:
+        """With a clock, advance to its now (called with the lock held)."""
+        if self._clock is None:
+            return
+        now_s = self._clock()
+        if now_s > self._clock_s:
+            self._step(now_s - self._clock_s)
+            self._clock_s = now_s
+
+    def _step(self, dt_s: float) -> None:
+        end_s = self._time_s + dt_s
+        # Apply the commands that fall due inside this step at their own times.
+        while self._pending and self._pending[0][0] <= end_s:
+            due_s, wheels = self._pending.popleft()
+            self._advance(max(0.0, due_s - self._time_s))
+            self._wheels_mps = wheels
+        self._advance(end_s - self._time_s)
 
     def _advance(self, dt_s: float) -> None:
         if dt_s <= 0.0:

@@ -2,7 +2,10 @@
 firmware on a pseudo-terminal and observed through a simulated Motive server on UDP.
 
 The daemon under test talks to it only through bytes: the Kobuki serial protocol on the
-pty and NatNet on loopback. The plant carries the lab's imperfections on request: a
+pty and NatNet on loopback. The plant is self-clocked (it advances to the monotonic clock
+whenever the firmware commands or samples it and whenever Motive reads its pose), so the
+simulator has no thread of its own stepping it: two threads wake, the firmware's at 50 Hz
+and Motive's at the mocap rate. The plant carries the lab's imperfections on request: a
 forward-speed scale error (the thesis's robot drove wider circles than commanded),
 actuation latency, a late start, pose noise, and periodic floor bumps that kick the
 measured pose for a moment.
@@ -12,7 +15,6 @@ from __future__ import annotations
 
 import logging
 import math
-import threading
 import time
 from dataclasses import dataclass
 
@@ -40,7 +42,7 @@ class WorldParams:
     command latency (the real one has about 0.2 s). pose_noise_m, pose_noise_rad: mocap
     noise. bump_period_s, bump_duration_s, bump_m, bump_rad: every period the measured
     pose jumps sideways and turns for a moment (floor steps, marker wobble).
-    step_hz: how often the plant is stepped. seed: for every random choice.
+    seed: for every random choice.
     """
 
     link_path: str
@@ -64,7 +66,6 @@ class WorldParams:
     bump_duration_s: float = 0.03
     bump_m: float = 0.005
     bump_rad: float = 0.02
-    step_hz: float = 500.0
     seed: int = 0
 
 
@@ -81,6 +82,7 @@ class WorldSim:
                 start_delay_s=params.start_delay_s,
             ),
             pose=params.start_pose,
+            clock=time.monotonic,
         )
         self.firmware = KobukiFirmware(
             self.plant,
@@ -104,25 +106,18 @@ class WorldSim:
                 position_noise_m=params.pose_noise_m, angle_noise_rad=params.pose_noise_rad
             ),
         )
-        self._stop = threading.Event()
-        self._stepper: threading.Thread | None = None
         self._start_s = 0.0
 
     def start(self) -> None:
-        """Start the plant clock, the firmware's pty and the Motive server."""
+        """Start the firmware's pty and the Motive server (the plant's clock already runs)."""
         self._start_s = time.monotonic()
-        self._stepper = threading.Thread(target=self._step_loop, name="world-plant", daemon=True)
-        self._stepper.start()
         self.firmware.start()
         self.motive.start()
 
     def stop(self) -> None:
         """Stop everything and remove the pty link."""
-        self._stop.set()
         self.motive.stop()
         self.firmware.stop()
-        if self._stepper is not None:
-            self._stepper.join(timeout=2.0)
 
     def __enter__(self) -> WorldSim:
         self.start()
@@ -158,14 +153,3 @@ class WorldSim:
                     p.theta_rad + params.bump_rad,
                 )
         return p
-
-    def _step_loop(self) -> None:
-        period_s = 1.0 / self.params.step_hz
-        last_s = time.monotonic()
-        next_s = last_s + period_s
-        while not self._stop.is_set():
-            self._stop.wait(max(0.0, next_s - time.monotonic()))
-            now_s = time.monotonic()
-            self.plant.step(now_s - last_s)
-            last_s = now_s
-            next_s = max(next_s + period_s, now_s)

@@ -65,3 +65,57 @@ def test_non_finite_command_stops() -> None:
 def test_bad_params_rejected() -> None:
     with pytest.raises(ValueError, match="wheel_base_m"):
         PlantParams(wheel_base_m=0.0)
+
+
+class ManualClock:
+    """A clock the test moves by hand."""
+
+    def __init__(self) -> None:
+        self.now_s = 100.0
+
+    def __call__(self) -> float:
+        return self.now_s
+
+
+def test_a_self_clocked_plant_goes_where_a_stepped_one_goes() -> None:
+    """With a clock the plant advances itself on every command and read, exactly as if it
+    had been stepped (the world simulator needs no thread stepping it)."""
+    params = PlantParams(actuation_latency_s=0.05, start_delay_s=0.1)
+    clock = ManualClock()
+    timed = DiffDrivePlant(params, clock=clock)
+    stepped = DiffDrivePlant(params)
+    for plant_cmd in ((0.2, 0.5), (0.1, -0.3), (0.0, 0.0)):
+        timed.command_body(*plant_cmd)
+        stepped.command_body(*plant_cmd)
+        for dt_s in (0.013, 0.2, 0.0004, 0.4):
+            clock.now_s += dt_s
+            stepped.step(dt_s)
+            a, b = timed.state(), stepped.state()
+            assert a.time_s == pytest.approx(b.time_s, abs=1e-12)
+            assert a.pose.x_m == pytest.approx(b.pose.x_m, abs=1e-12)
+            assert a.pose.y_m == pytest.approx(b.pose.y_m, abs=1e-12)
+            assert a.pose.theta_rad == pytest.approx(b.pose.theta_rad, abs=1e-12)
+    assert timed.state().pose.x_m != 0.0
+    with pytest.raises(RuntimeError, match="steps itself"):
+        timed.step(0.01)
+
+
+def test_the_world_simulator_runs_no_plant_stepping_thread(tmp_path: object) -> None:
+    """It used to step the plant from a thread waking 500 times a second; now only the
+    firmware (50 Hz) and Motive (the mocap rate) wake, and the robot still moves."""
+    import threading
+    import time
+    from pathlib import Path
+
+    from drivers.sim.world import WorldParams, WorldSim
+
+    assert isinstance(tmp_path, Path)
+    before = set(threading.enumerate())
+    world = WorldSim(WorldParams(link_path=str(tmp_path / "kobuki"), start_pose=Pose2D(0, 0, 0)))
+    with world:
+        started = {t.name for t in set(threading.enumerate()) - before}
+        world.plant.command_body(0.2, 0.0)
+        time.sleep(0.1)
+        moved_m = world.truth().x_m
+    assert started == {"kobuki-firmware", "motive-sim"}
+    assert moved_m > 0.005  # 0.2 m/s for 0.1 s (at least a quarter of it on a busy machine)
