@@ -49,7 +49,10 @@ class DaemonSection:
 
     robot_id: str = "qbot"
     rate_hz: float = 100.0
-    busy_wait_s: float = 0.0005
+    # 0: no spinning. A spin tail only pays on a core reserved for the loop (isolated, and
+    # the daemon under SCHED_FIFO); elsewhere it steals CPU from the drivers' threads and
+    # made runs under load worse (deploy/SYSTEMD.md, "Busy-wait tail").
+    busy_wait_s: float = 0.0
     realtime_priority: int = 0
     cpu_affinity: tuple[int, ...] = ()
     lock_memory: bool = False

@@ -5,9 +5,51 @@ from __future__ import annotations
 import signal
 import threading
 import time
+from pathlib import Path
 
-from qbotd.loop import FixedRateLoop, TickTiming
+import pytest
+
+from qbotd.config import Config, load_config
+from qbotd.loop import FixedRateLoop, MonotonicClock, TickTiming
 from qbotd.loopstats import LoopStats
+
+pytestmark = pytest.mark.timing
+
+DEPLOY = Path(__file__).resolve().parents[2] / "deploy"
+
+
+class CountingClock(MonotonicClock):
+    """The real clock, counting busy-wait iterations."""
+
+    __slots__ = ("spins",)
+
+    def __init__(self) -> None:
+        self.spins = 0
+
+    def relax(self) -> None:
+        self.spins += 1
+        super().relax()
+
+
+@pytest.mark.parametrize("source", ["defaults", "qbotd.toml", "hil.toml", "sim.toml"])
+def test_the_default_loop_does_not_spin(source: str) -> None:
+    """No core is reserved for the loop by default, and there a busy-wait tail made runs
+    under load worse (132 to 343 skipped ticks against 28 to 30 without it): the defaults
+    and the shipped configs sleep to every deadline. A real second at the default uses a
+    small fraction of a core (measured 0.7 to 0.8 % of the wall time on an idle 2-core
+    machine; 2 % with the old 0.5 ms tail); the bound is 10 %."""
+    cfg = Config() if source == "defaults" else load_config(DEPLOY / source)
+    assert cfg.daemon.busy_wait_s == 0.0
+    clock = CountingClock()
+    loop = FixedRateLoop(
+        cfg.daemon.rate_hz, lambda t: t.seq < 99, clock=clock, busy_wait_s=cfg.daemon.busy_wait_s
+    )
+    cpu0_s, wall0_s = time.thread_time(), time.monotonic()
+    result = loop.run()
+    cpu_s, wall_s = time.thread_time() - cpu0_s, time.monotonic() - wall0_s
+    assert result.ticks + result.skipped >= 99
+    assert clock.spins == 0
+    assert cpu_s < 0.1 * wall_s
 
 
 def test_one_second_at_200_hz_keeps_the_schedule() -> None:
