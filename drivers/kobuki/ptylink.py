@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import fcntl
 import logging
 import os
+import struct
+import termios
 import tty
 from pathlib import Path
 
@@ -69,6 +72,12 @@ class PtyLink:
             return b""
         chunks: list[bytes] = []
         while True:
+            # Read only what is queued: a read that finds the queue empty waits, even on a
+            # non-blocking fd, for the kernel worker that moves the client's bytes into it
+            # (n_tty_read -> tty_buffer_flush_work). Under CPU load that worker ran 50 to
+            # 360 ms late and the firmware's feedback stalled with it.
+            if not _queued_bytes(self._master):
+                break
             try:
                 chunk = os.read(self._master, 4096)
             except BlockingIOError:
@@ -95,3 +104,11 @@ class PtyLink:
                 self.dropped_bytes += len(view)
                 return
             view = view[n:]
+
+
+def _queued_bytes(fd: int) -> int:
+    """Bytes readable from ``fd`` now (TIOCINQ), without waiting for pending input."""
+    try:
+        return int(struct.unpack("i", fcntl.ioctl(fd, termios.TIOCINQ, b"\0\0\0\0"))[0])
+    except OSError:
+        return 1  # let the read report the error
