@@ -208,12 +208,25 @@ def test_bad_streak_and_mismatched_stats_rejected() -> None:
 
 def test_tick_exception_propagates_and_loop_can_run_again() -> None:
     clock = VirtualClock()
+    seen: list[tuple[int, float]] = []
+    raised: list[int] = []
 
     def tick(timing: TickTiming) -> bool:
-        if timing.seq == 3:
+        seen.append((timing.seq, timing.deadline_s))
+        if timing.seq == 3 and not raised:
+            raised.append(timing.seq)
             raise RuntimeError("boom")
-        return True
+        return timing.seq < 4
 
     loop = FixedRateLoop(100.0, tick, clock=clock)
     with pytest.raises(RuntimeError, match="boom"):
         loop.run()
+    assert [seq for seq, _ in seen] == [0, 1, 2, 3]
+    clock.advance(1.0)  # some time passes before the second run
+    restart_s = clock.now()
+    seen.clear()
+    result = loop.run()
+    # The second run ticks again from seq 0 on a schedule that starts at its own start.
+    assert result.ticks == 5 and not result.stop_requested
+    assert [seq for seq, _ in seen] == [0, 1, 2, 3, 4]
+    assert [d for _, d in seen] == pytest.approx([restart_s + k * 0.01 for k in range(5)])
