@@ -27,6 +27,17 @@ def test_ci_runs_the_readme_test_command() -> None:
     assert readme_commands()[1] in ci.splitlines()
 
 
+def test_timing_tests_run_on_their_own_after_the_parallel_run() -> None:
+    """Tests marked timing depend on wall-clock timing: beside the parallel workers they
+    fail at random on a 2-core machine, so the test command runs them alone, afterwards."""
+    steps = [step.strip() for step in readme_commands()[1].split("&&")]
+    pytest_steps = [step for step in steps if " -m pytest" in step]
+    assert pytest_steps == [
+        '.venv/bin/python -m pytest -n 2 -m "not timing"',
+        ".venv/bin/python -m pytest -m timing",
+    ]
+
+
 def imports_of(path: Path) -> set[str]:
     tree = ast.parse(path.read_text())
     names: set[str] = set()

@@ -20,6 +20,7 @@ def running(rig: Hil) -> bool:
     return rig.mode() == "running"
 
 
+@pytest.mark.timing
 def test_bumper_zero_command_within_40_ms(hil: Callable[..., Hil]) -> None:
     rig = hil()
     assert rig.wait_for(lambda: running(rig), 10.0)
@@ -41,6 +42,7 @@ def test_bumper_zero_command_within_40_ms(hil: Callable[..., Hil]) -> None:
     assert any(e.kind == "base_bumper_pressed" for e in result.events)
 
 
+@pytest.mark.timing
 def test_short_mocap_dropout_continues(hil: Callable[..., Hil]) -> None:
     rig = hil(run__max_duration_s=4.0)
     assert rig.wait_for(lambda: running(rig), 10.0)
@@ -67,6 +69,7 @@ def test_long_mocap_dropout_stops(hil: Callable[..., Hil]) -> None:
     assert rig.world.firmware.active_command() == BaseControl(0, 0)
 
 
+@pytest.mark.timing
 def test_unplugged_base_faults_without_crashing(hil: Callable[..., Hil]) -> None:
     rig = hil()
     assert rig.wait_for(lambda: running(rig), 10.0)
@@ -78,6 +81,7 @@ def test_unplugged_base_faults_without_crashing(hil: Callable[..., Hil]) -> None
     assert any(e.kind == "fault" for e in result.events)
 
 
+@pytest.mark.timing
 def test_start_outside_the_gate_is_refused(hil: Callable[..., Hil]) -> None:
     rig = hil(start_pose=Pose2D(1.0, 0.0, math.pi / 2))
     result = rig.finish(20.0)

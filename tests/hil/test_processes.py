@@ -17,7 +17,8 @@ import pytest
 
 from qbotd.simjob import WorldProcess, world_process
 
-pytestmark = pytest.mark.system
+# Real processes in real time: convergence, exit within 1 s, watchdog pings.
+pytestmark = [pytest.mark.system, pytest.mark.timing]
 
 
 def test_main_job_default_case_converges_and_exits_cleanly(tmp_path: Path) -> None:

@@ -18,6 +18,7 @@ def bench(*args: str) -> subprocess.CompletedProcess[str]:
     )
 
 
+@pytest.mark.timing
 def test_short_json_run_reports_every_variant() -> None:
     proc = bench("--seconds", "0.3", "--rates", "200", "--busy-wait-us", "300", "--json")
     assert proc.returncode == 0, proc.stderr

@@ -15,7 +15,8 @@ import pytest
 
 from tests.system.conftest import Spawn, StateLog, finite3, free_port, sim_args
 
-pytestmark = pytest.mark.system
+# Rates, live delivery and lateness ratios are wall-clock properties.
+pytestmark = [pytest.mark.system, pytest.mark.timing]
 
 DURATION_S = 8.0
 PAIRS = 3
