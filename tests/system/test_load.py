@@ -4,9 +4,10 @@ The issue's headline: on a 2-core machine doing other work, runs faulted on "bas
 silent (limit 100 ms)" and of four started at once none finished. The causes found (by
 stamping every feedback packet at the simulated firmware's write and at the driver's
 parse) were a full garbage collection holding the GIL for 0.3 to 0.8 s after the drivers
-were live, the simulated firmware's feedback waiting on the pty's kernel worker, a thread
-stepping the plant 500 times a second, and the busy-wait tail. This runs the scenario with
-the default configuration (limit 100 ms, recording and telemetry on).
+were live, the simulated firmware's feedback waiting on the pty's kernel worker, and CPU:
+the recorder's per-call cost (half the daemon's CPU), a thread stepping the plant 500 times
+a second, the busy-wait tail. This runs the scenario with the default configuration (limit
+100 ms, recording and telemetry on).
 
 Each run and each hog is its own session, as separate programs started by a user are (on a
 kernel with autogroup scheduling each session is one scheduling group).
