@@ -30,7 +30,7 @@ pytestmark = [pytest.mark.system, pytest.mark.slow, pytest.mark.timing]
 
 RUNS = 4
 HOGS = 2
-# A default run is 27 s of trajectory plus start-up; measured 31 to 40 s each with four
+# A default run is 27 s of trajectory plus start-up; measured 32 to 40 s each with four
 # at once beside two hogs on the shared 2-core machine. Generous: three times that.
 RUN_TIMEOUT_S = 120.0
 # The hogs end by themselves after this even if the test process dies.
