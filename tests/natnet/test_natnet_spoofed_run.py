@@ -81,4 +81,6 @@ def test_spoofed_frames_during_a_run_do_not_steer_the_robot(hil: Callable[..., H
     )
     assert result.mode == "finished", (result.mode, result.reason)
     client = rig.service.drivers.pose._client  # type: ignore[union-attr]
-    assert client.stats().foreign >= sent[0] - 5  # the last few may still be in flight
+    # UDP on loopback may drop datagrams when the receive buffer is full (1316 of 1327
+    # counted once under load); every one that arrived is counted, none is used
+    assert client.stats().foreign >= 0.9 * sent[0]
