@@ -1,0 +1,60 @@
+"""Config sections of the outputs: [telemetry] (zenoh), [recording] (rerun)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from qbotd.config_errors import ConfigError
+from qbotd.config_errors import require as _require
+
+__all__ = ["RecordingSection", "TelemetrySection"]
+
+
+@dataclass(frozen=True)
+class TelemetrySection:
+    """[telemetry]: zenoh; the default listens on loopback only.
+
+    listen/connect: empty (the default) means the zenoh_config file's endpoints, or without
+    a file the built-in ones (listen on tcp/127.0.0.1:7447, connect nowhere); a non-empty
+    list overrides the file's (deploy/zenoh/README.md, "Precedence").
+    """
+
+    enabled: bool = True
+    listen: tuple[str, ...] = ()
+    connect: tuple[str, ...] = ()
+    zenoh_config: str = ""
+    command_timeout_s: float = 1.0
+    command_queue: int = 16
+    stop_holdoff_s: float = 2.0
+    id_check_s: float = 0.5
+
+    def check(self, key: str) -> None:
+        """Validate the values."""
+        from qbotd.telemetry.endpoints import check_endpoint
+        from qbotd.telemetry.errors import TelemetryConfigError
+
+        for name, endpoints in (("listen", self.listen), ("connect", self.connect)):
+            for endpoint in endpoints:
+                try:
+                    check_endpoint(endpoint, f"{key}.{name}", listen=name == "listen")
+                except TelemetryConfigError as exc:
+                    raise ConfigError(str(exc)) from None
+        _require(
+            0.0 < self.command_timeout_s <= 30.0, f"{key}.command_timeout_s", "must be in (0, 30]"
+        )
+        _require(1 <= self.command_queue <= 1024, f"{key}.command_queue", "must be in [1, 1024]")
+        _require(0.0 <= self.stop_holdoff_s <= 60.0, f"{key}.stop_holdoff_s", "must be in [0, 60]")
+        _require(0.0 < self.id_check_s <= 10.0, f"{key}.id_check_s", "must be in (0, 10]")
+
+
+@dataclass(frozen=True)
+class RecordingSection:
+    """[recording]: one Rerun .rrd per run."""
+
+    enabled: bool = True
+    directory: str = "runs"
+    connect_viewer: str = ""
+
+    def check(self, key: str) -> None:
+        """Validate the values."""
+        _require(bool(self.directory), f"{key}.directory", "must not be empty")
