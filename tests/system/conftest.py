@@ -26,6 +26,7 @@ import pytest
 import zenoh
 
 from qbotd.telemetry import NoReplyError, QbotClient, TelemetryConfigError, ZenohSettings
+from qbotd.telemetry.errors import NotConnectedError
 
 REPO = Path(__file__).resolve().parents[2]
 DEPLOY_ZENOH = REPO / "deploy" / "zenoh"
@@ -220,7 +221,7 @@ def client_when_up(
     while True:
         try:
             return client(port, config_path=config_path, timeout_s=timeout_s)
-        except TelemetryConfigError:
+        except (TelemetryConfigError, NotConnectedError):
             if time.monotonic() >= deadline:
                 raise
             time.sleep(0.2)

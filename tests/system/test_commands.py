@@ -18,13 +18,13 @@ from tests.system.conftest import (
     Spawn,
     StateLog,
     client,
+    client_when_up,
     free_port,
     plant_config,
     sim_args,
     wait_status,
 )
 from tests.system.fuzz import malformed_commands
-from tests.system.zenohwait import client_when_up
 
 pytestmark = pytest.mark.system
 

@@ -18,13 +18,13 @@ from tests.system.conftest import (
     ROBOT,
     Spawn,
     client,
+    client_when_up,
     free_port,
     plant_config,
     wait_status,
 )
 from tests.system.test_commands import lab_daemon_config
 from tests.system.test_qbotctl import QBOTCTL
-from tests.system.zenohwait import client_when_up
 
 pytestmark = pytest.mark.system
 
