@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -100,19 +101,7 @@ def test_simulate_takes_a_negative_pose_in_both_forms(form: list[str]) -> None:
 
 @pytest.mark.parametrize("form", pose_forms(), ids=["separate", "equals"])
 def test_world_simulator_takes_a_negative_pose_in_both_forms(tmp_path: Path, form: list[str]) -> None:
-    cmd = [sys.executable, "-m", "drivers.sim", "--link", str(tmp_path / "kobuki"), *form]
-    with subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as proc:
-        assert proc.stdin is not None and proc.stdout is not None
-        try:
-            ready = proc.stdout.readline()  # bounded: the process exits (EOF) on a bad argument
-            assert ready.startswith("READY "), (ready, proc.stderr.read() if proc.poll() is not None else "")
-            proc.stdin.write("truth\nquit\n")
-            proc.stdin.flush()
-            truth = json.loads(proc.stdout.readline())
-        finally:
-            if proc.poll() is None:
-                proc.terminate()
-            proc.wait(timeout=10)
+    truth = _ask_simulator(["drivers.sim", "--link", str(tmp_path / "kobuki"), *form], "truth\nquit\n")
     assert (truth["x"], truth["y"], truth["theta"]) == pytest.approx((-0.5, 0.0, -1.5708), abs=1e-3)
 
 
@@ -130,18 +119,7 @@ def test_sim_takes_a_negative_pose_in_both_forms(tmp_path: Path, form: list[str]
 
 @pytest.mark.parametrize("form", pose_forms("--pose"), ids=["separate", "equals"])
 def test_kobuki_simulator_takes_a_negative_pose_in_both_forms(tmp_path: Path, form: list[str]) -> None:
-    cmd = [sys.executable, "-m", "drivers.kobuki.mock", "--link", str(tmp_path / "kobuki"), *form]
-    with subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as proc:
-        assert proc.stdin is not None and proc.stdout is not None
-        try:
-            ready = proc.stdout.readline()  # bounded: the process exits (EOF) on a bad argument
-            assert ready.startswith("READY "), (ready, proc.stderr.read() if proc.poll() is not None else "")
-            proc.stdin.write("status\n")
-            proc.stdin.flush()
-            status = json.loads(proc.stdout.readline())
-        finally:
-            proc.terminate()
-            proc.wait(timeout=10)
+    status = _ask_simulator(["drivers.kobuki.mock", "--link", str(tmp_path / "kobuki"), *form], "status\n")
     assert status["pose"] == pytest.approx([-0.5, 0.0, -1.5708], abs=1e-3)
 
 
@@ -169,3 +147,21 @@ def test_qbotctl_start_takes_a_negative_pose_in_both_forms(form: list[str]) -> N
     )
     assert "expected one argument" not in proc.stderr and "usage:" not in proc.stderr, proc.stderr
     assert proc.returncode != 2, proc.stderr
+
+
+def _ask_simulator(module_args: list[str], request: str) -> Any:
+    """Start ``python -m MODULE ARGS``, wait for READY, send one stdin request, return its
+    JSON answer; the process is ended whatever happens."""
+    cmd = [sys.executable, "-m", *module_args]
+    with subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as proc:
+        assert proc.stdin is not None and proc.stdout is not None
+        try:
+            ready = proc.stdout.readline()  # bounded: the process exits (EOF) on a bad argument
+            assert ready.startswith("READY "), (ready, proc.stderr.read() if proc.poll() is not None else "")
+            proc.stdin.write(request)
+            proc.stdin.flush()
+            return json.loads(proc.stdout.readline())
+        finally:
+            if proc.poll() is None:
+                proc.terminate()
+            proc.wait(timeout=10)
