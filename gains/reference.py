@@ -116,6 +116,17 @@ class Reference(ABC):
             np.array([p.v_mps[0], p.omega_radps[0]]),
         )
 
+    def state_input_floats(
+        self, t_s: float
+    ) -> tuple[tuple[float, float, float], tuple[float, float]]:
+        """``state_input`` as plain floats (the control loop's form); references with a
+        closed form override it to skip the arrays."""
+        p = self.profile(t_s)
+        return (
+            (float(p.x_m[0]), float(p.y_m[0]), float(p.theta_rad[0])),
+            (float(p.v_mps[0]), float(p.omega_radps[0])),
+        )
+
     def heading_speed(self, t_s: float) -> tuple[float, float]:
         """theta*(t) and v*(t) at one time: all the Jacobians need."""
         p = self.profile(t_s)

@@ -40,7 +40,9 @@ class GainTable:
 
     __slots__ = (
         "_coef",
+        "_coef_rows",
         "_dt_s",
+        "_duration_s",
         "_last",
         "gains",
         "gains_dot",
@@ -76,15 +78,21 @@ class GainTable:
         self.reference, self.weights, self.meta = reference, weights, meta
         n = len(times)
         self._dt_s = float(times[1] - times[0])
+        self._duration_s = float(times[-1])
         coef = hermite_coefficients(gains.reshape(n, 6), gains_dot.reshape(n, 6), self._dt_s)
         self._coef = coef.reshape(n - 1, 4, 2, 3)
+        # The same coefficients as Python floats, one flat row of 24 per interval (power-major:
+        # c0 of the 6 gains, then c1, c2, c3): the loop's per-tick lookup touches no numpy.
+        self._coef_rows: list[tuple[float, ...]] = [
+            tuple(row) for row in coef.reshape(n - 1, 24).tolist()
+        ]
         self._last = n - 2
         reference.cover(self.duration)
 
     @property
     def duration(self) -> float:
         """Horizon of the table in seconds."""
-        return float(self.times[-1])
+        return self._duration_s
 
     @property
     def dt_s(self) -> float:
@@ -111,6 +119,35 @@ class GainTable:
         out *= s
         out += c[0]
         return out
+
+    def gains_at(self, t: float) -> tuple[float, float, float, float, float, float]:
+        """K_lqr(t) as six floats (row-major: k11 k12 k13 k21 k22 k23), t in [0, duration].
+
+        The same Hermite interpolation as ``gain_at`` in plain floats: what one control
+        tick needs, without numpy's per-call overhead (large on a cold cache, after the
+        loop has slept)."""
+        if not 0.0 <= t <= self._duration_s:
+            raise ValueError(f"t = {t} s is outside the table's [0, {self.duration}] s")
+        position = t / self._dt_s
+        k = min(int(position), self._last)
+        s = position - k
+        c = self._coef_rows[k]
+        return (
+            ((c[18] * s + c[12]) * s + c[6]) * s + c[0],
+            ((c[19] * s + c[13]) * s + c[7]) * s + c[1],
+            ((c[20] * s + c[14]) * s + c[8]) * s + c[2],
+            ((c[21] * s + c[15]) * s + c[9]) * s + c[3],
+            ((c[22] * s + c[16]) * s + c[10]) * s + c[4],
+            ((c[23] * s + c[17]) * s + c[11]) * s + c[5],
+        )
+
+    def nominal_floats_at(
+        self, t: float
+    ) -> tuple[tuple[float, float, float], tuple[float, float]]:
+        """``nominal_at`` as plain floats: (x*, y*, theta*), (v*, omega*)."""
+        if not math.isfinite(t):
+            raise ValueError(f"t must be finite, got {t}")
+        return self.reference.state_input_floats(t)
 
     def nominal_at(self, t: float) -> tuple[FloatArray, FloatArray]:
         """Nominal state (x*, y*, theta*) (3,) and input (v*, omega*) (2,) at time t."""

@@ -66,6 +66,17 @@ class Circle(Reference):
         state = np.array([r * math.cos(phase), r * math.sin(phase), 0.5 * math.pi + phase])
         return state, np.array([r * self.omega_radps, self.omega_radps])
 
+    def state_input_floats(
+        self, t_s: float
+    ) -> tuple[tuple[float, float, float], tuple[float, float]]:
+        """Closed form of x*(t), u*(t) as floats."""
+        phase = self.omega_radps * t_s
+        r = self.radius_m
+        return (
+            (r * math.cos(phase), r * math.sin(phase), 0.5 * math.pi + phase),
+            (r * self.omega_radps, self.omega_radps),
+        )
+
     def heading_speed(self, t_s: float) -> tuple[float, float]:
         """Closed form of theta*(t), v*."""
         return 0.5 * math.pi + self.omega_radps * t_s, self.radius_m * self.omega_radps

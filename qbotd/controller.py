@@ -5,16 +5,13 @@
 C holds the thesis's input correction gains (Table 3: the nominal forward speed scaled
 by 0.675 to 0.90 on the real robot); the default is 1. The command is then limited so
 that neither wheel exceeds ``max_wheel_speed_mps``, scaling v and omega together so the
-curvature (the path's shape) is kept. No I/O, no clock, no allocation when given buffers.
+curvature (the path's shape) is kept. No I/O, no clock, no numpy.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-
-import numpy as np
-from numpy.typing import NDArray
 
 from gains import GainTable
 
@@ -44,6 +41,7 @@ class ControlOutput:
     nominal: tuple[float, float, float]
     error: tuple[float, float, float]
     saturated: bool
+    gains: tuple[float, float, float, float, float, float]
 
 
 def limit_wheels(
@@ -62,26 +60,27 @@ def control(
     t_s: float,
     table: GainTable,
     params: ControlParams,
-    gain_out: NDArray[np.float64] | None = None,
 ) -> ControlOutput:
-    """One evaluation of the law at trajectory time ``t_s`` (clamped into the table)."""
+    """One evaluation of the law at trajectory time ``t_s`` (clamped into the table).
+
+    Plain floats throughout (``GainTable.gains_at``, ``nominal_floats_at``): the same
+    arithmetic as the array forms, at a fraction of their cost on the loop's cold cache."""
     t = min(max(t_s, 0.0), table.duration)
-    x_nom, u_nom = table.nominal_at(t)
-    k = table.gain_at(t, gain_out)
-    ex = pose[0] - float(x_nom[0])
-    ey = pose[1] - float(x_nom[1])
-    eth = pose[2] - float(x_nom[2])
-    v = params.v_correction * float(u_nom[0]) - (k[0, 0] * ex + k[0, 1] * ey + k[0, 2] * eth)
-    omega = params.omega_correction * float(u_nom[1]) - (
-        k[1, 0] * ex + k[1, 1] * ey + k[1, 2] * eth
-    )
+    x_nom, u_nom = table.nominal_floats_at(t)
+    k = table.gains_at(t)
+    ex = pose[0] - x_nom[0]
+    ey = pose[1] - x_nom[1]
+    eth = pose[2] - x_nom[2]
+    v = params.v_correction * u_nom[0] - (k[0] * ex + k[1] * ey + k[2] * eth)
+    omega = params.omega_correction * u_nom[1] - (k[3] * ex + k[4] * ey + k[5] * eth)
     if not (math.isfinite(v) and math.isfinite(omega)):
         v, omega = 0.0, 0.0
     v, omega, saturated = limit_wheels(v, omega, params.max_wheel_speed_mps, params.wheel_base_m)
     return ControlOutput(
-        v_mps=float(v),
-        omega_radps=float(omega),
-        nominal=(float(x_nom[0]), float(x_nom[1]), float(x_nom[2])),
+        v_mps=v,
+        omega_radps=omega,
+        nominal=x_nom,
         error=(ex, ey, eth),
         saturated=saturated,
+        gains=k,
     )

@@ -14,8 +14,6 @@ import math
 from collections.abc import Callable, Sequence
 from typing import Protocol
 
-import numpy as np
-
 from drivers.hal import DriveCommand
 from gains import GainTable
 from qbotd.commandqueue import (
@@ -41,6 +39,7 @@ logger = logging.getLogger(__name__)
 
 _STOP = DriveCommand(0.0, 0.0)
 _NAN3 = (math.nan, math.nan, math.nan)
+_NO_GAINS = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
 class Output(Protocol):
@@ -92,7 +91,6 @@ class Daemon:
         self._estimator = CoastingEstimator(config.safety.pose_fresh_s)
         # Thread-safe on its own; only the loop thread takes from it (see qbotd.commandqueue).
         self._requests = RequestQueue()
-        self._gain = np.zeros((2, 3))
         self._start_s = 0.0
         self._t0_s = 0.0
         self._wheels0 = (0.0, 0.0)
@@ -176,23 +174,21 @@ class Daemon:
             _NAN3 if fused.pose is None else (fused.pose.x_m, fused.pose.y_m, fused.pose.theta_rad)
         )
         if self.mode in ACTIVE_MODES and fused.pose is not None:
-            out = control(pose, self.t_s, self.table, self.params, self._gain)
+            out = control(pose, self.t_s, self.table, self.params)
             cmd = _STOP if finishing else DriveCommand(out.v_mps, out.omega_radps)
-            nominal, error = out.nominal, out.error
+            nominal, error, gains = out.nominal, out.error, out.gains
             self._log.append(self.t_s, pose, error)
         else:
             cmd = _STOP
-            x_nom = self.table.nominal_at(min(self.t_s, self.table.duration))[0]
-            nominal = (float(x_nom[0]), float(x_nom[1]), float(x_nom[2]))
+            nominal = self.table.nominal_floats_at(min(self.t_s, self.table.duration))[0]
             error = (pose[0] - nominal[0], pose[1] - nominal[1], pose[2] - nominal[2])
-            self._gain[:] = 0.0
+            gains = _NO_GAINS
         if finishing:
             self._end(Mode.FINISHED, f"completed {self.t_s:.2f} s of the trajectory", now_s)
         if self._halt:
             cmd = _STOP
             self._halt = not self._base_at_rest()
         self.base.command(cmd)
-        g = self._gain
         rec = TickRecord(
             seq=self.seq,
             t_s=self.t_s,
@@ -202,7 +198,7 @@ class Daemon:
             error=error,
             u=(cmd.v_mps, cmd.omega_radps),
             mode=self.mode.value,
-            gains=(g[0, 0], g[0, 1], g[0, 2], g[1, 0], g[1, 1], g[1, 2]),
+            gains=gains,
             pose_age_s=fused.age_s,
             lateness_s=lateness_s,
             compute_s=compute_s,
