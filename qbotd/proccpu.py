@@ -1,0 +1,108 @@
+"""CPU use of processes and of their threads, from /proc (Linux), over a window of time.
+
+``take(pids)`` reads each process's per-thread user+system ticks; ``between(a, b)`` turns two
+snapshots into cores used (1.0 = one core busy) per process and per thread name. Threads are
+grouped by the OS name ``drivers.threads.NamedThread`` gives them (zenoh's own threads keep
+theirs), so a profile reads "kobuki-rx 0.012" rather than a thread id.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+__all__ = ["ProcessCpu", "Snapshot", "ThreadCpu", "between", "children_of", "take"]
+
+_CLOCK_TICKS_HZ = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+
+
+@dataclass(frozen=True, slots=True)
+class ThreadCpu:
+    """The threads of one name in one process: cores used, and how many threads."""
+
+    name: str
+    cores: float
+    threads: int
+
+
+@dataclass(frozen=True, slots=True)
+class ProcessCpu:
+    """One process over the window: cores used (all threads), per thread name (busiest first)."""
+
+    label: str
+    pid: int
+    cores: float
+    threads: tuple[ThreadCpu, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class Snapshot:
+    """Per process label: pid and {tid: (thread name, cpu ticks)}; at monotonic time taken_s."""
+
+    taken_s: float
+    processes: Mapping[str, tuple[int, Mapping[int, tuple[str, int]]]]
+
+
+def _threads(pid: int) -> dict[int, tuple[str, int]]:
+    out: dict[int, tuple[str, int]] = {}
+    task = Path(f"/proc/{pid}/task")
+    try:
+        tids = [int(name) for name in os.listdir(task)]
+    except OSError:
+        return out
+    for tid in tids:
+        try:
+            stat = (task / str(tid) / "stat").read_text()
+        except OSError:
+            continue  # the thread ended between listing and reading
+        name = stat[stat.index("(") + 1 : stat.rindex(")")]
+        fields = stat[stat.rindex(")") + 2 :].split()
+        out[tid] = (name, int(fields[11]) + int(fields[12]))  # utime + stime
+    return out
+
+
+def take(pids: Mapping[str, int]) -> Snapshot:
+    """Read every thread of every process now."""
+    return Snapshot(time.monotonic(), {label: (pid, _threads(pid)) for label, pid in pids.items()})
+
+
+def between(first: Snapshot, second: Snapshot) -> list[ProcessCpu]:
+    """Cores used from ``first`` to ``second``, per process (threads that ended are lost)."""
+    span_s = max(second.taken_s - first.taken_s, 1e-9)
+    scale = 1.0 / (_CLOCK_TICKS_HZ * span_s)
+    result: list[ProcessCpu] = []
+    for label, (pid, before) in first.processes.items():
+        after = second.processes.get(label, (pid, {}))[1]
+        by_name: dict[str, list[float]] = {}
+        for tid, (name, ticks) in after.items():
+            used = ticks - before.get(tid, (name, 0))[1] if tid in before else ticks
+            entry = by_name.setdefault(name, [0.0, 0.0])
+            entry[0] += used * scale
+            entry[1] += 1
+        threads = tuple(
+            sorted(
+                (ThreadCpu(name, cores, int(n)) for name, (cores, n) in by_name.items()),
+                key=lambda t: -t.cores,
+            )
+        )
+        result.append(ProcessCpu(label, pid, sum(t.cores for t in threads), threads))
+    return result
+
+
+def children_of(pid: int) -> list[int]:
+    """Direct children of a process (Linux /proc/PID/task/*/children)."""
+    out: list[int] = []
+    try:
+        for tid in os.listdir(f"/proc/{pid}/task"):
+            try:
+                out += [
+                    int(c) for c in Path(f"/proc/{pid}/task/{tid}/children").read_text().split()
+                ]
+            except OSError:
+                continue
+    except OSError:
+        pass
+    return out
