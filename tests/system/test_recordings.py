@@ -3,6 +3,7 @@ but its last second and is repaired by one command or by the daemon's next start
 
 from __future__ import annotations
 
+import math
 import os
 import shutil
 import signal
@@ -140,3 +141,63 @@ def test_lateness_is_one_figure_in_summary_recording_and_telemetry(
     common = recorded.keys() & published.keys()
     assert len(common) >= 0.9 * len(recorded)
     assert all(published[seq] == recorded[seq] for seq in common)
+
+
+# Recorded entity -> (state key, index) of the same per-tick value on zenoh.
+_SAME_AS_STATE = {
+    "/error/ex": ("error", 0), "/error/ey": ("error", 1), "/error/etheta": ("error", 2),
+    "/u/v": ("u", 0), "/u/omega": ("u", 1),
+    "/timing/lateness_s": ("lateness", None), "/timing/compute_s": ("compute", None),
+    "/timing/pose_age_s": ("pose_age", None),
+    **{f"/gains/{name}": ("gains", i) for i, name in enumerate(
+        ("k_v_x", "k_v_y", "k_v_theta", "k_omega_x", "k_omega_y", "k_omega_theta")
+    )},
+}  # fmt: skip
+
+
+def recorded_series(path: Path) -> tuple[dict[str, dict[int, float]], dict[int, list[float]]]:
+    """Every recorded per-tick scalar series by entity and tick, and the xy positions by tick."""
+    series: dict[str, dict[int, float]] = {}
+    xy: dict[int, list[float]] = {}
+    for chunk in rerun.chunk.RrdReader(path).stream():
+        if "tick" not in chunk.timeline_names:
+            continue
+        entity = str(chunk.entity_path)
+        batch = chunk.to_record_batch()
+        ticks = batch.column("tick").to_pylist()
+        if entity == "/xy/actual":
+            column = batch.column("Points2D:positions").to_pylist()
+            for seq, value in zip(ticks, column, strict=True):
+                xy[seq] = list(value[0])
+        elif entity in _SAME_AS_STATE:
+            column = batch.column("Scalars:scalars").to_pylist()
+            target = series.setdefault(entity, {})
+            for seq, value in zip(ticks, column, strict=True):
+                target[seq] = value[0]
+    return series, xy
+
+
+def test_every_recorded_series_equals_the_state_telemetry(spawn: Spawn, tmp_path: Path) -> None:
+    port = free_port()
+    path = tmp_path / "same.rrd"
+    with StateLog(port) as log:
+        sim = spawn(*sim_args(tmp_path, port, 3.0, "--record", str(path)), name="same")
+        summary = sim.summary()
+        samples = {s.state["seq"]: s.state for s in log.samples()}
+    assert summary["mode"] == "finished", (summary["reason"], summary["faults"])
+    series, xy = recorded_series(path)
+    assert set(series) == set(_SAME_AS_STATE)
+    for entity, (key, index) in _SAME_AS_STATE.items():
+        recorded = series[entity]
+        common = recorded.keys() & samples.keys()
+        assert len(recorded) >= 200 and len(common) >= 0.9 * len(recorded), entity
+        for seq in common:
+            value = samples[seq][key] if index is None else samples[seq][key][index]
+            # bit for bit: both carry the float64 the tick computed (NaN: no pose yet)
+            if value is None:
+                assert math.isnan(recorded[seq]), (entity, seq)
+            else:
+                assert recorded[seq] == value, (entity, seq)
+    assert len(xy) >= 200
+    for seq in xy.keys() & samples.keys():
+        assert xy[seq] == samples[seq]["pose"][:2]
