@@ -49,12 +49,32 @@ class TelemetrySection:
 
 @dataclass(frozen=True)
 class RecordingSection:
-    """[recording]: one Rerun .rrd per run."""
+    """[recording]: one Rerun .rrd per run.
+
+    flush_period_s: the per-tick series reach the file once per period, as one batch of
+    columns, so a killed daemon loses at most the last period (plus a few ms of writing).
+    buffer_records: ticks and events waiting for the next batch; when a stalled writer lets
+    it fill, the oldest are dropped and counted (status ``recording.dropped``); it must hold
+    several periods of ticks (the default, 16384, is 32 periods at 100 Hz and 0.5 s).
+    compact: rewrite each completed recording with one chunk per entity (rerun rrd optimize,
+    in a child process when the run ends), which more than halves the file.
+    """
 
     enabled: bool = True
     directory: str = "runs"
     connect_viewer: str = ""
+    flush_period_s: float = 0.5
+    buffer_records: int = 16384
+    compact: bool = True
 
     def check(self, key: str) -> None:
         """Validate the values."""
         _require(bool(self.directory), f"{key}.directory", "must not be empty")
+        _require(
+            0.05 <= self.flush_period_s <= 5.0, f"{key}.flush_period_s", "must be in [0.05, 5]"
+        )
+        _require(
+            256 <= self.buffer_records <= 1_048_576,
+            f"{key}.buffer_records",
+            "must be in [256, 1048576]",
+        )

@@ -144,6 +144,7 @@ class Service:
                     viewer_url=cfg.recording.connect_viewer or None,
                     robot_id=cfg.daemon.robot_id,
                     report=lambda ev: forward_event(ev, outputs),
+                    settings=cfg.recording,
                 )
                 outputs.append(recordings)
             self.board = StatusBoard(daemon, self.stats, self.drivers, recordings=recordings)

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 from qbotd.recording.blueprint import TIMELINE, make_blueprint
+from qbotd.recording.compact import compact_rrd
 from qbotd.recording.errors import RecordingError, RepairError
-from qbotd.recording.recorder import Recorder, RecorderCounters, default_recording_path
+from qbotd.recording.paths import default_recording_path
+from qbotd.recording.recorder import Recorder, RecorderCounters
 from qbotd.recording.repair import has_footer, repair_incomplete, repair_rrd, verify_rrd
 
 __all__ = [
     "TIMELINE",
+    "compact_rrd",
     "Recorder",
     "RecorderCounters",
     "RecordingError",

@@ -15,7 +15,7 @@ import rerun as rr
 from qbotd.recording.blueprint import TIMELINE
 from qbotd.records import Event, TickRecord
 
-__all__ = ["GAIN_NAMES", "log_event", "log_static", "send_ticks"]
+__all__ = ["GAIN_NAMES", "log_event", "log_static", "send_ticks", "tick_rows"]
 
 GAIN_NAMES: Final = ("k_v_x", "k_v_y", "k_v_theta", "k_omega_x", "k_omega_y", "k_omega_theta")
 _FAULT_KINDS: Final = frozenset(
@@ -39,34 +39,40 @@ def log_static(stream: rr.RecordingStream, reference: np.ndarray) -> None:
         stream.log(f"timing/{name}", rr.SeriesLines(names=[name]), static=True)
 
 
-def send_ticks(stream: rr.RecordingStream, ticks: list[TickRecord]) -> None:
-    """A batch of ticks as columns on the trajectory-time and tick timelines."""
-    indexes = [
-        rr.TimeColumn(TIMELINE, duration=np.array([r.t_s for r in ticks])),
-        rr.TimeColumn("tick", sequence=np.array([r.seq for r in ticks])),
-    ]
-    pose = np.array([r.pose for r in ticks], dtype=np.float64)
-    error = np.array([r.error for r in ticks], dtype=np.float64)
-    u = np.array([r.u for r in ticks], dtype=np.float64)
-    gains = np.array([r.gains for r in ticks], dtype=np.float64)
-    timing = np.array([(r.pose_age_s, r.lateness_s, r.compute_s) for r in ticks])
-    stream.send_columns(
-        "xy/actual", indexes=indexes, columns=rr.Points2D.columns(positions=pose[:, :2])
-    )
-    heading = 0.08 * np.column_stack((np.cos(pose[:, 2]), np.sin(pose[:, 2])))
-    stream.send_columns(
-        "xy/robot", indexes=indexes,
-        columns=rr.Arrows2D.columns(origins=pose[:, :2], vectors=heading),
+# Per-tick fields in one row each, columns in this order (send_ticks builds the array once).
+_SCALAR_COLUMNS: Final = (
+    ("error/ex", 5), ("error/ey", 6), ("error/etheta", 7), ("u/v", 8), ("u/omega", 9),
+    *((f"gains/{name}", 10 + i) for i, name in enumerate(GAIN_NAMES)),
+    ("timing/pose_age_s", 16), ("timing/lateness_s", 17), ("timing/compute_s", 18),
+)  # fmt: skip
+
+
+def tick_rows(ticks: list[TickRecord]) -> np.ndarray:
+    """The ticks as one N x 19 float64 array: t_s, seq, pose(3), error(3), u(2), gains(6),
+    pose_age_s, lateness_s, compute_s (one pass, one allocation)."""
+    return np.array(
+        [(r.t_s, r.seq, *r.pose, *r.error, *r.u, *r.gains, r.pose_age_s, r.lateness_s,
+          r.compute_s) for r in ticks],
+        dtype=np.float64,
     )  # fmt: skip
-    columns = {
-        "error/ex": error[:, 0], "error/ey": error[:, 1], "error/etheta": error[:, 2],
-        "u/v": u[:, 0], "u/omega": u[:, 1],
-        "timing/pose_age_s": timing[:, 0], "timing/lateness_s": timing[:, 1],
-        "timing/compute_s": timing[:, 2],
-        **{f"gains/{name}": gains[:, i] for i, name in enumerate(GAIN_NAMES)},
-    }  # fmt: skip
-    for entity, values in columns.items():
-        stream.send_columns(entity, indexes=indexes, columns=rr.Scalars.columns(scalars=values))
+
+
+def send_ticks(stream: rr.RecordingStream, ticks: list[TickRecord]) -> None:
+    """A batch of ticks as columns on the trajectory-time and tick timelines: one chunk per
+    entity, so the longer the batch, the fewer chunk headers per tick."""
+    rows = tick_rows(ticks)
+    indexes = [
+        rr.TimeColumn(TIMELINE, duration=rows[:, 0]),
+        rr.TimeColumn("tick", sequence=np.array([r.seq for r in ticks], dtype=np.int64)),
+    ]
+    xy = rows[:, 2:4]
+    stream.send_columns("xy/actual", indexes=indexes, columns=rr.Points2D.columns(positions=xy))
+    heading = 0.08 * np.column_stack((np.cos(rows[:, 4]), np.sin(rows[:, 4])))
+    stream.send_columns(
+        "xy/robot", indexes=indexes, columns=rr.Arrows2D.columns(origins=xy, vectors=heading)
+    )
+    for entity, i in _SCALAR_COLUMNS:
+        stream.send_columns(entity, indexes=indexes, columns=rr.Scalars.columns(scalars=rows[:, i]))
 
 
 def log_event(stream: rr.RecordingStream, ev: Event) -> None:

@@ -1,11 +1,14 @@
 """Check and repair .rrd files with Rerun's own CLI (``rerun rrd verify`` / ``rrd merge``).
 
 A recording cut short (process killed) has no footer and may end in a partial chunk;
-``rerun rrd merge --continue-on-error`` rewrites every decodable chunk into a complete file.
+``rerun rrd optimize --continue-on-error`` rewrites every decodable chunk into a complete file,
+compacted as a closed recording is (qbotd.recording.compact).
 """
 
 from __future__ import annotations
 
+import functools
+import importlib.util
 import logging
 import subprocess
 import sys
@@ -14,7 +17,7 @@ from typing import Final
 
 from qbotd.recording.errors import RepairError
 
-__all__ = ["has_footer", "repair_incomplete", "repair_rrd", "verify_rrd"]
+__all__ = ["has_footer", "repair_incomplete", "repair_rrd", "rerun_cli", "verify_rrd"]
 
 logger = logging.getLogger(__name__)
 
@@ -22,17 +25,27 @@ CLI_TIMEOUT_S: Final = 120.0
 TRUNCATED_SUFFIX: Final = ".truncated"
 
 
-def _rerun(*args: str) -> subprocess.CompletedProcess[str]:
-    # The rerun CLI ships inside rerun-sdk; reach it through this interpreter, not PATH.
+def rerun_cli(*args: str) -> subprocess.CompletedProcess[str]:
+    """Rerun's CLI, the binary shipped inside rerun-sdk (not PATH's): run directly it costs
+    0.2 s of CPU; ``python -m rerun`` first imports the SDK (0.7 s)."""
     return subprocess.run(
-        [sys.executable, "-m", "rerun", *args],
-        capture_output=True, text=True, timeout=CLI_TIMEOUT_S, check=False,
-    )  # fmt: skip
+        [*_cli(), *args], capture_output=True, text=True, timeout=CLI_TIMEOUT_S, check=False
+    )
+
+
+@functools.cache
+def _cli() -> tuple[str, ...]:
+    # the package holding the binary (``python -m rerun_cli`` drops the exit status)
+    spec = importlib.util.find_spec("rerun_cli")
+    binary = Path(spec.origin).with_name("rerun") if spec and spec.origin else None
+    if binary is not None and binary.is_file():
+        return (str(binary),)
+    return (sys.executable, "-m", "rerun")
 
 
 def verify_rrd(path: Path) -> tuple[bool, str]:
     """``rerun rrd verify``: (accepted, the CLI's message)."""
-    done = _rerun("rrd", "verify", str(path))
+    done = rerun_cli("rrd", "verify", str(path))
     return done.returncode == 0, (done.stdout + done.stderr).strip()
 
 
@@ -65,7 +78,7 @@ def repair_rrd(path: Path, *, out: Path | None = None) -> Path:
         raise RepairError(f"{path} does not exist")
     target = out or path
     tmp = target.with_name(target.name + ".repairing")
-    done = _rerun("rrd", "merge", "--continue-on-error", str(path), "-o", str(tmp))
+    done = rerun_cli("rrd", "optimize", "--continue-on-error", str(path), "-o", str(tmp))
     if not tmp.is_file() or tmp.stat().st_size == 0:
         tmp.unlink(missing_ok=True)
         raise RepairError(f"nothing decodable in {path}: {done.stderr.strip()[-300:]}")

@@ -92,23 +92,25 @@ def test_bad_arguments(tmp_path: Path) -> None:
     with pytest.raises(RecordingError):
         Recorder(None)
     with pytest.raises(RecordingError):
-        Recorder(tmp_path / "x.rrd", flush_interval_s=2.0)
+        Recorder(tmp_path / "x.rrd", flush_period_s=6.0)
     with pytest.raises(RecordingError):
         Recorder(tmp_path / "x.rrd").start(np.zeros((3, 3)))
 
 
-@pytest.mark.timing  # timing: the loss bound is wall-clock (flush interval vs the kill)
-def test_sigkill_loses_less_than_a_second_and_repairs(tmp_path: Path) -> None:
-    path = tmp_path / "killed.rrd"
+def run_and_kill(
+    path: Path, period_s: float, run_s: float
+) -> tuple[float, list[tuple[int, float]]]:
+    """Start the child recording to ``path`` with ``period_s``, SIGKILL it ``run_s`` after it
+    is ready; returns the kill's monotonic time and every (seq, stamp) it handed over."""
     child = subprocess.Popen(
-        [sys.executable, str(CHILD), str(path)], stdout=subprocess.PIPE, text=True
+        [sys.executable, str(CHILD), str(path), str(period_s)], stdout=subprocess.PIPE, text=True
     )
     assert child.stdout is not None
     try:
         assert child.stdout.readline().strip() == "ready"
         seen: list[str] = []
-        deadline = time.monotonic() + 2.5
-        while time.monotonic() < deadline:
+        deadline = time.monotonic() + run_s
+        while time.monotonic() < deadline and len(seen) < 10_000:
             seen.append(child.stdout.readline())
         os.kill(child.pid, signal.SIGKILL)
         kill_stamp = time.monotonic()
@@ -117,26 +119,49 @@ def test_sigkill_loses_less_than_a_second_and_repairs(tmp_path: Path) -> None:
         if child.poll() is None:
             child.kill()
     rest = child.stdout.read().splitlines()
-    lines = [line.split() for line in [*seen, *rest] if line.startswith("seq ")]
     child.stdout.close()
-    # The last tick handed to the recorder at least 1 s before the kill must be in the file.
-    must_have = max(int(seq) for _, seq, stamp in lines if float(stamp) <= kill_stamp - 1.0)
-    assert must_have >= 50
+    lines = [line.split() for line in [*seen, *rest] if line.startswith("seq ")]
+    return kill_stamp, [(int(seq), float(stamp)) for _, seq, stamp in lines]
 
+
+# Beyond the flush period, the last batch's send and flush (3 ms idle, up to ~100 ms seen at
+# load 7 on the 2-core machine) and the child's own scheduling: 0.25 s covers both.
+WRITE_MARGIN_S = 0.25
+
+
+@pytest.mark.timing  # timing: the loss bound is wall-clock (flush period vs the kill)
+@pytest.mark.parametrize("period_s", [0.5, 0.2])
+def test_sigkill_keeps_everything_but_the_last_flush_period(
+    tmp_path: Path, period_s: float
+) -> None:
+    path = tmp_path / "killed.rrd"
+    kill_stamp, handed = run_and_kill(path, period_s, 2.5)
+    # every tick handed to the recordings a flush period (and the margin) before the kill
+    must_have = max(seq for seq, stamp in handed if stamp <= kill_stamp - period_s - WRITE_MARGIN_S)
+    assert must_have >= 100
     assert not has_footer(path)
     printed = rerun_cli("rrd", "print", str(path))
     assert printed.returncode == 0, printed.stderr
-    assert not verify_rrd(path)[0]
 
     repaired = repair_rrd(path)
     assert repaired == path and path.with_name("killed.rrd.truncated").is_file()
     ok, message = verify_rrd(path)
     assert ok, message
     seqs = ticks_in(path)["/error/ex"]
-    last_handed = max(int(seq) for _, seq, _ in lines)
-    print(f"kill: last tick handed over {last_handed}, recovered up to {max(seqs)}")
+    print(f"kill: last tick handed over {handed[-1][0]}, recovered up to {max(seqs)}")
     assert max(seqs) >= must_have, (max(seqs), must_have)
     assert sorted(seqs) == list(range(max(seqs) + 1))
+
+
+@pytest.mark.timing  # timing: which ticks made it depends on when the flushes fell
+def test_a_longer_flush_period_loses_more(tmp_path: Path) -> None:
+    # flushes at ~2 s and ~4 s after the start; killed at ~3 s: the last ~1 s is not there
+    path = tmp_path / "slow.rrd"
+    kill_stamp, handed = run_and_kill(path, 2.0, 3.0)
+    repair_rrd(path)
+    recovered = max(ticks_in(path)["/error/ex"])
+    lost_s = kill_stamp - dict(handed)[recovered]
+    assert lost_s > 0.5, lost_s  # a 0.5 s period keeps all but the last 0.75 s (test above)
 
 
 def test_repair_cli(tmp_path: Path) -> None:

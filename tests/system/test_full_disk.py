@@ -32,9 +32,10 @@ from tests.system.smalldisk import FsizeDisk, TmpfsDisk, open_disk
 
 pytestmark = pytest.mark.system
 
-# Room left for the first run: its header, blueprint and reference path (~40 KiB) fit, its
-# 2 s of ticks do not (a run writes ~400 KiB/s: flushed four times a second, in small chunks).
-HEADROOM = 256 * 1024
+# Room left for the first run: its header, blueprint and reference path (~56 KiB) and a
+# batch or two of ticks fit, its 2 s of ticks do not (a run writes ~85 KiB/s while it
+# records: a batch of columns, ~43 KiB, every 0.5 s).
+HEADROOM = 128 * 1024
 
 
 @pytest.fixture(params=["tmpfs", "fsize"])
