@@ -25,11 +25,11 @@ CLI_TIMEOUT_S: Final = 120.0
 TRUNCATED_SUFFIX: Final = ".truncated"
 
 
-def rerun_cli(*args: str) -> subprocess.CompletedProcess[str]:
+def rerun_cli(*args: str, timeout_s: float = CLI_TIMEOUT_S) -> subprocess.CompletedProcess[str]:
     """Rerun's CLI, the binary shipped inside rerun-sdk (not PATH's): run directly it costs
     0.2 s of CPU; ``python -m rerun`` first imports the SDK (0.7 s)."""
     return subprocess.run(
-        [*_cli(), *args], capture_output=True, text=True, timeout=CLI_TIMEOUT_S, check=False
+        [*_cli(), *args], capture_output=True, text=True, timeout=timeout_s, check=False
     )
 
 

@@ -1,4 +1,5 @@
-"""Recordings on real .rrd files: complete runs verify, 500 Hz keeps up, SIGKILL loses < 1 s."""
+"""Recordings on real .rrd files: complete runs verify, 500 Hz keeps up, SIGKILL loses at most
+the flush period (the child records the way the daemon does, through RunRecordings)."""
 
 from __future__ import annotations
 
