@@ -1,4 +1,5 @@
-"""Rerun recordings of qbotd runs: the recorder thread, the blueprint, repair of cut-short files."""
+"""Rerun recordings of qbotd runs: the recorder, the blueprint, compaction, repair of cut-short
+files, and the benchmark (``python -m qbotd.recording.bench``)."""
 
 from __future__ import annotations
 
@@ -11,11 +12,11 @@ from qbotd.recording.repair import has_footer, repair_incomplete, repair_rrd, ve
 
 __all__ = [
     "TIMELINE",
-    "compact_rrd",
     "Recorder",
     "RecorderCounters",
     "RecordingError",
     "RepairError",
+    "compact_rrd",
     "default_recording_path",
     "has_footer",
     "make_blueprint",
