@@ -15,7 +15,7 @@ the rigid body missing) the thread logs the diagnosis, rate-limited.
 from __future__ import annotations
 
 import logging
-import selectors
+import select
 import socket
 import threading
 import time
@@ -26,7 +26,7 @@ from drivers.errors import NotConnectedError
 from drivers.natnet.addresses import resolve_ipv4
 from drivers.natnet.diagnosis import FIRST_LOG_S, ClientSetup, diagnose
 from drivers.natnet.frame import FrameOfData
-from drivers.natnet.messages import ServerInfo, decode_packet, encode_packet
+from drivers.natnet.messages import ServerInfo, encode_packet
 from drivers.natnet.models import ModelDefinitions
 from drivers.natnet.origin import ServerOrigin
 from drivers.natnet.protocol import (
@@ -34,17 +34,12 @@ from drivers.natnet.protocol import (
     DEFAULT_DATA_PORT,
     MAX_PACKET_BYTES,
     MessageId,
-    NatNetDecodeError,
     NatNetVersion,
 )
-from drivers.natnet.samples import (
-    ClientStats,
-    LatencySource,
-    RigidBodySample,
-    estimate_latency,
-    samples_of,
-)
-from drivers.natnet.sequence import RESYNC_FRAMES, FrameSequence, Verdict
+from drivers.natnet.receiver import FrameCallback, Receiver
+from drivers.natnet.rigidbodies import BodyFrame
+from drivers.natnet.samples import ClientStats, LatencySource, RigidBodySample, estimate_latency
+from drivers.natnet.sequence import RESYNC_FRAMES, FrameSequence
 from drivers.natnet.sockets import open_command_socket, open_data_socket
 from drivers.natnet.upkeep import Upkeep
 
@@ -57,8 +52,8 @@ POLL_S: Final = 0.02
 # runs: a flood (foreign or not) can delay the pose by one batch, never starve it.
 DRAIN_BATCH: Final = 64
 DIAGNOSIS_LOG_PERIOD_S: Final = 30.0
-
-FrameCallback = Callable[[FrameOfData, float], None]
+_POLL_MS: Final = int(POLL_S * 1000)
+_READABLE: Final = select.POLLIN | select.POLLERR
 
 
 class NatNetClient:
@@ -109,11 +104,11 @@ class NatNetClient:
             server_host, command_port, data_port, multicast_group, local_interface
         )
         self._server = (resolve_ipv4(server_host), command_port)
-        self._origin = ServerOrigin(*self._server)
         self._sequence = FrameSequence(resync_frames)
         self._rigid_body_id = rigid_body_id
         self._diagnosis_period_s = diagnosis_log_period_s
         self._next_diagnosis_s = 0.0
+        self._next_periodic_s = 0.0
         self._fixed_latency_s = fixed_latency_s
         self._network_latency_s = network_latency_s
         self._upkeep = Upkeep(
@@ -121,19 +116,17 @@ class NatNetClient:
             keepalive_period_s=keepalive_period_s,
             connect_retry_s=connect_retry_s,
         )
-        self._forced_version = version
-        self._on_frame = on_frame
+        self._rx = Receiver(
+            ServerOrigin(*self._server), self._sequence, self._upkeep, forced_version=version,
+            fixed_latency_s=fixed_latency_s, network_latency_s=network_latency_s,
+            on_frame=on_frame,
+        )  # fmt: skip
         self._clock = clock
-        self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._sockets: list[socket.socket] = []
-        self._latest: dict[int, RigidBodySample] = {}
-        self._models: ModelDefinitions | None = None
-        self._info: ServerInfo | None = None
-        self._counts = dict.fromkeys(("packets", "frames", "garbled", "early", "models"), 0)
-        self._last_frame_s: float | None = None
         self._started_s: float | None = None
+        self.wakes = 0  # receive-thread wake-ups (written by it alone)
 
     # ---- lifecycle -------------------------------------------------------------------------
     def start(self) -> None:
@@ -176,16 +169,17 @@ class NatNetClient:
         """Block up to ``timeout_s`` for the server's answer (for CLIs; the loop never calls it)."""
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
-            if self._info is not None:
+            if self._rx.info is not None:
                 return True
             time.sleep(0.01)
-        return self._info is not None
+        return self._rx.info is not None
 
     # ---- snapshots -------------------------------------------------------------------------
     def latest_body(self, rigid_body_id: int) -> RigidBodySample | None:
         """The newest sample of this body, or None if it was never seen or left the frames."""
-        with self._lock:
-            return self._latest.get(rigid_body_id)
+        rx = self._rx
+        with rx.lock:
+            return rx.latest.get(rigid_body_id)
 
     @property
     def command_address(self) -> tuple[str, int]:
@@ -197,37 +191,36 @@ class NatNetClient:
 
     def server_info(self) -> ServerInfo | None:
         """The server's NAT_SERVERINFO, once it has answered."""
-        return self._info
+        return self._rx.info
 
     def model_definitions(self) -> ModelDefinitions | None:
         """The newest model definitions, once received."""
-        return self._models
+        return self._rx.models
 
     @property
     def version(self) -> NatNetVersion | None:
         """The bitstream version frames are decoded with."""
-        if self._forced_version is not None:
-            return self._forced_version
-        return self._info.version if self._info is not None else None
+        return self._rx.version
 
     def stats(self) -> ClientStats:
         """A snapshot of the counters."""
         now = self._clock()
-        seq, origin, upkeep = self._sequence, self._origin, self._upkeep
-        with self._lock:
-            c = dict(self._counts)
-            ids = tuple(sorted(self._latest))
-            last_s = self._last_frame_s
+        rx = self._rx
+        seq, origin, upkeep = self._sequence, rx.origin, self._upkeep
+        with rx.lock:
+            c = dict(rx.counts)
+            ids = tuple(sorted(rx.latest))
+            last_s = rx.last_frame_s
         return ClientStats(
             packets=c["packets"], frames=c["frames"], gaps=seq.gaps, duplicates=seq.duplicates,
             out_of_order=seq.out_of_order, garbled=c["garbled"],
             undecodable_before_server_info=c["early"], connects_sent=upkeep.connects,
             keepalives_sent=upkeep.keepalives, model_definition_requests=upkeep.model_requests,
-            model_definitions_received=c["models"], server_info=self._info,
+            model_definitions_received=c["models"], server_info=rx.info,
             server_version=self.version, last_frame_number=seq.newest,
             last_frame_age_s=None if last_s is None else now - last_s, rigid_body_ids=ids,
             resyncs=seq.resyncs, foreign=origin.foreign, last_foreign_source=origin.last_foreign,
-            server_address=origin.host,
+            server_address=origin.host, wakes=self.wakes,
         )  # fmt: skip
 
     def diagnose(self, rigid_body_id: int | None = None) -> list[str]:
@@ -237,12 +230,13 @@ class NatNetClient:
         running_s = self._clock() - self._started_s
         return diagnose(
             self._setup, self.stats(), running_s=running_s, rigid_body_id=rigid_body_id,
-            models=self._models,
+            models=self._rx.models,
         )  # fmt: skip
 
     def latency_of(self, frame: FrameOfData) -> tuple[float, LatencySource]:
         """Estimated mid-exposure-to-reception latency of ``frame`` and where it came from."""
-        clock_hz = self._info.high_res_clock_hz if self._info is not None else None
+        info = self._rx.info
+        clock_hz = info.high_res_clock_hz if info is not None else None
         return estimate_latency(frame, clock_hz, self._fixed_latency_s, self._network_latency_s)
 
     # ---- the receive thread ----------------------------------------------------------------
@@ -255,19 +249,26 @@ class NatNetClient:
             logger.debug("send to %s failed: %s", self._server, exc)
 
     def _run(self) -> None:
-        selector = selectors.DefaultSelector()
+        # One wake per datagram (or per POLL_S without one); the periodic work at most every
+        # POLL_S, not on every frame.
+        poller = select.poll()
+        by_fd = {}
         for sock in self._sockets:
-            selector.register(sock, selectors.EVENT_READ)
-        try:
-            while not self._stop.is_set():
-                for key, _ in selector.select(POLL_S):
-                    self._drain(key.fileobj)  # type: ignore[arg-type]
-                self._periodic(self._clock())
-        finally:
-            selector.close()
+            poller.register(sock, _READABLE)
+            by_fd[sock.fileno()] = sock
+        buffer = bytearray(MAX_PACKET_BYTES)  # the receive thread's alone
+        while not self._stop.is_set():
+            ready = poller.poll(_POLL_MS)
+            self.wakes += 1
+            for fd, _ in ready:
+                self._drain(by_fd[fd], buffer)
+            now = self._clock()
+            if now >= self._next_periodic_s:
+                self._next_periodic_s = now + POLL_S
+                self._periodic(now)
 
     def _periodic(self, now: float) -> None:
-        for packet in self._upkeep.due(now, have_server_info=self._info is not None):
+        for packet in self._upkeep.due(now, have_server_info=self._rx.info is not None):
             self._send(packet)
         if self._diagnosis_period_s > 0.0 and now >= self._next_diagnosis_s:
             self._next_diagnosis_s = now + self._diagnosis_period_s
@@ -279,73 +280,21 @@ class NatNetClient:
             host, port = self._server
             logger.warning("NatNet server %s:%d: %s", host, port, " ".join(lines))
 
-    def _drain(self, sock: socket.socket) -> None:
-        newest: tuple[FrameOfData, float] | None = None
+    def _drain(self, sock: socket.socket, buffer: bytearray) -> None:
+        newest: BodyFrame | None = None
+        newest_s = 0.0
+        rx, clock = self._rx, self._clock
         for _ in range(DRAIN_BATCH):
             try:
-                data, source = sock.recvfrom(MAX_PACKET_BYTES)
+                length, source = sock.recvfrom_into(buffer)
             except (BlockingIOError, InterruptedError):
                 break
             except OSError as exc:  # e.g. ICMP port unreachable surfaced as ECONNREFUSED
                 logger.debug("receive failed: %s", exc)
                 break
-            received_s = self._clock()
-            self._counts["packets"] += 1
-            if not self._origin.admits(source, data):
-                continue
-            frame = self._handle(data, received_s)
+            received_s = clock()
+            frame = rx.datagram(buffer, length, source, received_s)
             if frame is not None:
-                newest = (frame, received_s)
+                newest, newest_s = frame, received_s
         if newest is not None:
-            self._publish(*newest)
-
-    def _handle(self, data: bytes, received_s: float) -> FrameOfData | None:
-        is_frame = len(data) >= 2 and data[0] == MessageId.FRAME_OF_DATA and data[1] == 0
-        version = self.version
-        if version is None:
-            if is_frame:
-                self._counts["early"] += 1
-                return None
-            version = NatNetVersion(3, 0)  # only server info matters before we know
-        try:
-            message = decode_packet(data, version)
-        except NatNetDecodeError as exc:
-            self._counts["garbled"] += 1
-            logger.debug("dropped a garbled packet: %s", exc)
-            return None
-        if isinstance(message, FrameOfData):
-            return self._accept(message, received_s)
-        if isinstance(message, ServerInfo):
-            if self._info is None:
-                logger.info(
-                    "server %s %s streams NatNet %s",
-                    message.name,
-                    message.app_version,
-                    message.version,
-                )
-                self._upkeep.want_models = True
-            self._info = message
-        elif isinstance(message, ModelDefinitions):
-            self._models = message
-            self._counts["models"] += 1
-        return None
-
-    def _accept(self, frame: FrameOfData, received_s: float) -> FrameOfData | None:
-        verdict = self._sequence.admit(frame.frame_number)
-        if verdict is Verdict.DUPLICATE or verdict is Verdict.OUT_OF_ORDER:
-            return None
-        if verdict is Verdict.RESYNC:
-            logger.info("NatNet frame numbering resynchronised at frame %d", frame.frame_number)
-        self._counts["frames"] += 1
-        if frame.models_changed:
-            self._upkeep.want_models = True
-        if self._on_frame is not None:
-            self._on_frame(frame, received_s)
-        return frame
-
-    def _publish(self, frame: FrameOfData, received_s: float) -> None:
-        samples = samples_of(frame, received_s, *self.latency_of(frame))
-        with self._lock:
-            # Bodies missing from the newest frame were removed or disabled in Motive.
-            self._latest = samples
-            self._last_frame_s = received_s
+            rx.publish(newest, newest_s)

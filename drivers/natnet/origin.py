@@ -16,9 +16,13 @@ address is out of reach of any address rule; it already controls the server.
 
 from __future__ import annotations
 
+from typing import Final
+
 from drivers.natnet.protocol import MessageId
 
 __all__ = ["ServerOrigin"]
+
+_FRAME_ID: Final = int(MessageId.FRAME_OF_DATA)
 
 
 class ServerOrigin:
@@ -36,10 +40,18 @@ class ServerOrigin:
 
     def admits(self, source: tuple[str, int] | object, data: bytes) -> bool:
         """True if ``data`` from ``source`` (a recvfrom address) is the server's."""
-        if isinstance(source, tuple) and len(source) >= 2 and source[0] == self.host:
-            is_frame = len(data) >= 2 and data[0] == MessageId.FRAME_OF_DATA and data[1] == 0
-            if is_frame or source[1] == self.command_port:
-                return True
+        is_frame = len(data) >= 2 and data[0] == _FRAME_ID and data[1] == 0
+        return self.admits_kind(source, is_frame=is_frame)
+
+    def admits_kind(self, source: tuple[str, int] | object, *, is_frame: bool) -> bool:
+        """``admits`` for a datagram already known to be a frame or not."""
+        if (
+            isinstance(source, tuple)
+            and len(source) >= 2
+            and source[0] == self.host
+            and (is_frame or source[1] == self.command_port)
+        ):
+            return True
         self.foreign += 1
         if isinstance(source, tuple) and len(source) >= 2:
             self.last_foreign = (str(source[0]), int(source[1]))

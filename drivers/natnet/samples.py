@@ -9,11 +9,21 @@ from typing import Final
 from drivers.natnet.frame import FrameOfData
 from drivers.natnet.messages import ServerInfo
 from drivers.natnet.protocol import NatNetVersion
+from drivers.natnet.rigidbodies import BodyFrame
 from drivers.natnet.wire import Quat, Vec3
 
-__all__ = ["ClientStats", "LatencySource", "RigidBodySample", "estimate_latency", "samples_of"]
+__all__ = [
+    "ClientStats",
+    "LatencySource",
+    "RigidBodySample",
+    "estimate_latency",
+    "latency_from_ticks",
+    "samples_from",
+    "samples_of",
+]
 
 MAX_SERVER_LATENCY_S: Final = 1.0  # a longer server-side latency is a bad timestamp
+_NO_VERSION: Final = NatNetVersion(0, 0)
 
 
 class LatencySource(Enum):
@@ -65,6 +75,7 @@ class ClientStats:
     foreign: datagrams dropped because they did not come from the server (drivers.natnet.
     origin); last_foreign_source: the (host, port) of the newest of them.
     server_address: the server's resolved address, the only source accepted.
+    wakes: times the receive thread woke (one per datagram, or per poll period without one).
     """
 
     packets: int
@@ -87,14 +98,28 @@ class ClientStats:
     foreign: int = 0
     last_foreign_source: tuple[str, int] | None = None
     server_address: str = ""
+    wakes: int = 0
 
 
 def estimate_latency(
     frame: FrameOfData, clock_hz: int | None, fixed_latency_s: float, network_latency_s: float
 ) -> tuple[float, LatencySource]:
-    """Mid-exposure to reception: the frame's (transmit - mid-exposure) ticks over the server's
-    clock plus the network allowance, else the fixed latency."""
-    mid, transmit = frame.mid_exposure_ticks, frame.transmit_ticks
+    """Mid-exposure to reception of a decoded frame (see ``latency_from_ticks``)."""
+    return latency_from_ticks(
+        frame.mid_exposure_ticks, frame.transmit_ticks, clock_hz, fixed_latency_s,
+        network_latency_s,
+    )  # fmt: skip
+
+
+def latency_from_ticks(
+    mid: int | None,
+    transmit: int | None,
+    clock_hz: int | None,
+    fixed_latency_s: float,
+    network_latency_s: float,
+) -> tuple[float, LatencySource]:
+    """Mid-exposure to reception: (transmit - mid-exposure) ticks over the server's clock
+    plus the network allowance, else the fixed latency."""
     if clock_hz and mid and transmit and transmit >= mid:
         server_s = (transmit - mid) / clock_hz
         if server_s < MAX_SERVER_LATENCY_S:
@@ -106,11 +131,30 @@ def samples_of(
     frame: FrameOfData, received_s: float, latency_s: float, source: LatencySource
 ) -> dict[int, RigidBodySample]:
     """One sample per rigid body of ``frame``, by streaming id."""
-    version = frame.version or NatNetVersion(0, 0)
+    version = frame.version or _NO_VERSION
     return {
         body.id: RigidBodySample(
             body.id, frame.frame_number, received_s, body.position, body.orientation,
             body.tracking_valid, body.mean_error, latency_s, source, frame.timestamp_s, version,
         )  # fmt: skip
         for body in frame.rigid_bodies
+    }
+
+
+def samples_from(
+    frame: BodyFrame,
+    received_s: float,
+    latency_s: float,
+    source: LatencySource,
+    version: NatNetVersion | None,
+) -> dict[int, RigidBodySample]:
+    """One sample per rigid body of an extracted frame, by streaming id (the client's path)."""
+    v = version or _NO_VERSION
+    number, stamp = frame.frame_number, frame.timestamp_s
+    return {
+        b[0]: RigidBodySample(
+            b[0], number, received_s, (b[1], b[2], b[3]), (b[4], b[5], b[6], b[7]),
+            bool(b[9] & 1), b[8], latency_s, source, stamp, v,
+        )  # fmt: skip
+        for b in frame.bodies
     }
