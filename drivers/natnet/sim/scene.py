@@ -8,6 +8,7 @@ from drivers.hal import Pose2D
 from drivers.natnet.frame import FrameOfData, RigidBody
 from drivers.natnet.models import MarkerSetDescription, ModelDefinitions, RigidBodyDescription
 from drivers.natnet.protocol import FrameParams
+from drivers.natnet.sim.encoder import FrameEncoder, SceneBody
 from drivers.natnet.sim.faults import Faults
 from drivers.natnet.sim.truth import motive_pose
 
@@ -22,6 +23,7 @@ MARKERS_IN_BODY: Final = (
 )
 PRECISION_EPOCH_S: Final = 1_700_000_000
 MEAN_ERROR_M: Final = 0.0002
+_MODELS_CHANGED: Final = int(FrameParams.MODELS_CHANGED)
 
 
 class Scene:
@@ -44,6 +46,8 @@ class Scene:
         self.faults = faults
         self.rigid_body_id, self.rigid_body_name = rigid_body_id, rigid_body_name
         self._height_m, self._latency_s, self._clock_hz = height_m, latency_s, clock_hz
+        self._received_ticks = int(0.6 * latency_s * clock_hz)
+        self._transmit_ticks = int(latency_s * clock_hz)
         self._last_valid_pose: Pose2D | None = None
         self._models_changed_left = 0
 
@@ -64,32 +68,53 @@ class Scene:
         )  # fmt: skip
         return ModelDefinitions((body, markers))
 
+    def _body(self, t_s: float, truth: Pose2D) -> SceneBody | None:
+        """The rigid body at ``t_s`` as Motive would stream it (faults applied), or None."""
+        if self.faults.removed:
+            return None
+        valid = self.faults.tracking_valid(t_s)
+        if valid or self._last_valid_pose is None:
+            measured = self.faults.noisy(truth)
+            if valid:
+                self._last_valid_pose = measured
+        else:
+            measured = self._last_valid_pose  # Motive passes a stale pose with the bit clear
+        position, orientation = motive_pose(measured, self._height_m)
+        return (self.rigid_body_id, position, orientation, MEAN_ERROR_M, int(valid))
+
+    def _params(self) -> int:
+        if self._models_changed_left > 0:
+            self._models_changed_left -= 1
+            return _MODELS_CHANGED
+        return 0
+
+    def _ticks(self, t_s: float) -> tuple[int, int, int]:
+        mid = int(round((t_s + 1.0) * self._clock_hz))
+        return mid, mid + self._received_ticks, mid + self._transmit_ticks
+
+    @staticmethod
+    def _precision(t_s: float) -> tuple[int, int]:
+        whole_s = int(t_s)
+        return PRECISION_EPOCH_S + whole_s, int((t_s - whole_s) * 2**32) & 0xFFFFFFFF
+
     def frame(self, number: int, t_s: float, truth: Pose2D) -> FrameOfData:
         """Frame ``number``, exposed at simulated time ``t_s`` with the body at ``truth``."""
-        bodies: tuple[RigidBody, ...] = ()
-        if not self.faults.removed:
-            valid = self.faults.tracking_valid(t_s)
-            if valid or self._last_valid_pose is None:
-                measured = self.faults.noisy(truth)
-                if valid:
-                    self._last_valid_pose = measured
-            else:
-                measured = self._last_valid_pose  # Motive passes a stale pose with the bit clear
-            position, orientation = motive_pose(measured, self._height_m)
-            bodies = (
-                RigidBody(self.rigid_body_id, position, orientation, MEAN_ERROR_M, int(valid)),
-            )
-        params = 0
-        if self._models_changed_left > 0:
-            params |= FrameParams.MODELS_CHANGED
-            self._models_changed_left -= 1
-        mid = int(round((t_s + 1.0) * self._clock_hz))
-        whole_s = int(t_s)
+        body = self._body(t_s, truth)
+        bodies = () if body is None else (RigidBody(*body),)
+        params = self._params()
+        mid, received, transmit = self._ticks(t_s)
+        precision_s, precision_fraction = self._precision(t_s)
         return FrameOfData(
             number, rigid_bodies=bodies, timestamp_s=t_s, mid_exposure_ticks=mid,
-            data_received_ticks=mid + int(0.6 * self._latency_s * self._clock_hz),
-            transmit_ticks=mid + int(self._latency_s * self._clock_hz),
-            precision_s=PRECISION_EPOCH_S + whole_s,
-            precision_fraction=int((t_s - whole_s) * 2**32) & 0xFFFFFFFF,
-            params=int(params),
+            data_received_ticks=received, transmit_ticks=transmit, precision_s=precision_s,
+            precision_fraction=precision_fraction, params=params,
+        )  # fmt: skip
+
+    def packet(self, number: int, t_s: float, truth: Pose2D, encoder: FrameEncoder) -> bytes:
+        """``frame``'s whole NAT_FRAMEOFDATA packet, in ``encoder``'s version, built in one
+        pack (the server's path: the same faults, the same bytes as ``write_frame``)."""
+        body = self._body(t_s, truth)
+        return encoder.encode(
+            number, body, timestamp_s=t_s, ticks=self._ticks(t_s),
+            precision=self._precision(t_s), params=self._params(),
         )  # fmt: skip

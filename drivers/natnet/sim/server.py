@@ -1,17 +1,18 @@
 """MotiveServer: a simulated OptiTrack Motive that streams one rigid body over real UDP.
 
 One thread serves the command socket (connect, discovery, keep-alive, requests, model
-definitions, echo) and produces frame n at ``start + n / rate_hz`` from the truth
-source, sending it ``latency_s`` later to every registered unicast client or to the
-multicast group. Faults (noise, dropouts, drops, duplicates, reorders, silences,
-rigid-body removal) come from one seeded generator or from method calls.
+definitions, echo) and streams frame n, exposed at ``start + n / rate_hz``, ``latency_s``
+later to every registered unicast client or to the multicast group. It wakes once per
+frame, at its send time: the truth is read then and taken back to the exposure time
+(``drivers.natnet.sim.truth.TruthReader``), the packet is one precompiled pack
+(``drivers.natnet.sim.encoder``). Faults (noise, dropouts, drops, duplicates, reorders,
+silences, rigid-body removal) come from one seeded generator or from method calls.
 """
 
 from __future__ import annotations
 
-import heapq
 import logging
-import selectors
+import select
 import socket
 import threading
 import time
@@ -19,7 +20,6 @@ from collections.abc import Callable
 from typing import Final
 
 from drivers.hal import Pose2D
-from drivers.natnet.frame_codec import write_frame
 from drivers.natnet.messages import (
     ConnectRequest,
     EchoRequest,
@@ -29,7 +29,6 @@ from drivers.natnet.messages import (
     decode_packet,
     encode_echo_response,
     encode_packet,
-    encode_response,
     encode_server_info,
 )
 from drivers.natnet.models import ModelDefinitions
@@ -41,9 +40,13 @@ from drivers.natnet.protocol import (
     NatNetDecodeError,
     NatNetVersion,
 )
-from drivers.natnet.sim.faults import Delivery, FaultOptions, Faults
+from drivers.natnet.sim.clients import UnicastClients
+from drivers.natnet.sim.encoder import FrameEncoder
+from drivers.natnet.sim.faults import FaultOptions, Faults
+from drivers.natnet.sim.outbox import Outbox
+from drivers.natnet.sim.requests import answer_request
 from drivers.natnet.sim.scene import Scene
-from drivers.natnet.sim.truth import TruthSource, sample_truth
+from drivers.natnet.sim.truth import TruthReader, TruthSource
 
 __all__ = ["MotiveServer", "TruthLog"]
 
@@ -52,18 +55,7 @@ logger = logging.getLogger(__name__)
 TruthLog = Callable[[int, float, Pose2D], None]
 APP_VERSION: Final = (3, 1, 0, 0)
 MAX_CATCH_UP_FRAMES: Final = 5
-MODELS_CHANGED_FRAMES: Final = 3
-MARKERS_IN_BODY: Final = (
-    (0.08, 0.0, 0.0),
-    (-0.06, 0.0, 0.06),
-    (-0.06, 0.0, -0.06),
-    (0.0, 0.05, 0.0),
-)
-_CONSTANT_REPLIES: Final[dict[str, int | float]] = {
-    "UnitsToMillimeters": 1000.0, "CurrentMode": 0, "AnalogSamplesPerMocapFrame": 0,
-    "TimelinePlay": 0, "TimelineStop": 0, "LiveMode": 0, "SubscribedDataOnly": 0,
-}  # fmt: skip
-_ACCEPTED_PREFIXES: Final = ("SetPlaybackCurrentFrame,", "SubscribeToData,", "SubscribeByID,")
+MAX_WAIT_S: Final = 0.05  # the longest the thread sleeps (stop is noticed this fast)
 
 
 class MotiveServer:
@@ -105,7 +97,8 @@ class MotiveServer:
             raise ValueError(f"rate_hz must be in (0, 1000], got {rate_hz}")
         if latency_s < 0.0 or client_timeout_s <= 0.0:
             raise ValueError("latency_s must be >= 0 and client_timeout_s > 0")
-        self._truth = truth
+        self._truth = TruthReader(truth)
+        self._encoder = FrameEncoder(self._version)
         self._host, self._command_port, self._data_port = host, command_port, data_port
         self._group = multicast_group
         self._rate_hz, self._latency_s = rate_hz, latency_s
@@ -117,10 +110,9 @@ class MotiveServer:
             self.faults, rigid_body_id=rigid_body_id, rigid_body_name=rigid_body_name,
             height_m=height_m, latency_s=latency_s, clock_hz=high_res_clock_hz,
         )  # fmt: skip
-        self._clients: dict[tuple[str, int], float] = {}
-        self._pending: list[tuple[float, int, bytes]] = []  # (send time, sequence, packet)
-        self._held: bytes | None = None
-        self._sequence = 0
+        self._clients = UnicastClients(client_timeout_s)
+        self._multicast: tuple[tuple[str, int], ...] = ()
+        self._outbox = Outbox()
         self._frame_number = 0
         self._last_frame_packet: bytes | None = None
         self._stop = threading.Event()
@@ -131,6 +123,7 @@ class MotiveServer:
         self.frames_produced = 0
         self.frames_sent = 0
         self.garbled_requests = 0
+        self.wakes = 0  # the thread's wake-ups (one per frame when nothing else happens)
 
     # ---- lifecycle -------------------------------------------------------------------------
     def start(self) -> None:
@@ -145,6 +138,8 @@ class MotiveServer:
             data.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 1)
         data.bind((self._host, 0))
         self._command, self._data = command, data
+        if self._group is not None:
+            self._multicast = ((self._group, self._data_port),)
         self._start_s = time.monotonic()
         self._thread = threading.Thread(target=self._run, name="motive-sim", daemon=True)
         self._thread.start()
@@ -182,7 +177,7 @@ class MotiveServer:
 
     def clients(self) -> tuple[tuple[str, int], ...]:
         """Registered unicast clients."""
-        return tuple(self._clients)
+        return self._clients.addresses()
 
     def time_s(self) -> float:
         """Simulated time: seconds since start()."""
@@ -223,75 +218,56 @@ class MotiveServer:
 
     # ---- the thread ------------------------------------------------------------------------
     def _run(self) -> None:
-        selector = selectors.DefaultSelector()
         if self._command is None:
             return
-        selector.register(self._command, selectors.EVENT_READ)
+        poller = select.poll()
+        poller.register(self._command, select.POLLIN)
         period_s = 1.0 / self._rate_hz
-        try:
-            while not self._stop.is_set():
-                now = self.time_s()
-                due_s = self._frame_number * period_s
-                wake_s = min(due_s, self._pending[0][0]) if self._pending else due_s
-                for _ in selector.select(max(0.0, min(wake_s - now, 0.05))):
-                    self._serve_commands()
-                now = self.time_s()
-                self._produce_frames(now, period_s)
-                self._send_due(now)
-        finally:
-            selector.close()
+        latency_s = self._latency_s
+        while not self._stop.is_set():
+            # One wake per frame: at its send time (or a held-back packet's, or a command).
+            wake_s = min(self._frame_number * period_s + latency_s, self._outbox.next_s)
+            wait_s = min(max(0.0, wake_s - self.time_s()), MAX_WAIT_S)
+            if poller.poll(1000.0 * wait_s):  # rounded up to the next ms: never early
+                self._serve_commands()
+            self.wakes += 1
+            now = self.time_s()
+            self._produce_frames(now, period_s)
+            self._send_due(now)
 
     def _produce_frames(self, now: float, period_s: float) -> None:
-        behind = int(now / period_s) - self._frame_number + 1
+        exposed_s = now - self._latency_s  # frames exposed by then are due now
+        behind = int(exposed_s / period_s) - self._frame_number + 1
         if behind > MAX_CATCH_UP_FRAMES:  # stalled: skip frames, as a camera would not wait
             self._frame_number += behind - MAX_CATCH_UP_FRAMES
-        while self._frame_number * period_s <= now:
+        if self._frame_number * period_s > exposed_s:
+            return
+        self._truth.read(now)
+        while self._frame_number * period_s <= exposed_s:
             t_s = self._frame_number * period_s
-            truth = sample_truth(self._truth, t_s)
+            truth = self._truth.at(t_s)
             if self._truth_log is not None:
                 self._truth_log(self._frame_number, t_s, truth)
-            frame = self._scene.frame(self._frame_number, t_s, truth)
+            packet = self._scene.packet(self._frame_number, t_s, truth, self._encoder)
             self._frame_number += 1
             self.frames_produced += 1
-            packet = encode_packet(MessageId.FRAME_OF_DATA, write_frame(frame, self._version))
             self._last_frame_packet = packet
             if self.faults.silent(t_s):
                 continue
-            self._schedule(t_s + self._latency_s, packet)
-
-    def _schedule(self, send_s: float, packet: bytes) -> None:
-        fate = self.faults.delivery()
-        if fate is Delivery.DROP:
-            return
-        if fate is Delivery.REORDER and self._held is None:
-            self._held = packet
-            return
-        copies = [packet, packet] if fate is Delivery.DUPLICATE else [packet]
-        if self._held is not None:
-            copies.append(self._held)
-            self._held = None
-        for copy in copies:
-            self._sequence += 1
-            heapq.heappush(self._pending, (send_s, self._sequence, copy))
+            self._outbox.put(t_s + self._latency_s, packet, self.faults.delivery())
 
     def _send_due(self, now: float) -> None:
-        while self._pending and self._pending[0][0] <= now:
-            _, _, packet = heapq.heappop(self._pending)
+        while (packet := self._outbox.pop_due(now)) is not None:
             self._broadcast(packet, now)
 
     def _broadcast(self, packet: bytes, now: float) -> None:
         if self._data is None:
             return
-        if self._group is not None:
-            targets = [(self._group, self._data_port)]
+        if self._multicast:
+            targets = self._multicast
         else:
-            expired = [
-                a for a, seen in self._clients.items() if now - seen > self._client_timeout_s
-            ]
-            for address in expired:
-                logger.info("unicast client %s timed out", address)
-                del self._clients[address]
-            targets = list(self._clients)
+            self._clients.expire(now)
+            targets = self._clients.targets
         for target in targets:
             try:
                 self._data.sendto(packet, target)
@@ -326,7 +302,7 @@ class MotiveServer:
         now = self.time_s()
         if isinstance(message, ConnectRequest):
             if data[0] == MessageId.CONNECT:
-                self._clients[address] = now
+                self._clients.connect(address, now)
             self._reply(encode_server_info(self.server_info()), address)
         elif isinstance(message, Request):
             self._reply(self._request(message.command), address)
@@ -335,10 +311,10 @@ class MotiveServer:
             self._reply(encode_echo_response(message.client_timestamp, ticks), address)
         elif isinstance(message, RawMessage):
             kind = message.message_id
-            if kind == MessageId.KEEP_ALIVE and address in self._clients:
-                self._clients[address] = now
+            if kind == MessageId.KEEP_ALIVE:
+                self._clients.heard(address, now)
             elif kind == MessageId.DISCONNECT:
-                self._clients.pop(address, None)
+                self._clients.disconnect(address)
             elif kind == MessageId.REQUEST_MODEL_DEF:
                 payload = write_model_definitions(self.model_definitions(), self._version)
                 self._reply(encode_packet(MessageId.MODEL_DEF, payload), address)
@@ -346,21 +322,11 @@ class MotiveServer:
                 self._reply(self._last_frame_packet, address)
 
     def _request(self, command: str) -> bytes:
-        if command == "FrameRate":
-            return encode_response(float(self._rate_hz))
-        if command == "Bitstream":
-            return encode_response(f"Bitstream,{self._version}")
-        if command.startswith("Bitstream,"):
-            try:
-                wanted = NatNetVersion.parse(command.split(",", 1)[1])
-            except ValueError:
-                wanted = None
-            if wanted in SUPPORTED_VERSIONS and self._group is None:
-                self._version = wanted
-                return encode_response(0)
-            return encode_response(1)
-        if command in _CONSTANT_REPLIES:
-            return encode_response(_CONSTANT_REPLIES[command])
-        if command.startswith(_ACCEPTED_PREFIXES):
-            return encode_response(0)
-        return encode_packet(MessageId.UNRECOGNIZED_REQUEST, command.encode()[:255] + b"\0")
+        reply, wanted = answer_request(
+            command, rate_hz=self._rate_hz, version=self._version,
+            may_switch=self._group is None,
+        )  # fmt: skip
+        if wanted is not None:
+            self._version = wanted
+            self._encoder = FrameEncoder(wanted)
+        return reply

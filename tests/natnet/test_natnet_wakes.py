@@ -1,0 +1,37 @@
+"""Thread wake-ups, counted over real loopback UDP: the simulated Motive wakes once per frame
+(it used to wake twice: to make a frame, then to send it), the client once per datagram."""
+
+from __future__ import annotations
+
+import time
+
+from drivers.natnet.client import POLL_S, NatNetClient
+from drivers.natnet.sim import CircleTruth, MotiveServer
+from drivers.natnet.sim.server import MAX_WAIT_S
+from tests.natnet.conftest import free_udp_port, wait_until
+
+WINDOW_S = 1.0
+
+
+def test_server_and_client_wake_once_per_frame() -> None:
+    """Bounds, not rates: on a stalled machine each thread wakes less (several frames per
+    wake), never more; so these hold however loaded the machine is."""
+    data_port = free_udp_port()
+    with MotiveServer(CircleTruth(0.5, 9.0), command_port=0, data_port=data_port,
+                      rate_hz=120.0) as server:  # fmt: skip
+        client = NatNetClient("127.0.0.1", command_port=server.command_address[1],
+                              data_port=data_port)  # fmt: skip
+        with client:
+            assert wait_until(lambda: client.stats().frames >= 20, timeout_s=10.0)
+            s0, c0, t0 = server.wakes, client.stats(), time.monotonic()
+            f0, k0 = server.frames_produced, c0.keepalives_sent
+            time.sleep(WINDOW_S)
+            s1, c1, t1 = server.wakes, client.stats(), time.monotonic()
+            f1, k1 = server.frames_produced, c1.keepalives_sent
+    elapsed_s = t1 - t0
+    frames, requests = f1 - f0, k1 - k0 + 2  # keep-alives (and a model request) wake it too
+    assert frames >= 30  # the stream really ran
+    # the server: one wake per frame, one per request, and a timeout at most every MAX_WAIT_S
+    assert s1 - s0 <= frames + requests + elapsed_s / MAX_WAIT_S + 2, (s1 - s0, frames)
+    # the client: one wake per datagram, or one per poll period without one
+    assert c1.wakes - c0.wakes <= (c1.packets - c0.packets) + elapsed_s / POLL_S + 2
