@@ -70,8 +70,9 @@ def _tail(v: NatNetVersion) -> tuple[struct.Struct, tuple[int, int, int, int]]:
     if v.at_least(2, 6):
         fmt, fields = fmt + "h", [*fields, "params"]
     fmt, fields = fmt + "i", [*fields, "eod"]
-    where = tuple(fields.index(f) if f in fields else -1 for f in ("timestamp", "mid",
-                                                                    "transmit", "params"))
+    where = tuple(
+        fields.index(f) if f in fields else -1 for f in ("timestamp", "mid", "transmit", "params")
+    )
     return struct.Struct(fmt), where  # type: ignore[return-value]
 
 
