@@ -100,10 +100,13 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(dataclasses.asdict(result)))
         return 0
     print("NatNet 4.1 frame decode, frames/s (full decoder = the client before issue 10):")
-    print(f"  1 body:              full {result.full_1_body_hz:10.0f}   fast "
-          f"{result.fast_1_body_hz:10.0f}   x{result.ratio_1_body:.1f}")  # fmt: skip
-    print(f"  10 bodies, 40 markers: full {result.full_10_body_hz:8.0f}   fast "
-          f"{result.fast_10_body_hz:10.0f}   x{result.ratio_10_body:.1f}")  # fmt: skip
+    rows = (
+        ("1 body", result.full_1_body_hz, result.fast_1_body_hz, result.ratio_1_body),
+        ("10 bodies, 40 markers", result.full_10_body_hz, result.fast_10_body_hz,
+         result.ratio_10_body),
+    )  # fmt: skip
+    for name, full_hz, fast_hz, ratio in rows:
+        print(f"  {name:<22} full {full_hz:9.0f}   fast {fast_hz:9.0f}   x{ratio:.1f}")
     return 0
 
 

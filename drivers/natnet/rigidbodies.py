@@ -35,9 +35,11 @@ _F32: Final = struct.Struct("<f")
 _F32_I16: Final = struct.Struct("<fh")
 _FRAME_ID: Final = int(MessageId.FRAME_OF_DATA)
 _VALID_BEFORE_2_6: Final = 1
-# The smallest item of the sections after the rigid bodies in 4.1+ (as read_frame checks):
-# skeletons, assets, labeled markers, force plates, devices.
-_AFTER_BODIES_4_1: Final = (8, 12, 16, 8, 8)
+# The sections of a 4.1+ frame by their smallest item (as read_frame checks the counts):
+# marker sets, unlabeled markers, rigid bodies, skeletons, assets, labeled markers, force
+# plates, devices.
+_SECTIONS_4_1: Final = (5, 12, 38, 8, 12, 16, 8, 8)
+_BODIES_4_1: Final = 2
 
 
 class BodyFrame(NamedTuple):
@@ -80,6 +82,30 @@ def _fail(what: str, pos: int) -> NatNetDecodeError:
     return NatNetDecodeError(f"{what} at offset {pos}")
 
 
+def _walk_4_1(data: bytes | bytearray, pos: int, end: int) -> tuple[tuple[BodyRecord, ...], int]:
+    """The rigid bodies of a 4.1+ frame and where its tail starts: every section is skipped
+    by its (count, byte count) prefix, checked as ``read_frame`` checks it (one function,
+    no calls per section: this runs once per frame)."""
+    unpack = _COUNT_SIZE.unpack_from
+    bodies: tuple[BodyRecord, ...] = ()
+    for section, min_item_bytes in enumerate(_SECTIONS_4_1):
+        if pos + 8 > end:
+            raise _fail("truncated section header", pos)
+        n, size = unpack(data, pos)
+        left = end - pos - 8
+        if n < 0 or n > MAX_COUNT or n * min_item_bytes > left + 4:
+            raise _fail(f"implausible count {n}", pos)
+        if size < 0 or size > left:
+            raise _fail(f"section size {size} exceeds the {left} bytes left", pos + 4)
+        pos += 8
+        if section == _BODIES_4_1:
+            if size != 38 * n:
+                raise _fail(f"rigid-body section size {size} does not match its {n} items", pos)
+            bodies = tuple([_BODY_3.unpack_from(data, p) for p in range(pos, pos + size, 38)])
+        pos += size
+    return bodies, pos
+
+
 class BodyExtractor:
     """The rigid bodies of version ``version``'s frames, compiled once (see the module)."""
 
@@ -105,7 +131,10 @@ class BodyExtractor:
             raise NatNetDecodeError(f"message {message_id} is not a frame of data")
         if size + HEADER_BYTES != length:
             raise NatNetDecodeError(f"nDataBytes {size} but the packet carries {length - 4}")
-        return self.from_payload(data, HEADER_BYTES, length)
+        try:
+            return self._extract(data, HEADER_BYTES, length)
+        except struct.error as exc:  # a guard below missed a bound: still the codec's error
+            raise NatNetDecodeError(f"truncated frame: {exc}") from None
 
     def from_payload(self, data: bytes | bytearray, start: int, end: int) -> BodyFrame:
         """A frame payload in ``data[start:end]``; raises NatNetDecodeError."""
@@ -120,18 +149,8 @@ class BodyExtractor:
             raise _fail("truncated frame number", start)
         frame_number = _I32.unpack_from(data, start)[0]
         pos = start + 4
-        sized = self._sized
-        if sized:
-            pos = self._skip_sized(data, pos, end, 5)  # marker sets
-            pos = self._skip_sized(data, pos, end, 12)  # unlabeled markers
-            n, size = self._count_size(data, pos, end, 38)
-            if size != 38 * n:
-                raise _fail(f"rigid-body section size {size} does not match its {n} items", pos)
-            pos += 8
-            bodies = tuple([_BODY_3.unpack_from(data, p) for p in range(pos, pos + size, 38)])
-            pos += size
-            for min_item_bytes in _AFTER_BODIES_4_1:
-                pos = self._skip_sized(data, pos, end, min_item_bytes)
+        if self._sized:
+            bodies, pos = _walk_4_1(data, pos, end)
         else:
             pos = self._skip_marker_sets(data, pos, end)
             n = self._count(data, pos, end, 12)
@@ -164,23 +183,6 @@ class BodyExtractor:
         if n < 0 or n > MAX_COUNT or n * min_item_bytes > end - pos - 4:
             raise _fail(f"implausible count {n}", pos)
         return n
-
-    @staticmethod
-    def _count_size(data: bytes | bytearray, pos: int, end: int, min_item_bytes: int
-                    ) -> tuple[int, int]:  # fmt: skip
-        if pos + 8 > end:
-            raise _fail("truncated section header", pos)
-        n, size = _COUNT_SIZE.unpack_from(data, pos)
-        if n < 0 or n > MAX_COUNT or n * min_item_bytes > end - pos - 4:
-            raise _fail(f"implausible count {n}", pos)
-        if size < 0 or size > end - pos - 8:
-            raise _fail(f"section size {size} exceeds the {end - pos - 8} bytes left", pos + 4)
-        return n, size
-
-    def _skip_sized(self, data: bytes | bytearray, pos: int, end: int, min_item_bytes: int
-                    ) -> int:  # fmt: skip
-        _, size = self._count_size(data, pos, end, min_item_bytes)
-        return pos + 8 + size
 
     def _skip_marker_sets(self, data: bytes | bytearray, pos: int, end: int) -> int:
         n = self._count(data, pos, end, 5)

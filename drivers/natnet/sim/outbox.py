@@ -27,6 +27,11 @@ class Outbox:
         """The earliest send time waiting (inf when none)."""
         return self._pending[0][0] if self._pending else math.inf
 
+    @property
+    def empty(self) -> bool:
+        """Nothing waiting and nothing held back."""
+        return not self._pending and self._held is None
+
     def put(self, send_s: float, packet: bytes, fate: Delivery) -> None:
         """Queue ``packet`` for ``send_s`` as its drawn ``fate`` says."""
         if fate is Delivery.DROP:

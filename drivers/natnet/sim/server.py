@@ -42,7 +42,7 @@ from drivers.natnet.protocol import (
 )
 from drivers.natnet.sim.clients import UnicastClients
 from drivers.natnet.sim.encoder import FrameEncoder
-from drivers.natnet.sim.faults import FaultOptions, Faults
+from drivers.natnet.sim.faults import Delivery, FaultOptions, Faults
 from drivers.natnet.sim.outbox import Outbox
 from drivers.natnet.sim.requests import answer_request
 from drivers.natnet.sim.scene import Scene
@@ -56,6 +56,7 @@ TruthLog = Callable[[int, float, Pose2D], None]
 APP_VERSION: Final = (3, 1, 0, 0)
 MAX_CATCH_UP_FRAMES: Final = 5
 MAX_WAIT_S: Final = 0.05  # the longest the thread sleeps (stop is noticed this fast)
+_SEND: Final = Delivery.SEND
 
 
 class MotiveServer:
@@ -254,7 +255,11 @@ class MotiveServer:
             self._last_frame_packet = packet
             if self.faults.silent(t_s):
                 continue
-            self._outbox.put(t_s + self._latency_s, packet, self.faults.delivery())
+            fate, send_s = self.faults.delivery(), t_s + self._latency_s
+            if fate is _SEND and send_s <= now and self._outbox.empty:
+                self._broadcast(packet, now)  # the usual case, without a queue
+            else:
+                self._outbox.put(send_s, packet, fate)
 
     def _send_due(self, now: float) -> None:
         while (packet := self._outbox.pop_due(now)) is not None:
