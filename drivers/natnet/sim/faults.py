@@ -73,9 +73,11 @@ class Faults:
 
     def tracking_valid(self, now_s: float) -> bool:
         """Whether the body is tracked in the frame at ``now_s`` (may start a random dropout)."""
+        p = self.options.dropout_probability
+        if not p:  # no random dropouts: one read of a float, no lock needed
+            return now_s >= self._dropout_until_s
         with self._lock:
-            p = self.options.dropout_probability
-            if p and now_s >= self._dropout_until_s and self._rng.random() < p:
+            if now_s >= self._dropout_until_s and self._rng.random() < p:
                 self._dropout_until_s = now_s + self.options.dropout_duration_s
             return now_s >= self._dropout_until_s
 
