@@ -149,8 +149,8 @@ def test_the_benchmark_frames_hold_what_they_say() -> None:
 
 @pytest.mark.timing
 def test_the_extractor_is_not_slower_than_the_full_decoder() -> None:
-    """A sanity bound only (measured 8x for 1 body, 22x for 10 on a loaded 2-core machine;
-    the figures themselves are the benchmark's)."""
+    """A sanity bound only (measured 7 to 11x for 1 body, 22 to 33x for 10, six runs on a
+    loaded 2-core machine; the figures themselves are the benchmark's)."""
     result = decode_rates(0.4)
     assert result.ratio_1_body > 1.0 and result.ratio_10_body > 1.0, result
 
