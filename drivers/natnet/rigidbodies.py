@@ -255,6 +255,7 @@ class BodyExtractor:
         return pos
 
 
+# Extractors are immutable once made; two threads making one at once both get a valid one.
 _EXTRACTORS: dict[NatNetVersion, BodyExtractor] = {}
 
 

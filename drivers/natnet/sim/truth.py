@@ -71,6 +71,7 @@ class TruthReader:
     the pose now, so the pose at ``t_s`` is interpolated between the two newest reads (one
     frame period apart, the heading by its short way round): the streamed pose stays
     ``latency_s`` old, as Motive's. The kind of source is settled once, here, not per frame.
+    Owned by the server's thread.
     """
 
     def __init__(self, truth: TruthSource) -> None:
