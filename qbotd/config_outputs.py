@@ -17,6 +17,9 @@ class TelemetrySection:
     listen/connect: empty (the default) means the zenoh_config file's endpoints, or without
     a file the built-in ones (listen on tcp/127.0.0.1:7447, connect nowhere); a non-empty
     list overrides the file's (deploy/zenoh/README.md, "Precedence").
+    command_rate_hz/command_burst: the token bucket every command but ``stop`` passes (the
+    excess is refused "rate limited"); state_publish: "loop" puts each tick's state on the
+    loop thread, "thread" hands it to a telemetry thread (qbotd.telemetry.statepub).
     """
 
     enabled: bool = True
@@ -27,6 +30,9 @@ class TelemetrySection:
     command_queue: int = 16
     stop_holdoff_s: float = 2.0
     id_check_s: float = 0.5
+    command_rate_hz: float = 20.0
+    command_burst: int = 10
+    state_publish: str = "loop"
 
     def check(self, key: str) -> None:
         """Validate the values."""
@@ -45,6 +51,15 @@ class TelemetrySection:
         _require(1 <= self.command_queue <= 1024, f"{key}.command_queue", "must be in [1, 1024]")
         _require(0.0 <= self.stop_holdoff_s <= 60.0, f"{key}.stop_holdoff_s", "must be in [0, 60]")
         _require(0.0 < self.id_check_s <= 10.0, f"{key}.id_check_s", "must be in (0, 10]")
+        _require(
+            0.0 < self.command_rate_hz <= 1000.0, f"{key}.command_rate_hz", "must be in (0, 1000]"
+        )
+        _require(1 <= self.command_burst <= 1000, f"{key}.command_burst", "must be in [1, 1000]")
+        _require(
+            self.state_publish in ("loop", "thread"),
+            f"{key}.state_publish",
+            'must be "loop" or "thread"',
+        )
 
 
 @dataclass(frozen=True)

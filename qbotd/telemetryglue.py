@@ -5,10 +5,15 @@ Threads and who owns what:
   announced to the daemon at once (every start that arrived before it is now stale) and
   handed to the stop thread; a start or load joins the bounded work queue.
 - the stop thread (``qbotd-cmd-stop``) submits stops and nothing else, so a stop never waits
-  behind a table load or a start.
+  behind a table load or a start. Stops are never refused and never rate limited, but
+  coalesced: a stop arriving while another is waiting for the stop thread joins it (one
+  request for the loop, every sender answered with its outcome); one arriving after the
+  stop thread took the waiting one starts a new one, so every stop is applied after it
+  arrived and a flood of stops costs the loop at most one request per tick.
 - the work thread (``qbotd-cmd-work``) takes starts and loads in arrival order; tables are
   read through :class:`TableLoader` (regular files only, a bounded wait).
-``_work`` and ``_closed`` are guarded by ``_lock``; ``_stops`` is a thread-safe queue.
+``_work``, ``_closed``, ``_pending_stop`` and ``stops_coalesced`` are guarded by ``_lock``;
+``_stops`` is a thread-safe queue (one wake per new pending stop).
 Every command is answered exactly once: done, refused, timed out, or cancelled.
 """
 
@@ -76,7 +81,9 @@ class CommandBridge:
         self._holdoff_s = config.telemetry.stop_holdoff_s
         self._last_stop_s = -math.inf  # arrival of the latest stop (monotonic); under _lock
         self._wake = threading.Condition(self._lock)
-        self._stops: queue.SimpleQueue[Respond | None] = queue.SimpleQueue()
+        self._stops: queue.SimpleQueue[bool] = queue.SimpleQueue()
+        self._pending_stop: list[Respond] | None = None  # senders of the stop not yet taken
+        self.stops_coalesced = 0
         self._threads = [
             threading.Thread(target=self._run_stops, name="qbotd-cmd-stop", daemon=True),
             threading.Thread(target=self._run_work, name="qbotd-cmd-work", daemon=True),
@@ -94,9 +101,16 @@ class CommandBridge:
             with self._lock:
                 self._last_stop_s = now_s
                 stale, self._work = list(self._work), collections.deque()
+                pending, fresh = self._pending_stop, self._pending_stop is None
+                if pending is None:
+                    self._pending_stop = [respond]
+                else:
+                    pending.append(respond)
+                    self.stops_coalesced += 1
             for item in stale:
                 self._answer(item.respond, CANCELLED_BY_STOP)
-            self._stops.put(respond)
+            if fresh:
+                self._stops.put(True)
             return
         with self._lock:
             since_stop_s = now_s - self._last_stop_s
@@ -130,8 +144,12 @@ class CommandBridge:
         )
 
     def _run_stops(self) -> None:
-        while (respond := self._stops.get()) is not None:
-            self._answer(respond, self._daemon.submit(Request("stop"), timeout_s=self._timeout_s))
+        while self._stops.get():
+            with self._lock:  # from here on, a new stop makes a new request
+                senders, self._pending_stop = self._pending_stop or [], None
+            error = self._daemon.submit(Request("stop"), timeout_s=self._timeout_s)
+            for respond in senders:
+                self._answer(respond, error)
 
     def _run_work(self) -> None:
         while True:
@@ -184,7 +202,7 @@ class CommandBridge:
             self._wake.notify_all()
         for item in left:
             self._answer(item.respond, CANCELLED_SHUTDOWN)
-        self._stops.put(None)
+        self._stops.put(False)
         deadline = time.monotonic() + timeout_s
         for thread in self._threads:
             thread.join(max(0.0, deadline - time.monotonic()))
@@ -211,6 +229,9 @@ def start_telemetry(
             status_provider=status,
             command_handler=bridge,
             id_check_s=t.id_check_s,
+            state_publish=t.state_publish,
+            command_rate_hz=t.command_rate_hz,
+            command_burst=t.command_burst,
         )
         telemetry.start()
     except BaseException:

@@ -1,15 +1,15 @@
-"""Telemetry: publishes ticks and events on zenoh from its own thread, serves status and commands.
+"""Telemetry: publishes ticks and events on zenoh, serves status and commands.
 
-The loop calls publish_tick/publish_event, which only append to a bounded queue (the oldest
-entry is dropped and counted when it is full); a publisher thread encodes and puts. The state
-publisher uses congestion control DROP, so a slow subscriber costs samples, never time.
+The loop calls publish_tick/publish_event; how they reach zenoh (put on the loop thread, or
+a bounded queue and a thread) is :mod:`qbotd.telemetry.statepub`'s. The state publisher
+uses congestion control DROP, so a slow subscriber costs samples, never time. Commands other
+than ``stop`` are admitted through a token bucket (:mod:`qbotd.telemetry.ratelimit`): the
+excess is answered "rate limited" at once, before its payload is even read, and counted.
 """
 
 from __future__ import annotations
 
-import collections
 import logging
-import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -18,28 +18,38 @@ from typing import Any, Final
 import zenoh
 
 from qbotd.records import Event, TickRecord
-from qbotd.telemetry.commands import AsyncCommandHandler, CommandHandler
+from qbotd.telemetry.commands import (
+    AsyncCommandHandler,
+    CommandHandler,
+    CommandReply,
+    encode_reply,
+)
 from qbotd.telemetry.config import ZenohSettings, make_zenoh_config
 from qbotd.telemetry.diagnose import connected, endpoints_of, open_session
 from qbotd.telemetry.dispatch import CommandDispatcher
 from qbotd.telemetry.errors import RobotIdTakenError, TelemetryConfigError, TelemetryError
 from qbotd.telemetry.keys import DEFAULT_ROBOT_ID, RobotKeys
-from qbotd.telemetry.schema import Status, encode_event, encode_status, encode_tick
+from qbotd.telemetry.ratelimit import TokenBucket
+from qbotd.telemetry.schema import Status, encode_status
+from qbotd.telemetry.statepub import StatePublisher, make_state_publisher
 
 __all__ = ["Telemetry", "TelemetryCounters"]
 
 logger = logging.getLogger(__name__)
 
 DEFAULT_TICK_QUEUE: Final = 256
-EVENT_QUEUE: Final = 128
-_IDLE_WAIT_S: Final = 0.1
+DEFAULT_COMMAND_RATE_HZ: Final = 20.0
+DEFAULT_COMMAND_BURST: Final = 10
+RATE_LIMITED: Final = "rate limited"
 _ID_POLL_S: Final = 0.05
 
 
 @dataclass(frozen=True, slots=True)
 class TelemetryCounters:
     """published_*: samples handed to zenoh; dropped_*: discarded because the queue was full;
-    errors: puts zenoh refused; commands_*: see DispatchCounters; status_queries: answered."""
+    errors: puts zenoh refused; commands_received: every command query, commands_rate_limited
+    among them refused by the token bucket, the rest see DispatchCounters; status_queries:
+    answered."""
 
     published_ticks: int
     published_events: int
@@ -49,6 +59,7 @@ class TelemetryCounters:
     commands_received: int
     commands_rejected: int
     commands_handled: int
+    commands_rate_limited: int
     status_queries: int
 
     def as_dict(self) -> dict[str, int]:
@@ -77,7 +88,9 @@ class Telemetry:
     settings: how to open the session (embedded default: peer, listen on tcp/127.0.0.1:7447).
     robot_id: the ``<id>`` chunk of every key. status_provider: called on each status query
     (from a zenoh thread; it must be thread-safe and quick). command_handler: the daemon;
-    None refuses every command. tick_queue: bound of the tick queue (drop-oldest).
+    None refuses every command. state_publish: "loop" (put on the caller's thread) or
+    "thread" (a queue of tick_queue ticks, drop-oldest, and a thread). command_rate_hz,
+    command_burst: the token bucket every command but ``stop`` passes.
     """
 
     def __init__(
@@ -89,24 +102,26 @@ class Telemetry:
         command_handler: CommandHandler | AsyncCommandHandler | None = None,
         tick_queue: int = DEFAULT_TICK_QUEUE,
         id_check_s: float = 0.5,
+        state_publish: str = "loop",
+        command_rate_hz: float = DEFAULT_COMMAND_RATE_HZ,
+        command_burst: int = DEFAULT_COMMAND_BURST,
     ) -> None:
         if tick_queue < 1:
             raise TelemetryConfigError("tick_queue must be at least 1")
+        if state_publish not in ("loop", "thread"):
+            raise TelemetryConfigError(f"state_publish must be loop or thread: {state_publish!r}")
         self.keys = RobotKeys(robot_id)
         self._id_check_s = id_check_s
         self._settings = settings or ZenohSettings()
         self._status_provider = status_provider
         self._dispatcher = CommandDispatcher(self.keys, command_handler)
-        self._ticks: collections.deque[TickRecord] = collections.deque(maxlen=tick_queue)
-        self._events: collections.deque[Event] = collections.deque(maxlen=EVENT_QUEUE)
-        self._qlock = threading.Lock()
-        self._wake = threading.Event()
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
+        self._out: StatePublisher = make_state_publisher(state_publish, tick_queue)
+        self.state_publish = state_publish
+        self._bucket = TokenBucket(command_rate_hz, command_burst)
+        self._stop_key = self.keys.cmd("stop")
         self._session: zenoh.Session | None = None
         self._declared: list[Any] = []
-        self._published_ticks = self._published_events = 0
-        self._dropped_ticks = self._dropped_events = self._errors = self._status_queries = 0
+        self._status_queries = 0
 
     # -- lifecycle -------------------------------------------------------------------------
 
@@ -144,23 +159,14 @@ class Telemetry:
             session.declare_queryable(keys.cmd_all, self._on_command),
             session.liveliness().declare_token(keys.alive),
         ]
-        self._stop.clear()
-        self._thread = threading.Thread(target=self._run, name="qbotd-telemetry", daemon=True)
-        self._thread.start()
+        self._out.start(self._state_pub, self._event_pub)
         logger.info("telemetry up on %s", keys.base)
 
     def close(self, *, drain_timeout_s: float = 1.0) -> None:
         """Publish what is queued (up to drain_timeout_s), undeclare, close the session."""
         if self._session is None:
             return
-        deadline = time.monotonic() + drain_timeout_s
-        while (self._ticks or self._events) and time.monotonic() < deadline:
-            self._wake.set()
-            time.sleep(0.005)
-        self._stop.set()
-        self._wake.set()
-        if self._thread is not None:
-            self._thread.join(timeout=0.2)  # daemon thread: a put stuck in zenoh cannot hold exit
+        self._out.close(drain_timeout_s)
         for entity in reversed(self._declared):
             try:
                 entity.undeclare()
@@ -180,62 +186,27 @@ class Telemetry:
     # -- loop side (never blocks) ----------------------------------------------------------
 
     def publish_tick(self, rec: TickRecord) -> None:
-        """Queue one tick for publication; drops (and counts) the oldest when full."""
-        with self._qlock:
-            if len(self._ticks) == self._ticks.maxlen:
-                self._dropped_ticks += 1
-            self._ticks.append(rec)
-        self._wake.set()
+        """Publish one tick (state_publish "loop": now, on this thread; else queued)."""
+        self._out.publish_tick(rec)
 
     def publish_event(self, ev: Event) -> None:
-        """Queue one event for publication; drops (and counts) the oldest when full."""
-        with self._qlock:
-            if len(self._events) == self._events.maxlen:
-                self._dropped_events += 1
-            self._events.append(ev)
-        self._wake.set()
+        """Publish one event (any thread)."""
+        self._out.publish_event(ev)
 
     def counters(self) -> TelemetryCounters:
-        d = self._dispatcher.counters()
+        d, out, limited = self._dispatcher.counters(), self._out, self._bucket.refused
         return TelemetryCounters(
-            published_ticks=self._published_ticks,
-            published_events=self._published_events,
-            dropped_ticks=self._dropped_ticks,
-            dropped_events=self._dropped_events,
-            errors=self._errors,
-            commands_received=d.received,
+            published_ticks=out.published_ticks,
+            published_events=out.published_events,
+            dropped_ticks=out.dropped_ticks,
+            dropped_events=out.dropped_events,
+            errors=out.errors,
+            commands_received=d.received + limited,
             commands_rejected=d.rejected,
             commands_handled=d.handled,
+            commands_rate_limited=limited,
             status_queries=self._status_queries,
         )
-
-    # -- publisher thread ------------------------------------------------------------------
-
-    def _next(self) -> Event | TickRecord | None:
-        with self._qlock:
-            if self._events:
-                return self._events.popleft()
-            if self._ticks:
-                return self._ticks.popleft()
-            self._wake.clear()
-            return None
-
-    def _run(self) -> None:
-        while not self._stop.is_set():
-            item = self._next()
-            if item is None:
-                self._wake.wait(_IDLE_WAIT_S)
-                continue
-            try:
-                if isinstance(item, TickRecord):
-                    self._state_pub.put(encode_tick(item))
-                    self._published_ticks += 1
-                else:
-                    self._event_pub.put(encode_event(item))
-                    self._published_events += 1
-            except (zenoh.ZError, TypeError, ValueError) as exc:
-                self._errors += 1
-                logger.warning("telemetry put failed: %s", exc)
 
     # -- zenoh callbacks (zenoh threads) ---------------------------------------------------
 
@@ -255,6 +226,11 @@ class Telemetry:
     def _on_command(self, query: zenoh.Query) -> None:
         # Never waits for the daemon: an async handler answers later from its own thread.
         key = str(query.key_expr)
+        if key != self._stop_key and not self._bucket.take():
+            # Before the payload is read: a flood costs one token check and one small reply.
+            verb = key.rsplit("/", 1)[-1]
+            self._reply(query, key, encode_reply(CommandReply.refused(RATE_LIMITED), verb=verb))
+            return
         raw = query.payload
         payload = raw.to_bytes() if raw is not None else b""
         self._dispatcher.submit(key, payload, lambda reply: self._reply(query, key, reply))

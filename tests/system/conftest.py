@@ -171,8 +171,11 @@ def plant_config(
     zenoh_config: Path | None = None,
     max_duration_s: float = 2.0,
     recordings: str = "runs",
+    command_limit: tuple[float, int] | None = (1000.0, 1000),
 ) -> Path:
-    """A ``qbotd run`` config on the in-process plant: idle until commanded, zenoh on ``port``."""
+    """A ``qbotd run`` config on the in-process plant: idle until commanded, zenoh on ``port``.
+    command_limit: [telemetry] command_rate_hz and command_burst (the fuzz tests send
+    hundreds a second; None: the daemon's defaults)."""
     directory.mkdir(parents=True, exist_ok=True)
     lines = [
         'pose_source = "plant"',
@@ -183,6 +186,8 @@ def plant_config(
         "[telemetry]",
         f'listen = ["{endpoint_of(port)}"]',
     ]
+    if command_limit is not None:
+        lines += [f"command_rate_hz = {command_limit[0]}", f"command_burst = {command_limit[1]}"]
     if zenoh_config is not None:
         lines.append(f'zenoh_config = "{zenoh_config.name}"')  # relative to the config file
     lines += ["[recording]", f'directory = "{recordings}"']

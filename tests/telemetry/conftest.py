@@ -39,6 +39,9 @@ def daemon() -> Iterator[Daemon]:
         settings=ZenohSettings(listen=(endpoint,)),
         status_provider=robot.status,
         command_handler=robot,
+        # These tests are about validation and replies, not admission (test_command_rate's).
+        command_rate_hz=1e9,
+        command_burst=10**9,
     )
     telemetry.start()
     try:

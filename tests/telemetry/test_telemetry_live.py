@@ -64,33 +64,40 @@ def test_subscriber_gets_every_tick_at_the_publish_rate(daemon: Daemon, client: 
 
 
 @pytest.mark.timing
-def test_slow_subscriber_never_blocks_publish_tick(daemon: Daemon, client: QbotClient) -> None:
+@pytest.mark.parametrize("mode", ["loop", "thread"])
+def test_slow_subscriber_never_blocks_publish_tick(port: int, mode: str) -> None:
+    endpoint = f"tcp/127.0.0.1:{port}"
+    telemetry = Telemetry(settings=ZenohSettings(listen=(endpoint,)), state_publish=mode)
     seen: list[int] = []
 
     def slow(payload: bytes) -> None:
         seen.append(msgpack.unpackb(payload)["seq"])
         time.sleep(0.05)
 
-    sub = client.subscribe(daemon.telemetry.keys.state, slow)
-    time.sleep(0.5)
-    durations = run_ticks(daemon.telemetry, count=400, rate_hz=200.0)
-    wait_for(lambda: daemon.telemetry.counters().published_ticks >= 400, 2.0)
-    counters = daemon.telemetry.counters()
-    sub.undeclare()
+    with telemetry, QbotClient(settings=ZenohSettings(connect=(endpoint,))) as client:
+        sub = client.subscribe(telemetry.keys.state, slow)
+        time.sleep(0.5)
+        durations = run_ticks(telemetry, count=400, rate_hz=200.0)
+        wait_for(lambda: telemetry.counters().published_ticks >= 400, 2.0)
+        counters = telemetry.counters()
+        sub.undeclare()
     durations.sort()
     p99, worst = durations[int(0.99 * len(durations))], durations[-1]
-    # Generous: appending to a deque under a lock takes microseconds; a blocked put would
-    # take the subscriber's 50 ms.
-    assert p99 < 0.002 and worst < 0.02, (p99, worst)
-    print(f"publish_tick p99 {p99 * 1e6:.1f} us, worst {worst * 1e6:.1f} us, {counters}")
-    # The publisher thread is not held up either: zenoh drops for the slow subscriber.
+    # Generous: a put with DROP is an enqueue into zenoh's pipeline, 20 to 200 us measured
+    # on the loop thread of a shared 2-core machine (a deque append: microseconds); a
+    # blocked put would take the subscriber's 50 ms for every tick.
+    assert p99 < 0.005 and worst < 0.03, (p99, worst)
+    print(f"{mode}: publish_tick p99 {p99 * 1e6:.1f} us, worst {worst * 1e6:.1f} us, {counters}")
+    # zenoh drops for the slow subscriber, on the publishing side nothing is held up.
     assert counters.published_ticks + counters.dropped_ticks == 400
     assert counters.published_ticks >= 390
     assert len(seen) < 400  # the subscriber really was too slow to see everything
 
 
 def test_full_queue_drops_oldest_and_counts(port: int) -> None:
-    telemetry = Telemetry(settings=ZenohSettings(listen=(f"tcp/127.0.0.1:{port}",)), tick_queue=8)
+    telemetry = Telemetry(
+        settings=ZenohSettings(listen=(f"tcp/127.0.0.1:{port}",)), tick_queue=8, state_publish="thread"
+    )
     telemetry.start()
     try:
         total = 20_000

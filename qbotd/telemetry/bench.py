@@ -1,0 +1,284 @@
+"""Telemetry benchmarks against a running daemon: state latency beside a plain zenoh
+publisher, and a command flood beside the loop's tick rate.
+
+``state_latency`` subscribes, in one session, to the daemon's ``qbot/<id>/state`` and to a
+plain publisher (:mod:`qbotd.telemetry.benchpub`, its own process, the same payload and
+rate, the stamp taken just before encode and put) and measures stamp-to-callback latency
+of both on CLOCK_MONOTONIC, which every process on the host shares.
+``command_flood`` sends commands at a fixed rate (valid starts, garbage payloads, unknown
+verbs, invalid loads) and reads the daemon's tick counter and overruns from its status
+before and after. ``python -m qbotd.telemetry.bench [--json]`` runs both against a
+``qbotd sim`` it starts on a free loopback port.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, Final
+
+import msgpack
+import numpy as np
+import zenoh
+
+from qbotd.telemetry.commands import decode_reply
+from qbotd.telemetry.keys import RobotKeys
+
+__all__ = ["CommandFlood", "LatencyBench", "command_flood", "state_latency"]
+
+WARMUP_S: Final = 0.5
+RATE_LIMITED: Final = "rate limited"
+# One flood cycle: a valid start, garbage bytes, a map with an unknown field, an unknown
+# verb, a load of a non-map. A stop would end a ``qbotd sim`` run, so it is opt-in.
+FLOOD_MIX: Final = (
+    ("start", msgpack.packb({}, use_bin_type=True)),
+    ("start", b"\xc1\xff garbage"),
+    ("start", msgpack.packb({"speed": 9}, use_bin_type=True)),
+    ("jump", b""),
+    ("load", msgpack.packb([1, 2], use_bin_type=True)),
+)
+
+
+@dataclass(frozen=True, slots=True)
+class LatencyBench:
+    """Stamp-to-subscriber latency, seconds: the daemon's state and a plain publisher's."""
+
+    seconds: float
+    daemon_samples: int
+    plain_samples: int
+    daemon_p50_s: float
+    daemon_p99_s: float
+    plain_p50_s: float
+    plain_p99_s: float
+    ratio_p50: float
+    ratio_p99: float
+
+
+@dataclass(frozen=True, slots=True)
+class CommandFlood:
+    """sent: queries sent; answered: replies received; rate_limited: replies saying so;
+    refused_other: other refusals; accepted: ok replies; tick_rate_hz, overruns: the
+    daemon's loop over the flood (from its status), mode_after: its mode after."""
+
+    rate_hz: float
+    seconds: float
+    sent: int
+    answered: int
+    rate_limited: int
+    refused_other: int
+    accepted: int
+    tick_rate_hz: float
+    overruns: int
+    mode_after: str
+
+
+def session_to(*endpoints: str) -> zenoh.Session:
+    """A peer session connecting to ``endpoints`` (loopback), listening nowhere."""
+    config = {
+        "mode": "peer",
+        "listen": {"endpoints": []},
+        "connect": {"endpoints": list(endpoints)},
+        "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
+    }
+    return zenoh.open(zenoh.Config.from_json5(json.dumps(config)))
+
+
+class _Latencies:
+    """Receive time minus stamp, per sample (zenoh threads append; read after undeclare)."""
+
+    def __init__(self, not_before_s: float) -> None:
+        self.values: list[float] = []
+        self._not_before_s = not_before_s
+
+    def __call__(self, sample: zenoh.Sample) -> None:
+        now_s = time.monotonic()
+        stamp = msgpack.unpackb(sample.payload.to_bytes())["stamp"]
+        if stamp >= self._not_before_s:
+            self.values.append(now_s - stamp)
+
+
+def _p(values: list[float], q: float) -> float:
+    return float(np.percentile(values, q)) if values else float("nan")
+
+
+def _free_endpoint() -> str:
+    import socket
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return f"tcp/127.0.0.1:{sock.getsockname()[1]}"
+
+
+def state_latency(endpoint: str, robot_id: str, seconds: float) -> LatencyBench:
+    """Latency p50/p99 of ``robot_id``'s state at ``endpoint`` and of a plain publisher."""
+    plain_endpoint = _free_endpoint()
+    plain_key = f"{RobotKeys(robot_id).base}/bench/plain"
+    pub = subprocess.Popen(
+        [sys.executable, "-m", "qbotd.telemetry.benchpub", "--listen", plain_endpoint,
+         "--key", plain_key, "--seconds", str(seconds + 2 * WARMUP_S + 1.0)],
+        stdout=subprocess.PIPE, stdin=subprocess.DEVNULL,
+    )  # fmt: skip
+    try:
+        assert pub.stdout is not None
+        pub.stdout.readline()  # "ready"
+        session = session_to(endpoint, plain_endpoint)
+        try:
+            begin_s = time.monotonic() + WARMUP_S
+            daemon, plain = _Latencies(begin_s), _Latencies(begin_s)
+            subs = [
+                session.declare_subscriber(RobotKeys(robot_id).state, daemon),
+                session.declare_subscriber(plain_key, plain),
+            ]
+            time.sleep(WARMUP_S + seconds)
+            for sub in subs:
+                sub.undeclare()  # type: ignore[no-untyped-call]
+        finally:
+            session.close()  # type: ignore[no-untyped-call]
+    finally:
+        pub.kill()
+        pub.wait(5.0)
+    d, p = list(daemon.values), list(plain.values)
+    d50, d99, p50, p99 = _p(d, 50), _p(d, 99), _p(p, 50), _p(p, 99)
+    return LatencyBench(seconds, len(d), len(p), d50, d99, p50, p99, d50 / p50, d99 / p99)
+
+
+class _Replies:
+    def __init__(self) -> None:
+        self.answered = self.rate_limited = self.refused = self.accepted = 0
+        self._lock = threading.Lock()
+
+    def __call__(self, reply: zenoh.Reply) -> None:
+        if reply.ok is None:
+            return
+        answer = decode_reply(reply.ok.payload.to_bytes())
+        with self._lock:
+            self.answered += 1
+            if answer.ok:
+                self.accepted += 1
+            elif answer.error == RATE_LIMITED:
+                self.rate_limited += 1
+            else:
+                self.refused += 1
+
+
+def _status(session: zenoh.Session, robot_id: str) -> dict[str, Any]:
+    for reply in session.get(RobotKeys(robot_id).status, timeout=5.0):
+        if reply.ok is not None:
+            status: dict[str, Any] = msgpack.unpackb(reply.ok.payload.to_bytes())
+            return status
+    raise TimeoutError(f"no status from {robot_id}")
+
+
+def command_flood(
+    endpoint: str,
+    robot_id: str,
+    rate_hz: float,
+    seconds: float,
+    *,
+    mix: Sequence[tuple[str, bytes]] = FLOOD_MIX,
+) -> CommandFlood:
+    """Send ``rate_hz`` commands a second for ``seconds`` (cycling through ``mix``, as
+    batches every 10 ms) and report the replies and the daemon's loop meanwhile."""
+    keys = RobotKeys(robot_id)
+    session = session_to(endpoint)
+    replies = _Replies()
+    try:
+        deadline_s = time.monotonic() + 10.0
+        while not session.info.peers_zid() and time.monotonic() < deadline_s:
+            time.sleep(0.02)
+        before, t0_s = _status(session, robot_id), time.monotonic()
+        slot_s = 0.01
+        per_slot = rate_hz * slot_s
+        sent = 0
+        slots = int(seconds / slot_s)
+        for k in range(slots):
+            remaining_s = t0_s + k * slot_s - time.monotonic()
+            if remaining_s > 0.0:
+                time.sleep(remaining_s)
+            while sent < (k + 1) * per_slot:
+                verb, payload = mix[sent % len(mix)]
+                session.get(keys.cmd(verb), replies, payload=payload, timeout=2.0)
+                sent += 1
+        after, t1_s = _status(session, robot_id), time.monotonic()
+        time.sleep(0.5)  # the last replies
+    finally:
+        session.close()  # type: ignore[no-untyped-call]
+    ticks = int(after["seq"]) - int(before["seq"])
+    overruns = int(after["loop"]["overruns"]) - int(before["loop"]["overruns"])
+    return CommandFlood(
+        rate_hz, seconds, sent, replies.answered, replies.rate_limited, replies.refused,
+        replies.accepted, ticks / (t1_s - t0_s), overruns, str(after["mode"]),
+    )  # fmt: skip
+
+
+def _wait_running(endpoint: str, robot_id: str, timeout_s: float) -> None:
+    session = session_to(endpoint)
+    try:
+        deadline_s = time.monotonic() + timeout_s
+        while time.monotonic() < deadline_s:
+            try:
+                if _status(session, robot_id)["mode"] == "running":
+                    return
+            except TimeoutError:
+                pass
+            time.sleep(0.2)
+    finally:
+        session.close()  # type: ignore[no-untyped-call]
+    raise TimeoutError(f"the daemon at {endpoint} was not running within {timeout_s:g} s")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    import argparse
+    import dataclasses
+    import os
+    import signal
+    import tempfile
+
+    parser = argparse.ArgumentParser(prog="python -m qbotd.telemetry.bench")
+    parser.add_argument("--seconds", type=float, default=8.0, help="per measurement, s")
+    parser.add_argument("--flood-hz", type=float, default=1000.0)
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args(argv)
+    endpoint = _free_endpoint()
+    with tempfile.TemporaryDirectory() as cwd:
+        sim = subprocess.Popen(
+            [sys.executable, "-m", "qbotd", "sim", "--zenoh-listen", endpoint, "--json",
+             "--duration", str(min(27.0, 2 * args.seconds + 8.0))],
+            cwd=cwd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL, start_new_session=True,
+        )  # fmt: skip
+        try:
+            _wait_running(endpoint, "qbot", 30.0)
+            latency = state_latency(endpoint, "qbot", args.seconds)
+            flood = command_flood(endpoint, "qbot", args.flood_hz, args.seconds)
+        finally:
+            os.killpg(sim.pid, signal.SIGTERM)
+            sim.wait(10.0)
+    result = {
+        "state_latency": dataclasses.asdict(latency),
+        "command_flood": dataclasses.asdict(flood),
+    }
+    if args.json:
+        print(json.dumps(result))
+    else:
+        l_, f = latency, flood
+        print(
+            f"state latency p50 {l_.daemon_p50_s * 1e6:.0f} us (plain {l_.plain_p50_s * 1e6:.0f})"
+            f" ratio {l_.ratio_p50:.2f}; p99 {l_.daemon_p99_s * 1e6:.0f} us (plain "
+            f"{l_.plain_p99_s * 1e6:.0f}) ratio {l_.ratio_p99:.2f}"
+        )
+        print(
+            f"flood {f.sent} sent at {f.rate_hz:g}/s: {f.answered} answered, {f.rate_limited} "
+            f"rate limited, {f.refused_other} refused, {f.accepted} ok; loop "
+            f"{f.tick_rate_hz:.1f} ticks/s, {f.overruns} overruns, mode {f.mode_after}"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
