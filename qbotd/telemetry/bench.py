@@ -232,9 +232,25 @@ def _wait_running(endpoint: str, robot_id: str, timeout_s: float) -> None:
     raise TimeoutError(f"the daemon at {endpoint} was not running within {timeout_s:g} s")
 
 
+def _print(latency: LatencyBench, flood: CommandFlood, *, as_json: bool) -> None:
+    import dataclasses
+
+    if as_json:
+        result = {"state_latency": dataclasses.asdict(latency),
+                  "command_flood": dataclasses.asdict(flood)}  # fmt: skip
+        print(json.dumps(result))
+        return
+    l_, f = latency, flood
+    print(f"state latency p50 {l_.daemon_p50_s * 1e6:.0f} us (plain {l_.plain_p50_s * 1e6:.0f})"
+          f" ratio {l_.ratio_p50:.2f}; p99 {l_.daemon_p99_s * 1e6:.0f} us (plain "
+          f"{l_.plain_p99_s * 1e6:.0f}) ratio {l_.ratio_p99:.2f}")
+    print(f"flood {f.sent} sent at {f.rate_hz:g}/s: {f.answered} answered, {f.rate_limited} "
+          f"rate limited, {f.refused_other} refused, {f.accepted} ok; loop "
+          f"{f.tick_rate_hz:.1f} ticks/s, {f.overruns} overruns, mode {f.mode_after}")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     import argparse
-    import dataclasses
     import os
     import signal
     import tempfile
@@ -243,12 +259,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=8.0, help="per measurement, s")
     parser.add_argument("--flood-hz", type=float, default=1000.0)
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--endpoint", help="measure the daemon running there instead")
+    parser.add_argument("--config", help="qbotd sim --config (e.g. [telemetry] keys)")
     args = parser.parse_args(argv)
+    if args.endpoint:
+        _wait_running(args.endpoint, "qbot", 30.0)
+        latency = state_latency(args.endpoint, "qbot", args.seconds)
+        flood = command_flood(args.endpoint, "qbot", args.flood_hz, args.seconds)
+        _print(latency, flood, as_json=args.json)
+        return 0
     endpoint = _free_endpoint()
+    extra = ["--config", os.path.abspath(args.config)] if args.config else []
     with tempfile.TemporaryDirectory() as cwd:
         sim = subprocess.Popen(
             [sys.executable, "-m", "qbotd", "sim", "--zenoh-listen", endpoint, "--json",
-             "--duration", str(min(27.0, 2 * args.seconds + 8.0))],
+             "--duration", str(min(27.0, 2 * args.seconds + 8.0)), *extra],
             cwd=cwd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL, start_new_session=True,
         )  # fmt: skip
@@ -259,24 +284,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         finally:
             os.killpg(sim.pid, signal.SIGTERM)
             sim.wait(10.0)
-    result = {
-        "state_latency": dataclasses.asdict(latency),
-        "command_flood": dataclasses.asdict(flood),
-    }
-    if args.json:
-        print(json.dumps(result))
-    else:
-        l_, f = latency, flood
-        print(
-            f"state latency p50 {l_.daemon_p50_s * 1e6:.0f} us (plain {l_.plain_p50_s * 1e6:.0f})"
-            f" ratio {l_.ratio_p50:.2f}; p99 {l_.daemon_p99_s * 1e6:.0f} us (plain "
-            f"{l_.plain_p99_s * 1e6:.0f}) ratio {l_.ratio_p99:.2f}"
-        )
-        print(
-            f"flood {f.sent} sent at {f.rate_hz:g}/s: {f.answered} answered, {f.rate_limited} "
-            f"rate limited, {f.refused_other} refused, {f.accepted} ok; loop "
-            f"{f.tick_rate_hz:.1f} ticks/s, {f.overruns} overruns, mode {f.mode_after}"
-        )
+    _print(latency, flood, as_json=args.json)
     return 0
 
 
