@@ -7,8 +7,9 @@ subscriber, only, when the link's queue is full (a dead peer, before its lease e
 up to zenoh's ``wait_before_drop`` (1 ms by default) before the sample is dropped. The
 binding releases the GIL inside the put, so the caller can lose up to one switch interval
 to another runnable Python thread there.
-``QueuedPublisher`` (``"thread"``) appends to a bounded drop-oldest queue; its own thread
-(``qbotd-telemetry``) encodes and puts: one thread wake and one GIL hand-off per tick.
+``QueuedPublisher`` (``"thread"``, the default) hands the tick to its own thread
+(``qbotd-telemetry``) through a bounded drop-oldest queue; the thread encodes and puts: one
+thread wake per tick, but the loop thread never releases the GIL for telemetry.
 
 Counters: ``published_*`` and ``errors`` are written by whichever thread puts (the
 loop thread for ticks, under ``_lock`` for events and the queued thread), read anywhere.
@@ -16,8 +17,8 @@ loop thread for ticks, under ``_lock`` for events and the queued thread), read a
 
 from __future__ import annotations
 
-import collections
 import logging
+import queue
 import struct
 import threading
 import time
@@ -34,7 +35,6 @@ __all__ = ["DirectPublisher", "QueuedPublisher", "StatePublisher", "make_state_p
 logger = logging.getLogger(__name__)
 
 EVENT_QUEUE: Final = 128
-_IDLE_WAIT_S: Final = 0.1
 _PUT_ERRORS: Final = (zenoh.ZError, TypeError, ValueError, OverflowError, struct.error)
 
 
@@ -96,18 +96,18 @@ class DirectPublisher(_Counts):
 
 
 class QueuedPublisher(_Counts):
-    """A bounded drop-oldest queue drained by the ``qbotd-telemetry`` thread.
+    """A bounded drop-oldest hand-off drained by the ``qbotd-telemetry`` thread.
 
-    The deques and the drop counters are guarded by ``_qlock``; the thread owns the puts.
+    One ``queue.SimpleQueue`` (C, one futex wake per put when the thread waits, no Python
+    locks or Conditions) carries ticks and events in arrival order; when ``tick_queue`` items
+    wait, the producer takes the oldest out first (a tick: counted in dropped_ticks; an
+    event is put back, never dropped for ticks). The thread owns the puts and their counters.
     """
 
     def __init__(self, tick_queue: int) -> None:
         super().__init__()
-        self._ticks: collections.deque[TickRecord] = collections.deque(maxlen=tick_queue)
-        self._events: collections.deque[Event] = collections.deque(maxlen=EVENT_QUEUE)
-        self._qlock = threading.Lock()
-        self._wake = threading.Event()
-        self._stop = threading.Event()
+        self._items: queue.SimpleQueue[TickRecord | Event | None] = queue.SimpleQueue()
+        self._bound = tick_queue
         self._thread: threading.Thread | None = None
 
     def start(self, state: Any, event: Any) -> None:
@@ -116,50 +116,46 @@ class QueuedPublisher(_Counts):
         self._thread.start()
 
     def publish_tick(self, rec: TickRecord) -> None:
-        with self._qlock:
-            if len(self._ticks) == self._ticks.maxlen:
+        items = self._items
+        if items.qsize() >= self._bound:  # the thread is behind: make room, oldest first
+            self._drop_oldest()
+        items.put(rec)
+
+    def _drop_oldest(self) -> None:
+        try:
+            oldest = self._items.get_nowait()
+        except queue.Empty:
+            return
+        if isinstance(oldest, TickRecord):
+            with self._lock:
                 self.dropped_ticks += 1
-            self._ticks.append(rec)
-        self._wake.set()
+        else:
+            self._items.put(oldest)  # an event (or the stop mark) goes round again
 
     def publish_event(self, ev: Event) -> None:
-        with self._qlock:
-            if len(self._events) == self._events.maxlen:
+        if self._items.qsize() >= self._bound + EVENT_QUEUE:
+            with self._lock:
                 self.dropped_events += 1
-            self._events.append(ev)
-        self._wake.set()
+            return
+        self._items.put(ev)
 
     def close(self, drain_timeout_s: float) -> None:
         deadline = time.monotonic() + drain_timeout_s
-        while (self._ticks or self._events) and time.monotonic() < deadline:
-            self._wake.set()
+        while not self._items.empty() and time.monotonic() < deadline:
             time.sleep(0.005)
-        self._stop.set()
-        self._wake.set()
+        self._items.put(None)
         if self._thread is not None:
             self._thread.join(timeout=0.2)  # daemon thread: a put stuck in zenoh cannot hold exit
 
-    def _next(self) -> Event | TickRecord | None:
-        with self._qlock:
-            if self._events:
-                return self._events.popleft()
-            if self._ticks:
-                return self._ticks.popleft()
-            self._wake.clear()
-            return None
-
     def _run(self) -> None:
-        while not self._stop.is_set():
-            item = self._next()
-            if item is None:
-                self._wake.wait(_IDLE_WAIT_S)
-                continue
+        get, state, event = self._items.get, self._state, self._event
+        while (item := get()) is not None:
             try:
-                if isinstance(item, TickRecord):
-                    self._state.put(encode_state(item))
+                if type(item) is TickRecord:
+                    state.put(encode_state(item))
                     self.published_ticks += 1
                 else:
-                    self._event.put(encode_event(item))
+                    event.put(encode_event(item))  # type: ignore[arg-type]
                     self.published_events += 1
             except _PUT_ERRORS as exc:
                 self._failed(exc)
