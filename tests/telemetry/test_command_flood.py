@@ -46,9 +46,10 @@ def test_a_flood_keeps_the_loop_rate_and_a_stop_in_it_takes_effect(
     spawn: Spawn, tmp_path: Path
 ) -> None:
     """The daemon's defaults (command_rate_hz 20, command_burst 10, stop_holdoff_s 2).
-    Measured on the shared 2-core machine with other suites running, 6 runs: 99.0 to 100.1
-    ticks/s during the flood and 0 to 9 single overruns (the same as without a flood in the
-    same minute: the machine's, not the commands'); before the limit, 91.6 ticks/s."""
+    Measured on the shared 2-core machine, 14 floods of 1000 a second (this test and the
+    benchmark): 99.0 to 100.2 ticks/s and 0 to 9 single overruns (0 on a quiet machine; the
+    unlimited daemon had as many without a flood in those minutes: the machine's, not the
+    commands'); the same flood on the unlimited daemon: 91.3 to 100.1 ticks/s, up to 9."""
     port = running_daemon(spawn, tmp_path / "robot", None)
     endpoint = endpoint_of(port)
     result: list[CommandFlood] = []
