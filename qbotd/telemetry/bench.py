@@ -76,6 +76,11 @@ class CommandFlood:
     overruns: int
     mode_after: str
 
+    @property
+    def refused(self) -> int:
+        """Every refusal: rate limited or not."""
+        return self.rate_limited + self.refused_other
+
 
 def session_to(*endpoints: str) -> zenoh.Session:
     """A peer session connecting to ``endpoints`` (loopback), listening nowhere."""
@@ -236,8 +241,8 @@ def _print(latency: LatencyBench, flood: CommandFlood, *, as_json: bool) -> None
     import dataclasses
 
     if as_json:
-        result = {"state_latency": dataclasses.asdict(latency),
-                  "command_flood": dataclasses.asdict(flood)}  # fmt: skip
+        flood_map = {**dataclasses.asdict(flood), "refused": flood.refused}
+        result = {"state_latency": dataclasses.asdict(latency), "command_flood": flood_map}
         print(json.dumps(result))
         return
     l_, f = latency, flood

@@ -36,7 +36,7 @@ def test_state_latency_and_command_flood_report_both_sides(spawn: Spawn, tmp_pat
     assert 0.0 < latency.plain_p50_s <= latency.plain_p99_s < 1.0, latency
     assert math.isclose(latency.ratio_p50, latency.daemon_p50_s / latency.plain_p50_s)
     flood = command_flood(endpoint_of(port), ROBOT, 200.0, 1.0)
-    assert flood.sent == 200 and flood.answered == flood.sent, flood
+    assert flood.sent == 200 and flood.answered == flood.sent == flood.refused + flood.accepted
     assert flood.rate_limited >= 200 - 10 - 1 * 20 - 5, flood  # burst 10, 20 a second
     assert flood.accepted <= 1 and flood.mode_after != "fault", flood  # its one valid start
     assert flood.tick_rate_hz > 50.0, flood
