@@ -256,7 +256,7 @@ class KobukiBase:
             )
         for payload in self._parser.feed(read.data) if read.data else ():
             feedback = self._handle(payload, read.ended_s)
-            if feedback is not None and self._on_feedback is not None:
+            if feedback is not None:
                 self._notify(feedback)
         self._check_stream(read.ended_s)
 
@@ -312,17 +312,20 @@ class KobukiBase:
             self._lose_port(f"silent for {silence_s:.2f} s, reopening")
 
     def _handle(self, payload: bytes, now: float) -> KobukiFeedback | None:
+        """Absorb one packet; the reading if it had basic sensors and someone listens."""
         with self._lock:
             was_online = self._state.online
-            feedback = self._state.absorb(payload, now)
+            basic = self._state.absorb(payload, now)
             self._schedule.need_versions = self._state.udid is None
             self._schedule.need_gain = self._state.controller_gain is None
-            if feedback is not None:
+            if basic is not None:
                 self._clock.on_packet(now)
-                self._standstill.update(feedback)
+                self._standstill.update_values(basic, now)
             if self._state.online and not was_online:
                 self._tx.kick()  # send the current command at once
-            return feedback
+            if basic is None or self._on_feedback is None:
+                return None
+            return self._state.latest
 
 
 def _wait_until(predicate: Callable[[], bool], timeout_s: float) -> bool:

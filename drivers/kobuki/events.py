@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import StrEnum
+from operator import itemgetter
 from typing import Final
 
 from drivers.kobuki.feedback import BasicSensors
+from drivers.kobuki.layout import basic_values
 from drivers.kobuki.protocol import (
     BATTERY_CRITICAL_V,
     BATTERY_DV_PER_V,
@@ -55,10 +57,26 @@ _CHARGER_TEXT: Final = {
 }
 
 
-def _names(flag_type: type[Bumper | Cliff | WheelDrop | Buttons | OverCurrent], bits: int) -> list[
-    tuple[str, bool]
+def _bits(flag_type: type[Bumper | Cliff | WheelDrop | Buttons | OverCurrent]) -> tuple[
+    tuple[str, int], ...
 ]:
-    return [(str(member.name).lower(), bool(bits & member.value)) for member in flag_type]
+    return tuple((str(member.name).lower(), int(member.value)) for member in flag_type)
+
+
+# Per bit field, in the order events are reported: its index in the BasicSensors field
+# order, its bits (name, mask), and the (kind, suffix) of its rising and falling edges.
+# Built once: iterating the enums on every packet cost more than the rest of the decode.
+_EDGES: Final = (
+    (1, _bits(Bumper), (EventKind.BUMPER_PRESSED, ""), (EventKind.BUMPER_RELEASED, "")),
+    (3, _bits(Cliff), (EventKind.CLIFF, " detected"), (EventKind.CLIFF, " cleared")),
+    (2, _bits(WheelDrop), (EventKind.WHEEL_DROP, " dropped"), (EventKind.WHEEL_DROP, " raised")),
+    (8, _bits(Buttons), (EventKind.BUTTON, " pressed"), (EventKind.BUTTON, " released")),
+    (11, _bits(OverCurrent), (EventKind.OVERCURRENT, " tripped"),
+     (EventKind.OVERCURRENT, " cleared")),
+)
+_CHARGER, _BATTERY = 9, 10
+# The fields events are derived from; a packet that repeats them has none.
+_WATCHED: Final = itemgetter(1, 2, 3, 8, 9, 10, 11)
 
 
 class EventDetector:
@@ -66,36 +84,35 @@ class EventDetector:
     an all-clear state, so a bumper already pressed at start-up is reported."""
 
     def __init__(self) -> None:
-        self._prev = BasicSensors(0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 255, 0)
+        self._prev: tuple[int, ...] = basic_values(
+            BasicSensors(0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 255, 0)
+        )
+        self._prev_watched = _WATCHED(self._prev)
 
     def update(self, basic: BasicSensors, stamp_s: float) -> list[KobukiEvent]:
-        prev, self._prev = self._prev, basic
+        return self.update_values(basic_values(basic), stamp_s)
+
+    def update_values(self, basic: tuple[int, ...], stamp_s: float) -> list[KobukiEvent]:
+        """As update(), from the BasicSensors values in field order."""
+        watched = _WATCHED(basic)
+        if watched == self._prev_watched:
+            return []
+        prev, self._prev, self._prev_watched = self._prev, basic, watched
         events: list[KobukiEvent] = []
-
-        def edges(flag_type: type[Bumper | Cliff | WheelDrop | Buttons | OverCurrent],
-                  old: int, new: int, on: tuple[str, str], off: tuple[str, str] | None) -> None:
-            for (name, was), (_, now) in zip(
-                _names(flag_type, old), _names(flag_type, new), strict=True
-            ):
-                if now and not was:
+        for index, bits, on, off in _EDGES:
+            old, new = prev[index], basic[index]
+            if old == new:
+                continue
+            for name, mask in bits:
+                if new & mask and not old & mask:
                     events.append(KobukiEvent(on[0], stamp_s, f"{name}{on[1]}"))
-                elif was and not now and off is not None:
+                elif old & mask and not new & mask:
                     events.append(KobukiEvent(off[0], stamp_s, f"{name}{off[1]}"))
-
-        edges(Bumper, prev.bumper, basic.bumper, (EventKind.BUMPER_PRESSED, ""),
-              (EventKind.BUMPER_RELEASED, ""))
-        edges(Cliff, prev.cliff, basic.cliff, (EventKind.CLIFF, " detected"),
-              (EventKind.CLIFF, " cleared"))
-        edges(WheelDrop, prev.wheel_drop, basic.wheel_drop, (EventKind.WHEEL_DROP, " dropped"),
-              (EventKind.WHEEL_DROP, " raised"))
-        edges(Buttons, prev.buttons, basic.buttons, (EventKind.BUTTON, " pressed"),
-              (EventKind.BUTTON, " released"))
-        edges(OverCurrent, prev.over_current, basic.over_current,
-              (EventKind.OVERCURRENT, " tripped"), (EventKind.OVERCURRENT, " cleared"))
-        if basic.charger != prev.charger:
-            text = _CHARGER_TEXT.get(basic.charger, f"state {basic.charger}")  # type: ignore[call-overload]
+        charger = basic[_CHARGER]
+        if charger != prev[_CHARGER]:
+            text = _CHARGER_TEXT.get(charger, f"state {charger}")  # type: ignore[call-overload]
             events.append(KobukiEvent(EventKind.CHARGER, stamp_s, text))
-        old_v, new_v = prev.battery_dv / BATTERY_DV_PER_V, basic.battery_dv / BATTERY_DV_PER_V
+        old_v, new_v = prev[_BATTERY] / BATTERY_DV_PER_V, basic[_BATTERY] / BATTERY_DV_PER_V
         if new_v < BATTERY_CRITICAL_V <= old_v:
             events.append(KobukiEvent(EventKind.BATTERY_CRITICAL, stamp_s, f"{new_v:.1f} V"))
         elif new_v < BATTERY_LOW_V <= old_v:

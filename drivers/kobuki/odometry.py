@@ -93,23 +93,33 @@ class OdometryIntegrator:
         self._prev = None
 
     def update(self, basic: BasicSensors, inertial: Inertial | None, stamp_s: float) -> Odometry:
-        angle = inertial.angle_cdeg if inertial is not None else None
-        now = (basic.timestamp_ms, basic.left_encoder, basic.right_encoder, angle)
+        if inertial is None:
+            self.advance(basic.timestamp_ms, basic.left_encoder, basic.right_encoder, None, 0,
+                         stamp_s=stamp_s)
+        else:
+            self.advance(basic.timestamp_ms, basic.left_encoder, basic.right_encoder,
+                         inertial.angle_cdeg, inertial.angle_rate_cdeg_s, stamp_s=stamp_s)
+        return self.current()
+
+    def advance(self, timestamp_ms: int, left_encoder: int, right_encoder: int,
+                angle_cdeg: int | None, angle_rate_cdeg_s: int, *, stamp_s: float) -> None:
+        """As update(), from the raw values (angle None: the packet had no inertial block)."""
+        now = (timestamp_ms, left_encoder, right_encoder, angle_cdeg)
         prev, self._prev = self._prev, now
         self._stamp_s = stamp_s
         if prev is None:
-            return self.current()
-        dt_s = _signed16(basic.timestamp_ms - prev[0]) / 1000.0
+            return
+        dt_s = _signed16(timestamp_ms - prev[0]) / 1000.0
         if dt_s < 0.0 or dt_s > _MAX_GAP_S:
             self._v_mps = self._omega_radps = 0.0
-            return self.current()
-        left_m = _signed16(basic.left_encoder - prev[1]) * self._m_per_tick
-        right_m = _signed16(basic.right_encoder - prev[2]) * self._m_per_tick
+            return
+        left_m = _signed16(left_encoder - prev[1]) * self._m_per_tick
+        right_m = _signed16(right_encoder - prev[2]) * self._m_per_tick
         ds_m = 0.5 * (left_m + right_m)
-        gyro = self._use_gyro and angle is not None and prev[3] is not None
-        if gyro and angle is not None and prev[3] is not None and inertial is not None:
-            dtheta = _wrap_pi((angle - prev[3]) * CDEG_TO_RAD)
-            omega = inertial.angle_rate_cdeg_s * CDEG_TO_RAD
+        prev_angle = prev[3]
+        if self._use_gyro and angle_cdeg is not None and prev_angle is not None:
+            dtheta = _wrap_pi((angle_cdeg - prev_angle) * CDEG_TO_RAD)
+            omega = angle_rate_cdeg_s * CDEG_TO_RAD
         else:
             dtheta = (right_m - left_m) / self._wheel_base_m
             omega = dtheta / dt_s if dt_s > 0.0 else self._omega_radps
@@ -123,4 +133,3 @@ class OdometryIntegrator:
         if dt_s > 0.0:
             self._v_mps = ds_m / dt_s
             self._omega_radps = omega
-        return self.current()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from drivers.kobuki.layout import LEFT_ENCODER, LEFT_PWM, RIGHT_ENCODER, RIGHT_PWM
 from drivers.kobuki.state import KobukiFeedback
 
 __all__ = ["Standstill"]
@@ -33,10 +34,16 @@ class Standstill:
         self._since_s, self._prev, self.confirmed = None, None, False
 
     def update(self, fb: KobukiFeedback) -> None:
-        if self._since_s is None or fb.received_s < self._since_s:
+        basic = (fb.timestamp_ms, fb.bumper, fb.wheel_drop, fb.cliff, fb.left_encoder,
+                 fb.right_encoder, fb.left_pwm, fb.right_pwm)
+        self.update_values(basic, fb.received_s)
+
+    def update_values(self, basic: tuple[int, ...], received_s: float) -> None:
+        """As update(), from the basic sensors' values (drivers.kobuki.layout order)."""
+        if self._since_s is None or received_s < self._since_s:
             return
-        at_rest = fb.left_pwm == 0 and fb.right_pwm == 0
-        encoders = (fb.left_encoder, fb.right_encoder)
+        at_rest = basic[LEFT_PWM] == 0 and basic[RIGHT_PWM] == 0
+        encoders = (basic[LEFT_ENCODER], basic[RIGHT_ENCODER])
         if at_rest and self._prev == encoders:
             self.confirmed = True
         self._prev = encoders if at_rest else None

@@ -1,5 +1,11 @@
 """The driver's picture of the base, updated packet by packet: latest reading, odometry,
-events, liveness, versions (no I/O, no locking: the driver serialises access)."""
+events, liveness, versions (no I/O, no locking: the driver serialises access).
+
+A packet of a learned layout (drivers.kobuki.layout) is read in one Struct call for what
+every packet feeds (odometry, events, the stop confirmation); the full reading
+(KobukiFeedback) is built from it only when someone asks for ``latest``. Any other
+packet takes the full decode at once.
+"""
 
 from __future__ import annotations
 
@@ -8,6 +14,14 @@ from collections import deque
 
 from drivers.kobuki.events import EventDetector, EventKind, KobukiEvent
 from drivers.kobuki.feedback import ControllerInfo, FeedbackPacket, decode_feedback
+from drivers.kobuki.layout import (
+    ANGLE,
+    ANGLE_RATE,
+    LEFT_ENCODER,
+    RIGHT_ENCODER,
+    LayoutCache,
+    basic_values,
+)
 from drivers.kobuki.odometry import OdometryIntegrator
 from drivers.kobuki.protocol import KobukiFrameError
 from drivers.kobuki.state import KobukiFeedback, feedback_from_packet
@@ -20,9 +34,13 @@ logger = logging.getLogger(__name__)
 class FeedbackTracker:
     """Absorbs feedback payloads; ``online`` follows the packets carrying basic sensors."""
 
-    def __init__(self, odometry: OdometryIntegrator, *, max_events: int) -> None:
+    def __init__(self, odometry: OdometryIntegrator, *, max_events: int,
+                 max_layouts: int = 16) -> None:
         self.odometry = odometry
-        self.latest: KobukiFeedback | None = None
+        self._latest: KobukiFeedback | None = None
+        self._latest_payload: bytes | None = None  # decoded into _latest when asked
+        self._latest_s = 0.0
+        self._layouts = LayoutCache(max_layouts)
         self.online = False
         self.last_rx_s: float | None = None
         self.undecodable = 0
@@ -49,8 +67,39 @@ class FeedbackTracker:
             self.online = False
             self._events.append(KobukiEvent(EventKind.OFFLINE, now, reason))
 
-    def absorb(self, payload: bytes, now: float) -> KobukiFeedback | None:
-        """Take one packet payload; returns the new reading if it carried basic sensors."""
+    @property
+    def latest(self) -> KobukiFeedback | None:
+        """The newest reading that carried basic sensors (decoded in full on first use)."""
+        payload = self._latest_payload
+        if payload is not None:
+            self._latest_payload = None
+            packet = decode_feedback(payload)
+            assert packet.basic is not None  # it matched a layout, which holds basic sensors
+            self._latest = feedback_from_packet(packet.basic, packet, self._latest_s)
+        return self._latest
+
+    def absorb(self, payload: bytes, now: float) -> tuple[int, ...] | None:
+        """Take one packet payload; returns the basic sensors' values in BasicSensors field
+        order (see drivers.kobuki.layout) if it carried them."""
+        layout = self._layouts.find(payload)
+        if layout is None:
+            return self._absorb_decoded(payload, now)
+        values = layout.unpack(payload)
+        self._on_reading(now)
+        self._latest_payload, self._latest_s = payload, now
+        if layout.has_inertial:
+            self.odometry.advance(values[0], values[LEFT_ENCODER], values[RIGHT_ENCODER],
+                                  values[ANGLE], values[ANGLE_RATE], stamp_s=now)
+        else:
+            self.odometry.advance(values[0], values[LEFT_ENCODER], values[RIGHT_ENCODER],
+                                  None, 0, stamp_s=now)
+        events = self._detector.update_values(values, now)
+        if events:
+            self._events.extend(events)
+        return values
+
+    def _absorb_decoded(self, payload: bytes, now: float) -> tuple[int, ...] | None:
+        """The full decode, for packets of no learned layout."""
         try:
             packet = decode_feedback(payload)
         except KobukiFrameError as exc:
@@ -62,14 +111,19 @@ class FeedbackTracker:
         basic = packet.basic
         if basic is None:
             return None
+        self._on_reading(now)
+        self._latest_payload = None
+        self._latest = feedback_from_packet(basic, packet, now)
+        self.odometry.update(basic, packet.inertial, now)
+        values = basic_values(basic)
+        self._events.extend(self._detector.update_values(values, now))
+        return values
+
+    def _on_reading(self, now: float) -> None:
         self.last_rx_s = now
         if not self.online:
             self.online = True
             self._events.append(KobukiEvent(EventKind.ONLINE, now, "feedback flowing"))
-        self.latest = feedback_from_packet(basic, packet, now)
-        self.odometry.update(basic, packet.inertial, now)
-        self._events.extend(self._detector.update(basic, now))
-        return self.latest
 
     def _absorb_replies(self, packet: FeedbackPacket) -> None:
         if packet.hardware_version is not None:
