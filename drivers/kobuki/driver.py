@@ -97,6 +97,7 @@ class KobukiBase:
             max_events=max_events,
         )
         self._clock = ListeningClock(stall_s=self._reopen_silence_s)
+        self._read_timeout_s = 0.0  # reception thread only; set on every open
         self._standstill = Standstill()
         self._schedule = CommandScheduler(
             watchdog_s=watchdog_s,
@@ -162,6 +163,7 @@ class KobukiBase:
             logger.warning("the base did not confirm the stop within %.1f s", self._stop_confirm_s)
         self._closing.set()
         self._tx.stop(timeout_s=2.0)
+        self._link.interrupt()  # the reader may be waiting for a silent base
         self._rx.join(timeout=2.0)
 
     def __enter__(self) -> KobukiBase:
@@ -171,9 +173,10 @@ class KobukiBase:
         self.close()
 
     def _set_command(self, base: BaseControl) -> None:
-        """Called with the lock held."""
-        self._schedule.set_command(base, time.monotonic())
-        self._tx.kick()
+        """Called with the lock held. The transmitter is woken only for a command that must
+        go out now; an unchanged one just refreshes the watchdog."""
+        if self._schedule.set_command(base, time.monotonic()):
+            self._tx.kick()
 
     # -- readings --------------------------------------------------------------------
 
@@ -240,25 +243,36 @@ class KobukiBase:
                     self._closing.wait(delay_s)
                     delay_s = min(2.0 * delay_s, self._backoff[1])
         finally:
-            self._link.close(flush=True)
+            self._link.shutdown()
 
     def _read_once(self) -> None:
+        """One read (one wake per packet while the base streams), then everything it
+        brought under one hold of the lock."""
         try:
-            read = self._link.read()
+            read = self._link.read(self._read_timeout_s)
         except LinkLost as exc:
             self._lose_port(str(exc))
             return
         if read is None:
             return
+        payloads = self._parser.feed(read.data) if read.data else ()
+        heard: list[KobukiFeedback] = []
         with self._lock:
             self._clock.on_read(
                 read.started_s, read.ended_s, got_bytes=bool(read.data), timeout_s=read.timeout_s
             )
-        for payload in self._parser.feed(read.data) if read.data else ():
-            feedback = self._handle(payload, read.ended_s)
-            if feedback is not None:
-                self._notify(feedback)
-        self._check_stream(read.ended_s)
+            for payload in payloads:
+                feedback = self._handle(payload, read.ended_s)
+                if feedback is not None:
+                    heard.append(feedback)
+            lost = self._check_stream(read.ended_s)
+            self._read_timeout_s = self._clock.read_timeout_s(
+                time.monotonic(), self._stream_timeout_s, self._reopen_silence_s
+            )
+        for feedback in heard:
+            self._notify(feedback)
+        if lost is not None:
+            self._lose_port(lost)
 
     def _notify(self, feedback: KobukiFeedback) -> None:
         try:
@@ -280,11 +294,16 @@ class KobukiBase:
             if self._ever_connected:
                 self._reconnects += 1
             self._ever_connected = True
-            self._clock.on_connect(time.monotonic())
+            now = time.monotonic()
+            self._clock.on_connect(now)
+            self._read_timeout_s = self._clock.read_timeout_s(
+                now, self._stream_timeout_s, self._reopen_silence_s
+            )
             self._standstill.disarm()  # a new link: the stop must be seen again
             self._schedule.on_connect()
             self._parser.reset()
             self._state.on_connect()
+            self._tx.kick()  # the stop (or command) goes out on the new link at once
         logger.info("port open")
         return True
 
@@ -295,37 +314,37 @@ class KobukiBase:
         logger.warning("kobuki link lost: %s", reason)
         self._link.close()
 
-    def _check_stream(self, now: float) -> None:
+    def _check_stream(self, now: float) -> str | None:
+        """With the lock held: go offline past the silence limit; why to reopen the port,
+        if it must be."""
         limit_s = self._stream_timeout_s
-        with self._lock:
-            broken = self._tx.broken
-            silence_s = self._clock.silence_s(now)
-            if self._state.online and silence_s > limit_s:
-                self._state.set_offline(
-                    now,
-                    f"feedback silent for {silence_s * 1000:.0f} ms, "
-                    f"limit {limit_s * 1000:.0f} ms",
-                )
-        if broken:
-            self._lose_port(self._tx.last_error or "write failed")
-        elif silence_s > self._reopen_silence_s:
-            self._lose_port(f"silent for {silence_s:.2f} s, reopening")
+        silence_s = self._clock.silence_s(now)
+        if self._state.online and silence_s > limit_s:
+            self._state.set_offline(
+                now,
+                f"feedback silent for {silence_s * 1000:.0f} ms, limit {limit_s * 1000:.0f} ms",
+            )
+        if self._tx.broken:
+            return self._tx.last_error or "write failed"
+        if silence_s > self._reopen_silence_s:
+            return f"silent for {silence_s:.2f} s, reopening"
+        return None
 
     def _handle(self, payload: bytes, now: float) -> KobukiFeedback | None:
-        """Absorb one packet; the reading if it had basic sensors and someone listens."""
-        with self._lock:
-            was_online = self._state.online
-            basic = self._state.absorb(payload, now)
-            self._schedule.need_versions = self._state.udid is None
-            self._schedule.need_gain = self._state.controller_gain is None
-            if basic is not None:
-                self._clock.on_packet(now)
-                self._standstill.update_values(basic, now)
-            if self._state.online and not was_online:
-                self._tx.kick()  # send the current command at once
-            if basic is None or self._on_feedback is None:
-                return None
-            return self._state.latest
+        """With the lock held: absorb one packet; the reading if it had basic sensors and
+        someone listens."""
+        was_online = self._state.online
+        basic = self._state.absorb(payload, now)
+        self._schedule.need_versions = self._state.udid is None
+        self._schedule.need_gain = self._state.controller_gain is None
+        if basic is not None:
+            self._clock.on_packet(now)
+            self._standstill.update_values(basic, now)
+        if self._state.online and not was_online:
+            self._tx.kick()  # send the current command at once
+        if basic is None or self._on_feedback is None:
+            return None
+        return self._state.latest
 
 
 def _wait_until(predicate: Callable[[], bool], timeout_s: float) -> bool:

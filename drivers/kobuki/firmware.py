@@ -29,9 +29,9 @@ from drivers.kobuki.convert import wheel_speeds_from_speed_radius
 from drivers.kobuki.faults import WireFaults
 from drivers.kobuki.feedback import (
     ControllerInfo,
-    FeedbackPacket,
     Udid,
     Version,
+    decode_feedback,
     encode_feedback,
 )
 from drivers.kobuki.parser import PacketParser, ParserStats
@@ -123,7 +123,7 @@ class KobukiFirmware:
         self._pending: deque[tuple[float, BaseControl]] = deque()
         self._active = BaseControl(0, 0)
         self._last_base_s = time.monotonic()
-        self._reply_flags = ExtraFlag(0)
+        self._reply_flags = 0  # ExtraFlag bits asked for since the last packet
         self._reply_gain = False
         self._gp_out = 0
         self._faults = WireFaults(self._rng)
@@ -266,29 +266,36 @@ class KobukiFirmware:
                 self._link.open()
             self._serve_host(now)
             state = self.plant.step(dt_ms / 1000.0) if self._step_plant else self.plant.state()
-            packet = self._synth.packet(state, self._sensors, dt_ms)
-            packet = self._add_replies(packet)
+            payload = self._synth.payload(state, self._sensors, dt_ms)
+            replies = self._take_replies()
+            if replies:  # now and then: the full encoder puts them in the firmware's order
+                payload = encode_feedback(with_replies(decode_feedback(payload), **replies))
             if now < self._silent_until_s or not self._link.is_open:
                 return
-            chunks = self._faults.chunks(frame(self._faults.payload(encode_feedback(packet))))
+            chunks = self._faults.chunks(frame(self._faults.payload(payload)))
             self._packets_sent += 1
+            if len(chunks) == 1:
+                self._link.write(chunks[0])
+                return
         for i, chunk in enumerate(chunks):
             if i:
                 time.sleep(0.003)
             with self._lock:
                 self._link.write(chunk)
 
-    def _add_replies(self, packet: FeedbackPacket) -> FeedbackPacket:
-        hardware, firmware, udid = self._versions
-        flags, self._reply_flags = self._reply_flags, ExtraFlag(0)
+    def _take_replies(self) -> dict[str, object]:
+        """The replies the host asked for since the last packet (usually none)."""
+        flags, self._reply_flags = self._reply_flags, 0
         gain, self._reply_gain = self._reply_gain, False
-        return with_replies(
-            packet,
-            hardware_version=hardware if flags & ExtraFlag.HARDWARE_VERSION else None,
-            firmware_version=firmware if flags & ExtraFlag.FIRMWARE_VERSION else None,
-            udid=udid if flags & ExtraFlag.UDID else None,
-            controller_info=self._gain if gain else None,
-        )
+        if not (flags or gain):
+            return {}
+        hardware, firmware, udid = self._versions
+        return {
+            "hardware_version": hardware if flags & ExtraFlag.HARDWARE_VERSION else None,
+            "firmware_version": firmware if flags & ExtraFlag.FIRMWARE_VERSION else None,
+            "udid": udid if flags & ExtraFlag.UDID else None,
+            "controller_info": self._gain if gain else None,
+        }
 
     def _serve_host(self, now: float) -> None:
         """Read and execute what the host sent; bad bytes are dropped by the parser."""
@@ -321,7 +328,7 @@ class KobukiFirmware:
                 else:
                     self._drive(cmd)
             case RequestExtra(flags):
-                self._reply_flags |= flags
+                self._reply_flags |= int(flags)
             case GetControllerGain():
                 self._reply_gain = True
             case SetControllerGain(gain_type, kp, ki, kd):

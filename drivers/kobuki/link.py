@@ -1,16 +1,27 @@
 """The Kobuki's byte port and its one owner: opened, read and closed by the reception
-thread, written by the transmission thread, never both at once."""
+thread, written by the transmission thread, never both at once.
+
+A plain pyserial port on a descriptor (a tty or pty, not loop:// or spy://) is read and
+written on its descriptor: one select and one read take everything waiting (a whole
+packet, usually), where pyserial's read(n) selects again for every chunk; a write that
+fits goes out in one write, where pyserial then selects for writability too. Other ports
+go through their own read and write.
+"""
 
 from __future__ import annotations
 
+import contextlib
 import enum
 import logging
+import os
+import select
 import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import serial
+import serial.serialposix
 
 from drivers.errors import DriverError
 from drivers.hal import Port
@@ -42,16 +53,38 @@ class LinkLost(Exception):
     """The port failed under a read; the message says how."""
 
 
+# Larger than anything a base sends between two reads (a packet is 70 to 100 bytes).
+_READ_SIZE = 4096
+
+
+def _descriptor(port: Port) -> int | None:
+    """The port's descriptor if reading and writing it directly is what the port does."""
+    cls = type(port)
+    posix = serial.serialposix.Serial
+    if not (issubclass(cls, posix) and cls.read is posix.read and cls.write is posix.write):
+        return None
+    fd = getattr(port, "fd", None)
+    return fd if isinstance(fd, int) else None
+
+
 class PortLink:
-    """Holds the port object. open/read/close: reception thread only; write: transmission
-    thread only; open, close and write hold the I/O lock, so a write never meets a closed
-    (or half-replaced) port. The counters are written only by the transmission thread.
+    """Holds the port object. open/read/close/shutdown: reception thread only; write:
+    transmission thread only; interrupt: any thread. open, close and write hold the I/O
+    lock, so a write never meets a closed (or half-replaced) port. The counters are
+    written only by the transmission thread.
     """
 
     def __init__(self, opener: Callable[[], Port]) -> None:
         self._opener = opener
         self._io_lock = threading.Lock()
         self._port: Port | None = None
+        self._fd: int | None = None  # the port's descriptor, if read and written directly
+        # interrupt() writes a byte here to end a read early (closing, a broken write).
+        self._wake_r, self._wake_w = os.pipe()
+        os.set_blocking(self._wake_r, False)
+        os.set_blocking(self._wake_w, False)
+        self._wake_lock = threading.Lock()  # interrupt() never writes a closed pipe
+        self._shut = False
         self.write_errors = 0
         self.write_timeouts = 0
 
@@ -72,15 +105,18 @@ class PortLink:
         except OSError as exc:
             logger.debug("reset_input_buffer: %s", exc)
         with self._io_lock:
-            self._port = port
+            self._port, self._fd = port, _descriptor(port)
         return None
 
-    def read(self) -> Read | None:
-        """Read what is waiting (at least one byte, or until the port's timeout); None
-        with no port. Raises LinkLost when the port fails."""
-        port = self._port
+    def read(self, timeout_s: float) -> Read | None:
+        """Read what is waiting, waiting for it at most ``timeout_s`` (a port read through
+        its own read waits for its own timeout instead) or until interrupt(); None with
+        no port. Raises LinkLost when the port fails."""
+        port, fd = self._port, self._fd
         if port is None:
             return None
+        if fd is not None:
+            return self._read_descriptor(fd, timeout_s)
         timeout_s = float(getattr(port, "timeout", 0.0) or 0.0)
         started = time.monotonic()
         try:
@@ -92,6 +128,31 @@ class PortLink:
             raise LinkLost(f"read failed: {exc}") from exc
         return Read(data, started, time.monotonic(), timeout_s)
 
+    def _read_descriptor(self, fd: int, timeout_s: float) -> Read:
+        started = time.monotonic()
+        data = b""
+        try:
+            ready, _, _ = select.select([fd, self._wake_r], [], [], timeout_s)
+            if self._wake_r in ready:
+                with contextlib.suppress(BlockingIOError):
+                    os.read(self._wake_r, 64)
+            if fd in ready:
+                data = os.read(fd, _READ_SIZE)
+                if not data:
+                    # As pyserial: a device that vanished reads ready but empty.
+                    raise LinkLost("read failed: the device reports data but returned none")
+        except BlockingIOError:
+            data = b""
+        except (OSError, ValueError) as exc:
+            raise LinkLost(f"read failed: {exc}") from exc
+        return Read(data, started, time.monotonic(), timeout_s)
+
+    def interrupt(self) -> None:
+        """End a read under way (or the next one) early; any thread."""
+        with self._wake_lock, contextlib.suppress(OSError):  # full: a wake is pending
+            if not self._shut:
+                os.write(self._wake_w, b"!")
+
     def write(self, data: bytes) -> tuple[WriteOutcome, str]:
         """Write ``data``; the outcome and, unless OK, why."""
         with self._io_lock:
@@ -99,7 +160,11 @@ class PortLink:
             if port is None:
                 return WriteOutcome.NO_PORT, "no port"
             try:
-                port.write(data)
+                if self._fd is not None:
+                    data = data[self._write_descriptor(self._fd, data):]
+                    if not data:
+                        return WriteOutcome.OK, ""
+                port.write(data)  # the rest, waiting for room (at most the write timeout)
             except serial.SerialTimeoutException as exc:
                 self.write_timeouts += 1
                 return WriteOutcome.TIMEOUT, f"write timed out: {exc}"
@@ -108,10 +173,18 @@ class PortLink:
                 return WriteOutcome.BROKEN, f"write failed: {exc}"
         return WriteOutcome.OK, ""
 
+    @staticmethod
+    def _write_descriptor(fd: int, data: bytes) -> int:
+        """Write what fits now; how many bytes that was."""
+        try:
+            return os.write(fd, data)
+        except BlockingIOError:
+            return 0
+
     def close(self, *, flush: bool = False) -> None:
         """Close the port (after any write under way); idempotent."""
         with self._io_lock:
-            port, self._port = self._port, None
+            port, self._port, self._fd = self._port, None, None
             if port is None:
                 return
             try:
@@ -120,3 +193,12 @@ class PortLink:
                 port.close()
             except (OSError, TypeError, ValueError) as exc:
                 logger.debug("closing the port: %s", exc)
+
+    def shutdown(self) -> None:
+        """Close the port and the interrupt pipe, for good (the reception thread, last)."""
+        self.close(flush=True)
+        with self._wake_lock:
+            self._shut = True
+            for fd in (self._wake_r, self._wake_w):
+                with contextlib.suppress(OSError):
+                    os.close(fd)

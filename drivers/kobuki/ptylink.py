@@ -16,6 +16,9 @@ __all__ = ["PtyLink"]
 
 logger = logging.getLogger(__name__)
 
+# What one read of the host's bytes takes at least (more if more is queued).
+_READ_SIZE = 4096
+
 
 class PtyLink:
     """The device end of a simulated serial line.
@@ -67,29 +70,25 @@ class PtyLink:
         logger.info("pty %s closed", self.device_path)
 
     def read_available(self) -> bytes:
-        """Everything the client has written so far (non-blocking)."""
+        """Everything the client has written so far (non-blocking): one ioctl, and one
+        read when something is queued."""
         if self._master is None:
             return b""
-        chunks: list[bytes] = []
-        while True:
-            # Read only what is queued: a read that finds the queue empty waits, even on a
-            # non-blocking fd, for the kernel worker that moves the client's bytes into it
-            # (n_tty_read -> tty_buffer_flush_work). Under CPU load that worker ran 50 to
-            # 360 ms late and the firmware's feedback stalled with it.
-            if not _queued_bytes(self._master):
-                break
-            try:
-                chunk = os.read(self._master, 4096)
-            except BlockingIOError:
-                break
-            except OSError as exc:
-                if exc.errno == errno.EIO:  # no client has the slave open: nothing to read
-                    break
-                raise
-            if not chunk:
-                break
-            chunks.append(chunk)
-        return b"".join(chunks)
+        # Read only what is queued: a read that finds the queue empty waits, even on a
+        # non-blocking fd, for the kernel worker that moves the client's bytes into it
+        # (n_tty_read -> tty_buffer_flush_work). Under CPU load that worker ran 50 to
+        # 360 ms late and the firmware's feedback stalled with it.
+        queued = _queued_bytes(self._master)
+        if not queued:
+            return b""
+        try:
+            return os.read(self._master, max(queued, _READ_SIZE))
+        except BlockingIOError:
+            return b""
+        except OSError as exc:
+            if exc.errno == errno.EIO:  # no client has the slave open: nothing to read
+                return b""
+            raise
 
     def write(self, data: bytes) -> None:
         """Write what fits; drop (and count) the rest."""

@@ -14,6 +14,8 @@ logger = logging.getLogger(__name__)
 
 STOP = BaseControl(0, 0)
 _VERSION_FLAGS = ExtraFlag.HARDWARE_VERSION | ExtraFlag.FIRMWARE_VERSION | ExtraFlag.UDID
+# wanted() keeps a command of age exactly watchdog_s; the stop is due just after.
+_WATCHDOG_PAST_S = 1e-4
 
 
 class CommandScheduler:
@@ -39,8 +41,11 @@ class CommandScheduler:
         self.need_versions = True
         self.need_gain = True
 
-    def set_command(self, command: BaseControl, now: float) -> None:
+    def set_command(self, command: BaseControl, now: float) -> bool:
+        """Take the wanted command; True if it differs from the one last sent (so it must
+        go out now), False if it only refreshes the watchdog."""
         self._command, self._command_s = command, now
+        return command != self._sent
 
     def on_connect(self) -> None:
         """A (possibly different) base: send the command again, ask for versions again."""
@@ -54,6 +59,20 @@ class CommandScheduler:
 
     def wanted(self, now: float) -> BaseControl:
         return self._command if now - self._command_s <= self._watchdog_s else STOP
+
+    def next_due_s(self, now: float, *, online: bool) -> float:
+        """When due() will next have something to send, if nothing changes meanwhile (a
+        changed command is signalled by set_command; a base coming online by the driver)."""
+        wanted = self.wanted(now)
+        next_s = math.inf
+        if online or wanted == STOP:
+            next_s = now if wanted != self._sent else self._sent_s + self._resend_period_s
+        if self._command != STOP and wanted != STOP:
+            # the watchdog's stop: due just after the command's age passes watchdog_s
+            next_s = min(next_s, self._command_s + self._watchdog_s + _WATCHDOG_PAST_S)
+        if online and (self.need_versions or self.need_gain):
+            next_s = min(next_s, self._requested_s + self._request_period_s)
+        return next_s
 
     def due(self, now: float, *, online: bool) -> list[Command]:
         """Commands to send now, one per packet. Before the base is online, only stops go

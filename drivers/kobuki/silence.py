@@ -5,7 +5,9 @@ descheduled, or waited for the GIL, leaves packets waiting in the port's buffer 
 clock runs. So silence is counted only over time the reader provably listened: a read
 that returned nothing listened from its start for the port's read timeout (or until it
 returned, if sooner); a read that returned bytes listened from its start. The silence is
-then ``heard_until_s - packet_s``, a lower bound on the base's true silence. A reader that
+then ``heard_until_s - packet_s``, a lower bound on the base's true silence. The reader
+waits in each read until that silence would pass the next limit (read_timeout_s), so a
+streaming base wakes it once a packet and a quiet one is seen past each limit at once. A reader that
 has not come back from the port for ``stall_s`` is not listening at all: then the wall
 clock counts again, so a dead or wedged reader still ends in a fault.
 """
@@ -13,6 +15,11 @@ clock counts again, so a dead or wedged reader still ends in a fault.
 from __future__ import annotations
 
 __all__ = ["ListeningClock"]
+
+# A read that may show the silence past a limit waits this much past it (a silence equal
+# to the limit is not past it); no read waits less than the floor (no spinning).
+_PAST_LIMIT_S = 0.001
+_MIN_WAIT_S = 0.001
 
 
 class ListeningClock:
@@ -52,3 +59,15 @@ class ListeningClock:
         if now - self.polled_s > self._stall_s:
             return now - self.packet_s
         return max(0.0, self.heard_until_s - self.packet_s)
+
+    def read_timeout_s(self, now: float, *limits_s: float) -> float:
+        """How long a read starting at ``now`` may wait for bytes: until the listened
+        silence would pass the next of the ascending ``limits_s``, at most half the stall
+        limit (a waiting reader is never taken for a stalled one)."""
+        silence_s = max(0.0, self.heard_until_s - self.packet_s)
+        wait_s = self._stall_s
+        for limit_s in limits_s:
+            if silence_s <= limit_s:
+                wait_s = self.packet_s + limit_s + _PAST_LIMIT_S - now
+                break
+        return min(max(wait_s, _MIN_WAIT_S), 0.5 * self._stall_s)
