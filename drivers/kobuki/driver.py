@@ -220,6 +220,9 @@ class KobukiBase:
                 udid=st.udid,
                 controller_gain=st.controller_gain,
                 last_error=self._last_error,
+                port_reads=self._link.reads,
+                port_writes=self._link.writes,
+                transmit_wakes=self._tx.wakes,
             )
 
     def wait_online(self, timeout_s: float) -> bool:

@@ -87,6 +87,8 @@ class PortLink:
         self._shut = False
         self.write_errors = 0
         self.write_timeouts = 0
+        self.writes = 0  # write() calls that reached a port; transmission thread only
+        self.reads = 0  # read() calls that reached a port; reception thread only
 
     @property
     def connected(self) -> bool:
@@ -115,6 +117,7 @@ class PortLink:
         port, fd = self._port, self._fd
         if port is None:
             return None
+        self.reads += 1
         if fd is not None:
             return self._read_descriptor(fd, timeout_s)
         timeout_s = float(getattr(port, "timeout", 0.0) or 0.0)
@@ -159,6 +162,7 @@ class PortLink:
             port = self._port
             if port is None:
                 return WriteOutcome.NO_PORT, "no port"
+            self.writes += 1
             try:
                 if self._fd is not None:
                     data = data[self._write_descriptor(self._fd, data):]

@@ -79,14 +79,14 @@ class CommandScheduler:
         out (like the official driver, which stays quiet until the base is alive)."""
         wanted = self.wanted(now)
         out: list[Command] = []
-        if (wanted != self._sent or now - self._sent_s >= self._resend_period_s) and (
+        if (wanted != self._sent or now >= self._sent_s + self._resend_period_s) and (
             online or wanted == STOP
         ):
             if wanted == STOP and self._command != STOP and self._sent not in (None, STOP):
                 logger.info("command watchdog: no command for %.2f s, stopping", self._watchdog_s)
             out.append(wanted)
             self._sent, self._sent_s = wanted, now
-        if online and now - self._requested_s >= self._request_period_s:
+        if online and now >= self._requested_s + self._request_period_s:
             if self.need_versions:
                 out.append(RequestExtra(_VERSION_FLAGS))
             if self.need_gain:

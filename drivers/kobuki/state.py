@@ -62,6 +62,8 @@ class KobukiHealth:
     reconnects: successful re-opens after a loss; write_errors: failed writes (the port is
     reopened); write_timeouts: writes the other end did not take in time (counted, not
     fatal); stopped: feedback read after the last stop shows both wheels at rest.
+    port_reads / port_writes: reads and writes that reached a port; transmit_wakes: passes
+    of the transmission thread (what the threads cost, see deploy/KOBUKI.md).
     """
 
     online: bool
@@ -80,6 +82,9 @@ class KobukiHealth:
     udid: str | None
     controller_gain: ControllerInfo | None
     last_error: str | None
+    port_reads: int = 0
+    port_writes: int = 0
+    transmit_wakes: int = 0
 
 
 def gyro_in_robot_radps(gyro: RawGyro) -> tuple[tuple[float, float, float], ...]:
