@@ -77,13 +77,24 @@ class ParserStats:
         return self.bad_checksum + self.malformed + self.swallowing
 
 
-def _chain_fills(buf: bytearray, start: int, stop: int) -> bool:
+def _chain_fills(buf: bytes | bytearray, start: int, stop: int) -> bool:
     i = start
     while i < stop:
         if stop - i < 2:
             return False
         i += 2 + buf[i + 1]
     return i == stop
+
+
+def _whole_packet(data: bytes) -> bytes | None:
+    """The payload if ``data`` is exactly one valid packet with no ``AA 55`` inside, which
+    the search below would accept as it stands (no rival can start inside it)."""
+    n = len(data)
+    if n < 4 + MIN_PAYLOAD_LEN or data[0] != _HEAD or data[1] != HEADER[1] or data[2] + 4 != n:
+        return None
+    if checksum(data[2:]) or data.find(HEADER, 1) >= 0 or not _chain_fills(data, 3, n - 1):
+        return None
+    return data[3:-1]
 
 
 class PacketParser:
@@ -109,13 +120,19 @@ class PacketParser:
     def feed(self, data: bytes | bytearray | memoryview) -> list[bytes]:
         """Add bytes; return the payloads (sub-payloads, without header, length or checksum)."""
         buf = self._buf
+        if not buf and type(data) is bytes:
+            payload = _whole_packet(data)
+            if payload is not None:  # the usual read: exactly one packet
+                self._packets += 1
+                return [payload]
         buf += data
         out: list[bytes] = []
         pos = 0
         while True:
             h = buf.find(HEADER, pos)
             if h < 0:
-                keep = 1 if buf and buf[-1] == _HEAD else 0
+                # a last AA not yet looked at may begin the next header
+                keep = 1 if len(buf) > pos and buf[-1] == _HEAD else 0
                 self._garbage += len(buf) - pos - keep
                 pos = len(buf) - keep
                 break

@@ -5,8 +5,6 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 from enum import IntEnum, IntFlag
-from functools import reduce
-from operator import xor
 from typing import Final
 
 from drivers.errors import FrameError
@@ -153,9 +151,30 @@ class Charger(IntEnum):
     ADAPTER_CHARGING = 22
 
 
+def _fold_steps(n_bytes: int) -> tuple[tuple[int, int], ...]:
+    """Shifts and masks that fold an ``n_bytes`` integer in halves down to one byte."""
+    width = 1 << max(0, (n_bytes - 1).bit_length())
+    steps = []
+    while width > 1:
+        width //= 2
+        steps.append((8 * width, (1 << (8 * width)) - 1))
+    return tuple(steps)
+
+
+# Every packet length has its steps ready; longer data (no packet) folds on the fly.
+_FOLDS: Final = {n: _fold_steps(n) for n in range(MAX_PAYLOAD_LEN + 8)}
+
+
 def checksum(data: bytes | bytearray | memoryview) -> int:
-    """XOR of the length byte and every payload byte (the bytes after the header)."""
-    return reduce(xor, data, 0)
+    """XOR of the length byte and every payload byte (the bytes after the header).
+
+    The bytes are read as one integer and folded in halves (about twice as fast as
+    XOR-ing them one by one, which drivers.kobuki.bench and the tests compare)."""
+    x = int.from_bytes(data, "little")
+    n = len(data)
+    for shift, mask in _FOLDS[n] if n < len(_FOLDS) else _fold_steps(n):
+        x = (x >> shift) ^ (x & mask)
+    return x
 
 
 def frame(payload: bytes) -> bytes:

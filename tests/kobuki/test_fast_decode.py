@@ -14,7 +14,7 @@ from drivers.kobuki.feedback import BasicSensors, decode_feedback, encode_feedba
 from drivers.kobuki.layout import LayoutCache, basic_values
 from drivers.kobuki.odometry import OdometryIntegrator
 from drivers.kobuki.parser import PacketParser
-from drivers.kobuki.protocol import Bumper, Buttons, Cliff, OverCurrent, WheelDrop, frame
+from drivers.kobuki.protocol import Bumper, Buttons, Cliff, OverCurrent, WheelDrop, checksum, frame
 from drivers.kobuki.sensors import SensorState, SensorSynth
 from drivers.kobuki.tracker import FeedbackTracker
 from drivers.plant import PlantState
@@ -185,3 +185,44 @@ def test_the_parser_hands_the_fast_decode_whole_packets() -> None:
             assert _observed(fast, item, now) == _observed(full, item, now)
         i = cut
     assert parser.stats().packets == 100
+
+
+@settings(max_examples=3000, deadline=None)
+@given(st.binary(max_size=600))
+def test_the_checksum_is_the_xor_of_every_byte(data: bytes) -> None:
+    expected = 0
+    for byte in data:
+        expected ^= byte
+    assert checksum(data) == checksum(bytearray(data)) == expected
+
+
+@st.composite
+def chunks(draw: st.DrawFn) -> list[bytes]:
+    """Reads of a stream of packets (valid, corrupted, with AA 55 inside) and garbage."""
+    parts = []
+    for item in draw(st.lists(payload().filter(lambda p: len(p) >= 3), min_size=1, max_size=6)):
+        packet = bytearray(frame(item))
+        if draw(st.integers(0, 4)) == 0:
+            packet[draw(st.integers(2, len(packet) - 1))] ^= draw(st.integers(1, 255))
+        parts.append(bytes(packet))
+        if draw(st.booleans()):
+            parts.append(draw(st.sampled_from([b"", b"\xaa", b"\xaa\x55", b"\x55"]))
+                         + draw(st.binary(max_size=8)))
+    stream = b"".join(parts)
+    if draw(st.booleans()):  # one read a packet, the usual case
+        return parts
+    cuts = sorted(draw(st.lists(st.integers(0, len(stream)), max_size=8)))
+    return [stream[a:b] for a, b in zip([0, *cuts], [*cuts, len(stream)], strict=True)]
+
+
+@settings(max_examples=2000, deadline=None)
+@given(chunks())
+def test_a_read_of_one_whole_packet_parses_as_the_byte_search_does(reads: list[bytes]) -> None:
+    fast, search = PacketParser(), PacketParser()
+    for data in reads:
+        # a bytearray always takes the search; bytes of one whole packet do not
+        assert fast.feed(data) == search.feed(bytearray(data))
+        assert fast.stats() == search.stats()
+    tail = bytes(260)
+    assert fast.feed(tail) == search.feed(bytearray(tail))
+    assert fast.stats() == search.stats()
