@@ -304,14 +304,20 @@ class KobukiFirmware:
         except OSError as exc:
             logger.debug("host read: %s", exc)
             data = b""
-        for payload in self._parser.feed(data):
+        base: BaseControl | None = None
+        for payload in self._parser.feed(data) if data else ():
             try:
                 commands = decode_commands(payload)
             except KobukiFrameError:
                 continue
             for cmd in commands:
                 self._received.append(ReceivedCommand(now, cmd))
-                self._execute(cmd, now)
+                if isinstance(cmd, BaseControl):
+                    base = cmd  # read at the same instant: the last one wins at once
+                else:
+                    self._execute(cmd, now)
+        if base is not None:
+            self._execute(base, now)
         while self._pending and self._pending[0][0] <= now:
             self._drive(self._pending.popleft()[1])
         expired = self._watchdog_s is not None and now - self._last_base_s > self._watchdog_s

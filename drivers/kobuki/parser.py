@@ -86,15 +86,22 @@ def _chain_fills(buf: bytes | bytearray, start: int, stop: int) -> bool:
     return i == stop
 
 
-def _whole_packet(data: bytes) -> bytes | None:
-    """The payload if ``data`` is exactly one valid packet with no ``AA 55`` inside, which
-    the search below would accept as it stands (no rival can start inside it)."""
-    n = len(data)
-    if n < 4 + MIN_PAYLOAD_LEN or data[0] != _HEAD or data[1] != HEADER[1] or data[2] + 4 != n:
-        return None
-    if checksum(data[2:]) or data.find(HEADER, 1) >= 0 or not _chain_fills(data, 3, n - 1):
-        return None
-    return data[3:-1]
+def _whole_packets(data: bytes) -> list[bytes] | None:
+    """The payloads if ``data`` is exactly a run of valid packets with no ``AA 55`` inside
+    any, which the search below would accept as they stand (no rival can start inside)."""
+    out = []
+    h, n = 0, len(data)
+    while h < n:
+        if n - h < 4 + MIN_PAYLOAD_LEN or data[h] != _HEAD or data[h + 1] != HEADER[1]:
+            return None
+        end = h + 4 + data[h + 2]
+        if end > n or data[h + 2] < MIN_PAYLOAD_LEN or checksum(data[h + 2 : end]):
+            return None
+        if data.find(HEADER, h + 1, end + 1) >= 0 or not _chain_fills(data, h + 3, end - 1):
+            return None
+        out.append(data[h + 3 : end - 1])
+        h = end
+    return out
 
 
 class PacketParser:
@@ -120,11 +127,11 @@ class PacketParser:
     def feed(self, data: bytes | bytearray | memoryview) -> list[bytes]:
         """Add bytes; return the payloads (sub-payloads, without header, length or checksum)."""
         buf = self._buf
-        if not buf and type(data) is bytes:
-            payload = _whole_packet(data)
-            if payload is not None:  # the usual read: exactly one packet
-                self._packets += 1
-                return [payload]
+        if not buf and type(data) is bytes and data:
+            payloads = _whole_packets(data)
+            if payloads is not None:  # the usual read: one packet, or a few
+                self._packets += len(payloads)
+                return payloads
         buf += data
         out: list[bytes] = []
         pos = 0

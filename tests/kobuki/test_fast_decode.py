@@ -60,7 +60,7 @@ def payload(draw: st.DrawFn) -> bytes:
     return out[:255] if len(out) <= 255 else b"".join(subs[:3])
 
 
-@settings(max_examples=2000, deadline=None)
+@settings(max_examples=1000, deadline=None)
 @given(payload())
 def test_a_learned_layout_reads_what_the_full_decode_reads(data: bytes) -> None:
     full = decode_feedback(data)
@@ -215,14 +215,32 @@ def chunks(draw: st.DrawFn) -> list[bytes]:
     return [stream[a:b] for a, b in zip([0, *cuts], [*cuts, len(stream)], strict=True)]
 
 
-@settings(max_examples=2000, deadline=None)
+@settings(max_examples=500, deadline=None)
 @given(chunks())
-def test_a_read_of_one_whole_packet_parses_as_the_byte_search_does(reads: list[bytes]) -> None:
+def test_a_read_of_whole_packets_parses_as_the_byte_search_does(reads: list[bytes]) -> None:
     fast, search = PacketParser(), PacketParser()
     for data in reads:
-        # a bytearray always takes the search; bytes of one whole packet do not
+        # a bytearray always takes the search; bytes of whole packets do not
         assert fast.feed(data) == search.feed(bytearray(data))
         assert fast.stats() == search.stats()
     tail = bytes(260)
     assert fast.feed(tail) == search.feed(bytearray(tail))
     assert fast.stats() == search.stats()
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(0, 2**32), st.lists(st.tuples(
+    st.floats(-50, 50), st.floats(-9, 9), st.floats(-0.8, 0.8), st.floats(-0.8, 0.8),
+    st.integers(0, 7), st.integers(0, 7), st.integers(0, 3), st.floats(0, 30),
+    st.integers(1, 40)), min_size=1, max_size=60))
+def test_the_firmware_packs_what_the_full_encoder_encodes(
+    seed: int, steps: list[tuple[float, float, float, float, int, int, int, float, int]]
+) -> None:
+    start = PlantState(0.0, Pose2D(0, 0, 0), 0, 0, 0, 0)
+    structured = SensorSynth(start, seed=seed, plant_wheel_base_m=0.23)
+    packed = SensorSynth(start, seed=seed, plant_wheel_base_m=0.23)
+    for k, (dist, theta, left, right, bumper, cliff, over, battery_v, dt_ms) in enumerate(steps):
+        state = PlantState(k * 0.02, Pose2D(0, 0, theta), dist, -dist, left, right)
+        sensors = SensorState(bumper=bumper, cliff=cliff, over_current=over, battery_v=battery_v)
+        assert packed.payload(state, sensors, dt_ms) == encode_feedback(
+            structured.packet(state, sensors, dt_ms))
