@@ -84,7 +84,6 @@ class KobukiBase:
         self._backoff = (reconnect_initial_s, reconnect_max_s)
         self._wheel_base_m = wheel_base_m
         self._lock = threading.Lock()
-        self._wake = threading.Condition(self._lock)
         self._closing = threading.Event()
         self._closed = False
         self._link = PortLink(open_port)
@@ -107,7 +106,7 @@ class KobukiBase:
         self._reconnects = 0
         self._last_error: str | None = None
         self._tx = Transmitter(
-            self._link, self._wake, self._schedule, self._standstill, lambda: self._state.online
+            self._link, self._lock, self._schedule, self._standstill, lambda: self._state.online
         )
         self._rx = threading.Thread(target=self._rx_loop, name="kobuki-rx", daemon=True)
         self._rx.start()
@@ -134,9 +133,10 @@ class KobukiBase:
                     cmd.v_mps, cmd.omega_radps, wheel_base_m=self._wheel_base_m
                 )
             )
-        with self._wake:
-            if not self._closed:
-                self._set_command(base)
+        with self._lock:
+            ring = not self._closed and self._set_command(base)
+        if ring:
+            self._tx.ring()
 
     def stop(self) -> None:
         self.command(DriveCommand(0.0, 0.0))
@@ -153,12 +153,14 @@ class KobukiBase:
     def close(self) -> None:
         """Command zero until feedback shows the wheels at rest (at most stop_confirm_s),
         then stop the threads; the reception thread closes the port. Idempotent."""
-        with self._wake:
+        with self._lock:
             if self._closed:
                 return
             self._closed = True
-            self._set_command(_STOP)
+            ring = self._set_command(_STOP)
             online = self._state.online
+        if ring:
+            self._tx.ring()
         if online and not self.wait_stopped(self._stop_confirm_s):
             logger.warning("the base did not confirm the stop within %.1f s", self._stop_confirm_s)
         self._closing.set()
@@ -172,11 +174,11 @@ class KobukiBase:
     def __exit__(self, *_exc: object) -> None:
         self.close()
 
-    def _set_command(self, base: BaseControl) -> None:
-        """Called with the lock held. The transmitter is woken only for a command that must
-        go out now; an unchanged one just refreshes the watchdog."""
-        if self._schedule.set_command(base, time.monotonic()):
-            self._tx.kick()
+    def _set_command(self, base: BaseControl) -> bool:
+        """With the lock held: take the command; True if the transmitter must be rung
+        (after the lock is released): only a command that must go out now wakes it, an
+        unchanged one just refreshes the watchdog."""
+        return self._schedule.set_command(base, time.monotonic()) and self._tx.kick()
 
     # -- readings --------------------------------------------------------------------
 
@@ -306,7 +308,8 @@ class KobukiBase:
             self._schedule.on_connect()
             self._parser.reset()
             self._state.on_connect()
-            self._tx.kick()  # the stop (or command) goes out on the new link at once
+            if self._tx.kick():  # the stop (or command) goes out on the new link at once
+                self._tx.ring()
         logger.info("port open")
         return True
 
@@ -343,8 +346,8 @@ class KobukiBase:
         if basic is not None:
             self._clock.on_packet(now)
             self._standstill.update_values(basic, now)
-        if self._state.online and not was_online:
-            self._tx.kick()  # send the current command at once
+        if self._state.online and not was_online and self._tx.kick():
+            self._tx.ring()  # send the current command at once
         if basic is None or self._on_feedback is None:
             return None
         return self._state.latest
