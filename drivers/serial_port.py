@@ -12,8 +12,10 @@ from drivers.hal import Port
 __all__ = ["open_port"]
 
 # Short, so a reader thread notices silence and shutdown quickly (the official 4 s is too
-# long): a listening reader's view of the base's silence advances in steps of this (see
-# drivers.kobuki.silence), so a quiet base is seen within the limit plus 10 ms.
+# long). The Kobuki driver reads a tty or pty on its descriptor with its own waits (see
+# drivers.kobuki.link); a port read through pyserial (loop://, spy://) waits this long,
+# so its listening reader's view of the base's silence advances in steps of this (see
+# drivers.kobuki.silence) and a quiet base is seen within the limit plus 10 ms.
 _READ_TIMEOUT_S: Final = 0.01
 _WRITE_TIMEOUT_S: Final = 0.5
 
