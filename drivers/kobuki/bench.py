@@ -36,14 +36,17 @@ _PLAIN: Final = {
 }
 _GYRO_SAMPLE: Final = struct.Struct("<hhh")
 _STREAM_PACKETS: Final = 250  # five seconds of feedback, so each run sees its variety
+_SLICES: Final = 5  # turns each decoder takes
 
 
 @dataclass(frozen=True, slots=True)
 class KobukiDecodeBench:
-    """Packets decoded per second of one core. driver_pps: the driver's per-packet path;
-    full_decode_pps: the same through the full decoder (no learned layout); plain_pps: a
-    plain precompiled-struct decoder of the same packets; ratio: plain_pps / driver_pps
-    (how many times the driver's path costs the plain one)."""
+    """Packets decoded per second of one core (the best pass of each).
+
+    driver_pps: the driver's per-packet path; full_decode_pps: the same through the full
+    decoder (no learned layout); plain_pps: a plain precompiled-struct decoder of the same
+    packets; ratio: plain_pps / driver_pps (how many times the driver's path costs the
+    plain one)."""
 
     driver_pps: float
     full_decode_pps: float
@@ -102,29 +105,35 @@ def _driver_path(max_layouts: int) -> Callable[[bytes, float], object]:
 
 def _rate(step: Callable[[bytes, float], object], stream: Sequence[bytes],
           seconds: float) -> float:
-    done = 0
+    """Packets a second through ``step``, one pass over ``stream`` at a time for about
+    ``seconds``; the rate of the fastest pass (the one least disturbed by other work)."""
+    best_s = float("inf")
     now = 0.0
-    started = time.perf_counter()
-    deadline = started + seconds
+    deadline = time.perf_counter() + seconds
     while True:
+        started = time.perf_counter()
         for packet in stream:
             now += 0.02
             step(packet, now)
-        done += len(stream)
-        elapsed = time.perf_counter() - started
-        if time.perf_counter() >= deadline:
-            return done / elapsed
+        ended = time.perf_counter()
+        best_s = min(best_s, ended - started)
+        if ended >= deadline:
+            return len(stream) / best_s
 
 
 def decode_rates(seconds: float = 1.0) -> KobukiDecodeBench:
-    """Decode rates over about ``seconds`` in all (a third each), in this thread."""
+    """Decode rates over about ``seconds`` in all, the three decoders taking turns in
+    short slices (so a burst of load elsewhere hits them alike), in this thread."""
     if not seconds > 0.0:
         raise ValueError(f"seconds must be > 0, got {seconds}")
     stream = _stream()
-    share_s = seconds / 3.0
-    driver = _rate(_driver_path(16), stream, share_s)
-    full = _rate(_driver_path(0), stream, share_s)
-    plain = _rate(lambda packet, _now: plain_decode(packet), stream, share_s)
+    steps = (_driver_path(16), _driver_path(0), lambda packet, _now: plain_decode(packet))
+    slice_s = seconds / (3 * _SLICES)
+    rates = [0.0, 0.0, 0.0]
+    for _ in range(_SLICES):
+        for i, step in enumerate(steps):
+            rates[i] = max(rates[i], _rate(step, stream, slice_s))
+    driver, full, plain = rates
     return KobukiDecodeBench(driver, full, plain, plain / driver, len(stream[0]))
 
 
