@@ -77,13 +77,31 @@ class ParserStats:
         return self.bad_checksum + self.malformed + self.swallowing
 
 
-def _chain_fills(buf: bytearray, start: int, stop: int) -> bool:
+def _chain_fills(buf: bytes | bytearray, start: int, stop: int) -> bool:
     i = start
     while i < stop:
         if stop - i < 2:
             return False
         i += 2 + buf[i + 1]
     return i == stop
+
+
+def _whole_packets(data: bytes) -> list[bytes] | None:
+    """The payloads if ``data`` is exactly a run of valid packets with no ``AA 55`` inside
+    any, which the search below would accept as they stand (no rival can start inside)."""
+    out = []
+    h, n = 0, len(data)
+    while h < n:
+        if n - h < 4 + MIN_PAYLOAD_LEN or data[h] != _HEAD or data[h + 1] != HEADER[1]:
+            return None
+        end = h + 4 + data[h + 2]
+        if end > n or data[h + 2] < MIN_PAYLOAD_LEN or checksum(data[h + 2 : end]):
+            return None
+        if data.find(HEADER, h + 1, end + 1) >= 0 or not _chain_fills(data, h + 3, end - 1):
+            return None
+        out.append(data[h + 3 : end - 1])
+        h = end
+    return out
 
 
 class PacketParser:
@@ -109,13 +127,19 @@ class PacketParser:
     def feed(self, data: bytes | bytearray | memoryview) -> list[bytes]:
         """Add bytes; return the payloads (sub-payloads, without header, length or checksum)."""
         buf = self._buf
+        if not buf and type(data) is bytes and data:
+            payloads = _whole_packets(data)
+            if payloads is not None:  # the usual read: one packet, or a few
+                self._packets += len(payloads)
+                return payloads
         buf += data
         out: list[bytes] = []
         pos = 0
         while True:
             h = buf.find(HEADER, pos)
             if h < 0:
-                keep = 1 if buf and buf[-1] == _HEAD else 0
+                # a last AA not yet looked at may begin the next header
+                keep = 1 if len(buf) > pos and buf[-1] == _HEAD else 0
                 self._garbage += len(buf) - pos - keep
                 pos = len(buf) - keep
                 break
