@@ -128,6 +128,8 @@ class RequestQueue:
     def take(self) -> list[_Slot]:
         """Loop thread: the claimed slots to apply now, stops first; stale starts, and every
         start queued together with a stop, are cancelled here."""
+        if self._slots.empty():  # the usual tick: nothing queued (lock-free for SimpleQueue)
+            return []
         pending: list[_Slot] = []
         while True:
             try:

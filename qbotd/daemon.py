@@ -81,6 +81,7 @@ class Daemon:
             wheel_base_m=run.wheel_base_m,
         )
         self.mode = Mode.IDLE
+        self._mode_value: str = Mode.IDLE.value  # the mode's str, kept with it (read per tick)
         self.reason = ""
         self.seq = 0
         self.t_s = 0.0
@@ -96,6 +97,8 @@ class Daemon:
         self._wheels0 = (0.0, 0.0)
         self._overrun_fault = False
         self._halt = False  # after a fault: zero until the base's feedback shows it at rest
+        # Link silence is a fault only for a base with a link (decided once, not per tick).
+        self._watch_link = config.drive_sink == "kobuki"
         self._log = RunLog(self._capacity(table))
         self._prime_heading()
 
@@ -197,7 +200,7 @@ class Daemon:
             nominal=nominal,
             error=error,
             u=(cmd.v_mps, cmd.omega_radps),
-            mode=self.mode.value,
+            mode=self._mode_value,
             gains=gains,
             pose_age_s=fused.age_s,
             lateness_s=lateness_s,
@@ -212,8 +215,8 @@ class Daemon:
         reason = None
         if self._overrun_fault:
             reason = f"loop overran {self.config.daemon.overrun_streak} periods in a row"
-        if reason is None and self.config.drive_sink == "kobuki":
-            reason = base_health_reason(self.base.health(), safety)
+        if reason is None and self._watch_link:
+            reason = base_health_reason(self.base.silence(), safety)
         if reason is None:
             reason = pose_reason(fused, safety)
         if reason is None and fused.pose is not None:
@@ -328,6 +331,7 @@ class Daemon:
 
     def _set_mode(self, mode: Mode, reason: str, now_s: float) -> None:
         self.mode = mode
+        self._mode_value = mode.value
         self.reason = reason
         logger.info("mode %s: %s", mode.value, reason)
         self._emit(mode.value, reason, now_s)

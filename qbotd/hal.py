@@ -85,6 +85,10 @@ class Base(Protocol):
 
     def health(self) -> BaseHealth: ...
 
+    def silence(self) -> BaseHealth:
+        """online and last_feedback_age_s only: what safety checks every tick, cheaply."""
+        ...
+
 
 class PoseSourceLike(Protocol):
     """A pose source; ``set_reference_angle`` is optional (checked with getattr)."""
@@ -119,6 +123,9 @@ class PlantHealth:
 
     online: bool = True
     last_feedback_age_s: float | None = 0.0
+
+
+_ONLINE = PlantHealth()
 
 
 class PlantBase:
@@ -159,7 +166,11 @@ class PlantBase:
 
     def health(self) -> PlantHealth:
         """Always online."""
-        return PlantHealth()
+        return _ONLINE
+
+    def silence(self) -> PlantHealth:
+        """Always online."""
+        return _ONLINE
 
 
 class PlantPoseSource:

@@ -21,9 +21,10 @@ from drivers.kobuki.scheduler import STOP as _STOP
 from drivers.kobuki.scheduler import CommandScheduler
 from drivers.kobuki.silence import ListeningClock
 from drivers.kobuki.standstill import Standstill
-from drivers.kobuki.state import KobukiFeedback, KobukiHealth
+from drivers.kobuki.state import KobukiFeedback, KobukiHealth, LinkSilence
 from drivers.kobuki.tracker import FeedbackTracker
 from drivers.kobuki.transmit import Transmitter
+from drivers.threads import NamedThread
 
 __all__ = ["KobukiBase"]
 
@@ -108,7 +109,7 @@ class KobukiBase:
         self._tx = Transmitter(
             self._link, self._lock, self._schedule, self._standstill, lambda: self._state.online
         )
-        self._rx = threading.Thread(target=self._rx_loop, name="kobuki-rx", daemon=True)
+        self._rx = NamedThread(target=self._rx_loop, name="kobuki-rx", daemon=True)
         self._rx.start()
 
     @classmethod
@@ -198,6 +199,17 @@ class KobukiBase:
         """Drain the edge events seen since the last call, oldest first."""
         with self._lock:
             return self._state.drain_events()
+
+    def silence(self) -> LinkSilence:
+        """online and last_feedback_age_s of health(), cheaply (the loop asks every tick)."""
+        now = time.monotonic()
+        st = self._state
+        with self._lock:
+            silence_s = self._clock.silence_s(now)
+            return LinkSilence(
+                st.online and silence_s <= self._stream_timeout_s,
+                None if st.last_rx_s is None else silence_s,
+            )
 
     def health(self) -> KobukiHealth:
         now = time.monotonic()

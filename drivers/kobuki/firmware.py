@@ -46,6 +46,7 @@ from drivers.kobuki.protocol import (
 from drivers.kobuki.ptylink import PtyLink
 from drivers.kobuki.sensors import SensorState, SensorSynth, with_replies
 from drivers.plant import DiffDrivePlant
+from drivers.threads import NamedThread
 
 __all__ = ["KobukiFirmware", "ReceivedCommand"]
 
@@ -140,7 +141,7 @@ class KobukiFirmware:
         if self._thread is not None:
             raise RuntimeError("firmware already started")
         self._first_device = self._link.open()
-        self._thread = threading.Thread(target=self._run, name="kobuki-firmware", daemon=True)
+        self._thread = NamedThread(target=self._run, name="kobuki-firmware", daemon=True)
         self._thread.start()
         return self._first_device
 

@@ -72,8 +72,17 @@ class OdometryIntegrator:
         self._v_mps = self._omega_radps = 0.0
         self._left_m = self._right_m = 0.0
         self._stamp_s = 0.0
+        # The Odometry value of the state above, built on first ask after each change (the
+        # loop asks twice as often as packets arrive); None when stale.
+        self._current: Odometry | None = None
 
     def current(self) -> Odometry:
+        current = self._current
+        if current is None:
+            current = self._current = self._build()
+        return current
+
+    def _build(self) -> Odometry:
         return Odometry(
             Pose2D(self._x_m, self._y_m, self._theta_rad),
             self._v_mps,
@@ -87,6 +96,7 @@ class OdometryIntegrator:
         """Put the odometry frame's robot at ``pose`` (heading included) and zero the rates."""
         self._x_m, self._y_m, self._theta_rad = pose.x_m, pose.y_m, pose.theta_rad
         self._v_mps = self._omega_radps = 0.0
+        self._current = None
 
     def rereference(self) -> None:
         """Take the next packet as a new reference (after a reconnect to a possibly new device)."""
@@ -107,6 +117,7 @@ class OdometryIntegrator:
         now = (timestamp_ms, left_encoder, right_encoder, angle_cdeg)
         prev, self._prev = self._prev, now
         self._stamp_s = stamp_s
+        self._current = None
         if prev is None:
             return
         dt_s = _signed16(timestamp_ms - prev[0]) / 1000.0

@@ -51,6 +51,15 @@ class KobukiFeedback:
 
 
 @dataclass(frozen=True, slots=True)
+class LinkSilence:
+    """What safety checks every tick, without the rest of KobukiHealth: online, and the
+    base's listened silence (None before the first packet); the same values as health()."""
+
+    online: bool
+    last_feedback_age_s: float | None
+
+
+@dataclass(frozen=True, slots=True)
 class KobukiHealth:
     """The link as the driver sees it.
 

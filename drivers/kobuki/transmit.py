@@ -15,6 +15,7 @@ from drivers.kobuki.commands import BaseControl, Command, encode_packet
 from drivers.kobuki.link import PortLink, WriteOutcome
 from drivers.kobuki.scheduler import STOP, CommandScheduler
 from drivers.kobuki.standstill import Standstill
+from drivers.threads import NamedThread
 
 __all__ = ["Transmitter"]
 
@@ -56,7 +57,7 @@ class Transmitter:
         self.broken = False  # guarded by lock; cleared by the reception thread
         self.last_error: str | None = None  # guarded by lock
         self.wakes = 0  # passes of the loop; written by the transmission thread only
-        self._thread = threading.Thread(target=self._run, name="kobuki-tx", daemon=True)
+        self._thread = NamedThread(target=self._run, name="kobuki-tx", daemon=True)
         self._thread.start()
 
     @property

@@ -42,6 +42,7 @@ from drivers.natnet.samples import ClientStats, LatencySource, RigidBodySample, 
 from drivers.natnet.sequence import RESYNC_FRAMES, FrameSequence
 from drivers.natnet.sockets import open_command_socket, open_data_socket
 from drivers.natnet.upkeep import Upkeep
+from drivers.threads import NamedThread
 
 __all__ = ["NatNetClient"]
 
@@ -143,7 +144,7 @@ class NatNetClient:
         self._sockets = [command, data]
         self._started_s = self._clock()
         self._next_diagnosis_s = self._started_s + FIRST_LOG_S
-        self._thread = threading.Thread(target=self._run, name="natnet-client", daemon=True)
+        self._thread = NamedThread(target=self._run, name="natnet-client", daemon=True)
         self._thread.start()
 
     def close(self) -> None:

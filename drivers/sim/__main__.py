@@ -19,6 +19,7 @@ from drivers import cliargs
 from drivers.hal import Pose2D
 from drivers.kobuki.mock.control import ControlError, apply_line
 from drivers.sim.world import WorldParams, WorldSim
+from drivers.threads import NamedThread
 
 COMMANDS = """\
 stdin commands (one per line; answered "OK ..." or "ERROR ..." on stdout):
@@ -143,7 +144,7 @@ def main(argv: list[str] | None = None) -> int:
             if stop.is_set():
                 return
 
-    threading.Thread(target=read_commands, name="world-stdin", daemon=True).start()
+    NamedThread(target=read_commands, name="world-stdin", daemon=True).start()
     try:
         while not stop.wait(0.2):
             pass

@@ -14,6 +14,7 @@ from drivers.hal import Pose2D
 from drivers.kobuki.firmware import KobukiFirmware
 from drivers.kobuki.mock.control import COMMAND_HELP, ControlError, apply_line
 from drivers.plant import DiffDrivePlant, PlantParams
+from drivers.threads import NamedThread
 
 logger = logging.getLogger("drivers.kobuki.mock")
 
@@ -120,7 +121,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         print(f"READY {device}", flush=True)
         if not args.no_stdin:
-            threading.Thread(target=_read_control, args=(fw, done), daemon=True).start()
+            NamedThread(
+                target=_read_control, args=(fw, done), name="kobuki-mock-ctl", daemon=True
+            ).start()
         while not done.wait(0.5):
             pass
     finally:

@@ -16,6 +16,7 @@ from drivers.natnet.protocol import SUPPORTED_VERSIONS, NatNetVersion
 from drivers.natnet.sim.faults import FaultOptions
 from drivers.natnet.sim.server import MotiveServer
 from drivers.natnet.sim.truth import CircleTruth
+from drivers.threads import NamedThread
 
 STDIN_HELP: Final = """\
 runtime commands, one per line on stdin (each answered "OK <command>" or "ERROR <reason>"):
@@ -29,6 +30,7 @@ runtime commands, one per line on stdin (each answered "OK <command>" or "ERROR 
 Prints "READY command=HOST:PORT data=PORT mode=unicast|multicast version=X.Y rate=HZ
 rigid_body=ID" once serving; exits 0 on SIGTERM or SIGINT. Truth: counter-clockwise circle
 from (R, 0) at t = 0 (the READY time), theta = pi/2 + 2 pi t / T; frame n has t = n / rate.
+from drivers.threads import NamedThread
 """
 
 
@@ -170,8 +172,8 @@ def main(argv: list[str] | None = None) -> int:
                 f"version={server.version} rate={args.rate:g} rigid_body={args.rigid_body_id}",
                 flush=True,
             )
-        reader = threading.Thread(
-            target=_read_commands, args=(server, stop, print_lock), daemon=True
+        reader = NamedThread(
+            target=_read_commands, args=(server, stop, print_lock), name="motive-stdin", daemon=True
         )
         reader.start()
         while not stop.wait(0.2):

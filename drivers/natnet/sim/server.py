@@ -47,6 +47,7 @@ from drivers.natnet.sim.outbox import Outbox
 from drivers.natnet.sim.requests import answer_request
 from drivers.natnet.sim.scene import Scene
 from drivers.natnet.sim.truth import TruthReader, TruthSource
+from drivers.threads import NamedThread
 
 __all__ = ["MotiveServer", "TruthLog"]
 
@@ -142,7 +143,7 @@ class MotiveServer:
         if self._group is not None:
             self._multicast = ((self._group, self._data_port),)
         self._start_s = time.monotonic()
-        self._thread = threading.Thread(target=self._run, name="motive-sim", daemon=True)
+        self._thread = NamedThread(target=self._run, name="motive-sim", daemon=True)
         self._thread.start()
 
     def stop(self) -> None:
