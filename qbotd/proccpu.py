@@ -58,7 +58,8 @@ def _threads(pid: int) -> dict[int, tuple[str, int]]:
             stat = (task / str(tid) / "stat").read_text()
         except OSError:
             continue  # the thread ended between listing and reading
-        name = stat[stat.index("(") + 1 : stat.rindex(")")]
+        # The main thread carries the process's name; call it what it is.
+        name = "main" if tid == pid else stat[stat.index("(") + 1 : stat.rindex(")")]
         fields = stat[stat.rindex(")") + 2 :].split()
         out[tid] = (name, int(fields[11]) + int(fields[12]))  # utime + stime
     return out

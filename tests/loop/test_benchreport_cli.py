@@ -1,0 +1,64 @@
+"""``qbotd bench`` through the real process: one short run, every figure present, bad windows."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+
+def qbotd_bench(*args: str, timeout_s: float = 180.0) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "qbotd", "bench", *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout_s,
+    )
+
+
+@pytest.mark.system
+@pytest.mark.slow
+def test_one_short_run_reports_every_figure() -> None:
+    proc = qbotd_bench(
+        "--cpu-seconds", "2", "--latency-seconds", "2", "--flood-seconds", "1", "--quick",
+        "--json",
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    doc = json.loads(proc.stdout)
+    job = doc["job"]
+    assert "error" not in job, job
+    assert job["summary"]["mode"] == "finished", job["summary"]
+    labels = {p["process"]: p for p in job["cpu"]}
+    assert set(labels) == {"daemon", "world"}
+    assert 0.0 < job["job_cores"] < 2.0
+    # the daemon's threads carry their names (drivers.threads.NamedThread)
+    assert {"kobuki-rx", "natnet-client"} <= set(labels["daemon"]["threads"])
+    assert job["recording_bytes_per_tick"] > 0
+    for part in ("recording", "natnet", "kobuki", "tick"):
+        assert "error" not in doc[part], (part, doc[part])
+    assert "error" not in job["latency"] and "error" not in job["flood"]
+    assert doc["tick"]["back_to_back_p50_s"] > 0.0
+    assert "CPU over 2 s" in proc.stderr  # progress on stderr
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--cpu-seconds", "0"],
+        ["--cpu-seconds", "30"],
+        ["--cpu-seconds", "10", "--latency-seconds", "10", "--flood-seconds", "10"],
+        ["--latency-seconds", "-1"],
+    ],
+)
+def test_windows_that_do_not_fit_exit_2(args: list[str]) -> None:
+    proc = qbotd_bench(*args, timeout_s=60.0)
+    assert proc.returncode == 2 and "qbotd bench:" in proc.stderr, proc.stderr
+
+
+def test_help_explains() -> None:
+    proc = qbotd_bench("--help", timeout_s=60.0)
+    assert proc.returncode == 0
+    for word in ("--cpu-seconds", "--flood-seconds", "--json"):
+        assert word in proc.stdout
