@@ -5,18 +5,17 @@ A full disk ends one recording, loudly, and never the ones after it."""
 
 from __future__ import annotations
 
-import math
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from qbotd.recording import Recorder, RecordingError, has_footer, repair_rrd, verify_rrd
 from qbotd.records import Event
 from qbotd.runrecording import RunRecordings
 from qbotd.telemetry.demo import make_tick
+from tests.recording.support import circle, wait_until
 from tests.system.smalldisk import TmpfsDisk, open_disk
 
 HEADROOM = 64 * 1024  # the start (~40 KiB) fits, a few hundred ticks do not
@@ -35,19 +34,6 @@ def disk(tmp_path: Path) -> Iterator[TmpfsDisk]:
         small.close()
 
 
-def circle() -> np.ndarray:
-    angles = np.linspace(0.0, 2 * math.pi, 2000)
-    return np.column_stack((0.5 * np.cos(angles), 0.5 * np.sin(angles)))
-
-
-def wait_until(predicate: Callable[[], object], timeout_s: float) -> bool:
-    """Poll ``predicate`` every 20 ms until it holds or ``timeout_s`` passes."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.02)
-    return False
 
 
 def test_a_recorder_on_a_full_disk_fails_loudly_and_releases_everything(
@@ -56,7 +42,7 @@ def test_a_recorder_on_a_full_disk_fails_loudly_and_releases_everything(
     disk.headroom = 0
     disk.fill(0)
     with pytest.raises(RecordingError, match="cannot start recording to .*No space left"):
-        Recorder(disk.path / "none.rrd").start(circle())
+        Recorder(disk.path / "none.rrd").start(circle(2000))
     assert not (disk.path / "none.rrd").exists()  # no empty file left behind
 
     disk.free(0)
@@ -64,7 +50,7 @@ def test_a_recorder_on_a_full_disk_fails_loudly_and_releases_everything(
     disk.fill(0)
     path = disk.path / "cut.rrd"
     recorder = Recorder(path)
-    recorder.start(circle())
+    recorder.start(circle(2000))
     for seq in range(2000):  # ~800 KiB once written: far more than the room left
         recorder.record_tick(make_tick(seq))
     assert wait_until(lambda: recorder.failed, 10.0)  # flushed within 0.25 s, failed then

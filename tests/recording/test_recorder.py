@@ -3,7 +3,6 @@ the flush period (the child records the way the daemon does, through RunRecordin
 
 from __future__ import annotations
 
-import math
 import os
 import signal
 import subprocess
@@ -18,13 +17,10 @@ import rerun.chunk
 from qbotd.recording import Recorder, RecordingError, has_footer, repair_rrd, verify_rrd
 from qbotd.records import Event
 from qbotd.telemetry.demo import make_tick
+from tests.recording.support import circle
 
 CHILD = Path(__file__).with_name("record_child.py")
 
-
-def circle() -> np.ndarray:
-    angles = np.linspace(0.0, 2 * math.pi, 400)
-    return np.column_stack((0.5 * np.cos(angles), 0.5 * np.sin(angles)))
 
 
 def ticks_in(path: Path) -> dict[str, list[int]]:

@@ -4,15 +4,12 @@ and a recording holds at most 600 bytes a tick."""
 
 from __future__ import annotations
 
-import math
 import os
 import subprocess
 import sys
 import time
-from collections.abc import Callable
 from pathlib import Path
 
-import numpy as np
 import pytest
 import rerun.chunk
 
@@ -24,21 +21,7 @@ from qbotd.recording.bench import bench_ticks, recording_bytes
 from qbotd.recording.paths import PENDING_SUFFIX
 from qbotd.records import Event, TickRecord
 from qbotd.runrecording import RunRecordings
-
-
-def circle() -> np.ndarray:
-    angles = np.linspace(0.0, 2 * math.pi, 400)
-    return np.column_stack((0.5 * np.cos(angles), 0.5 * np.sin(angles)))
-
-
-def wait_until(predicate: Callable[[], object], timeout_s: float) -> bool:
-    """Poll ``predicate`` every 10 ms until it holds or ``timeout_s`` passes."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.01)
-    return False
+from tests.recording.support import circle, wait_until
 
 
 def chunks_and_ticks(path: Path, entity: str = "/error/ex") -> tuple[int, list[int]]:
