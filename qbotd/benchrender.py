@@ -43,6 +43,52 @@ def lines(report: dict[str, Any], row: Row) -> Iterator[str]:
         _f(before["recording_bytes_per_tick"], digits=0),
         f"<= {target['recording_bytes_per_tick']:.0f}",
     )
+    yield "Side by side (ours / the simple way, in this run):"
+    rec, nn, kb = report.get("recording", {}), report.get("natnet", {}), report.get("kobuki", {})
+    lat, flood, tick = job.get("latency", {}), job.get("flood", {}), report.get("tick", {})
+    yield row(
+        "recording B/tick, new / old way",
+        _f(rec.get("bytes_per_tick"), digits=0),
+        _f(rec.get("old_bytes_per_tick"), digits=0),
+        "",
+    )
+    yield row(
+        "NatNet 10-body frames/s, fast / full",
+        _f(nn.get("fast_10_body_hz"), digits=0),
+        _f(nn.get("full_10_body_hz"), digits=0),
+        f"x{_f(nn.get('ratio_10_body'), digits=1)} (>= {target['natnet_speedup_10_body']})",
+    )
+    yield row(
+        "NatNet 1-body frames/s, fast / full",
+        _f(nn.get("fast_1_body_hz"), digits=0),
+        _f(nn.get("full_1_body_hz"), digits=0),
+        f"x{_f(nn.get('ratio_1_body'), digits=1)}",
+    )
+    yield row(
+        "Kobuki packets/s, driver / plain",
+        _f(kb.get("driver_pps"), digits=0),
+        _f(kb.get("plain_pps"), digits=0),
+        f"plain/driver {_f(kb.get('ratio'), digits=2)}",
+    )
+    yield row(
+        "state latency p50 us, daemon / plain",
+        _f(lat.get("daemon_p50_s"), scale=1e6, digits=0),
+        _f(lat.get("plain_p50_s"), scale=1e6, digits=0),
+        f"x{_f(lat.get('ratio_p50'), digits=2)} (<= {target['latency_p50_ratio']})",
+    )
+    yield row(
+        "ticks/s under 1000 commands/s",
+        _f(flood.get("tick_rate_hz"), digits=1),
+        "",
+        f"overruns {flood.get('overruns')}",
+    )
+    yield row(
+        "one tick p50 us, in loop / back to back",
+        _f(tick.get("in_loop_p50_s"), scale=1e6, digits=0),
+        _f(tick.get("back_to_back_p50_s"), scale=1e6, digits=0),
+        "",
+    )
+    yield "Details:"
     for section in ("recording", "natnet", "kobuki", "tick"):
         yield f"{section}:"
         yield from _generic(report.get(section), row)

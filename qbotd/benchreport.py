@@ -167,13 +167,26 @@ def add_parser(sub: Any) -> None:
     """Register ``qbotd bench`` on the CLI's subparsers."""
     parser = sub.add_parser(
         "bench",
-        help="what the daemon costs, beside the simple way",
-        description=__doc__.split("\n\n")[0] if __doc__ else None,
+        help="what the daemon costs, beside the simple way (a benchmark, about 40 s)",
+        description="Run the main job (qbotd sim, telemetry and recording on) as its own "
+        "processes on a free loopback port and measure, in this order: steady-state CPU of "
+        "the daemon and the world simulator per thread, state latency beside a plain zenoh "
+        "publisher, the loop under a flood of 1000 commands a second, the recording's bytes "
+        "per tick; then, in this process, the recording's old and new way, NatNet and Kobuki "
+        "decoding, and one tick back to back and inside the loop. Prints a table beside the "
+        "figures before issue 10 and the targets, or one JSON object. Progress on stderr.",
     )
-    parser.add_argument("--cpu-seconds", type=float, default=10.0, help="CPU window, s")
-    parser.add_argument("--latency-seconds", type=float, default=6.0, help="latency window, s")
     parser.add_argument(
-        "--flood-seconds", type=float, default=4.0, help="command flood window, s (0: no flood)"
+        "--cpu-seconds", type=float, default=10.0, help="CPU window, s (default 10)"
+    )
+    parser.add_argument(
+        "--latency-seconds", type=float, default=6.0, help="latency window, s (default 6; 0: skip)"
+    )
+    parser.add_argument(
+        "--flood-seconds",
+        type=float,
+        default=4.0,
+        help="command flood window, s (default 4; 0: skip)",
     )
     parser.add_argument("--quick", action="store_true", help="shorter in-process parts")
     parser.add_argument("--json", action="store_true", help="one JSON object on stdout")
