@@ -152,7 +152,8 @@ class Service:
                 from qbotd.telemetryglue import TelemetryOutput
 
                 telemetry = self._start_telemetry()
-                outputs.append(TelemetryOutput(telemetry))
+                # first: the state leaves as soon as the tick's record exists (its latency)
+                outputs.insert(0, TelemetryOutput(telemetry))
             daemon.outputs = outputs
             self._run_loop(daemon)
         finally:
