@@ -21,8 +21,11 @@ pytestmark = [pytest.mark.system, pytest.mark.timing]
 DURATION_S = 8.0
 PAIRS = 3
 RATE_TOLERANCE = 0.02
-LATENESS_RATIO = 1.2
-LATENESS_FLOOR_S = 0.2e-3  # differences below this are scheduler noise, not telemetry
+# Generous: on the shared VM the p99 lateness of one 8 s run alone spreads 0.5 to 2.0 ms
+# (three runs without telemetry, one CI run); telemetry that held up the loop would show
+# as several ms, a fraction of the 10 ms period.
+LATENESS_RATIO = 2.0
+LATENESS_FLOOR_S = 1.0e-3
 
 
 def check_fields(state: dict[str, Any]) -> None:
