@@ -17,6 +17,9 @@ from qbotd.tables import open_table
 from tests.daemon.conftest import Capture
 from tests.hil.conftest import hil_config
 
+# One firmware read period plus scheduling: a command sent before the fault, read after.
+_IN_FLIGHT_S = 0.05
+
 pytestmark = pytest.mark.system
 
 _TABLE = "builtin:circle_r0.5_T9"
@@ -104,8 +107,10 @@ def test_after_a_fault_zero_is_commanded_until_the_feedback_shows_the_base_at_re
     config = Config().replace(
         drive_sink="kobuki", pose_source="odometry", safety__feedback_timeout_s=0.3
     )
-    with KobukiFirmware(plant, link_path=tmp_path / "kobuki", command_latency_s=0.2) as fw, \
-            KobukiBase.from_url(str(tmp_path / "kobuki"), stream_timeout_s=0.3) as base:
+    with (
+        KobukiFirmware(plant, link_path=tmp_path / "kobuki", command_latency_s=0.2) as fw,
+        KobukiBase.from_url(str(tmp_path / "kobuki"), stream_timeout_s=0.3) as base,
+    ):
         assert base.wait_online(3.0)
         daemon = Daemon(config, open_table(_TABLE), base, PlantPoseSource(plant))
 
@@ -128,11 +133,22 @@ def test_after_a_fault_zero_is_commanded_until_the_feedback_shows_the_base_at_re
         fw.set_sensors(bumper=0)
         assert daemon.apply_now(Request("start", check_gate=False), time.monotonic()) is None
         rest_s: list[float] = []
-        tick_for(1.5, lambda: bool(rest_s) or (base.stopped() and not rest_s.append(time.monotonic())))
+        tick_for(
+            1.5, lambda: bool(rest_s) or (base.stopped() and not rest_s.append(time.monotonic()))
+        )
         assert rest_s, "the feedback never showed the base at rest"
-        halted = [r for r in fw.received() if fault_s <= r.stamp_s <= rest_s[0]
-                  and isinstance(r.command, BaseControl)]
-        assert halted and all(r.command == BaseControl(0, 0) for r in halted), halted[-5:]
+        halted = [
+            r
+            for r in fw.received()
+            if fault_s <= r.stamp_s <= rest_s[0] and isinstance(r.command, BaseControl)
+        ]
+        # The firmware stamps a command when it reads it, once per 20 ms tick: the last one
+        # sent before the fault may be read just after fault_s. From the first zero on,
+        # nothing but zero may arrive until the base is at rest.
+        first_zero = next((i for i, r in enumerate(halted) if r.command == BaseControl(0, 0)), None)
+        assert first_zero is not None, halted[-5:]
+        assert all(r.stamp_s <= fault_s + _IN_FLIGHT_S for r in halted[:first_zero]), halted[:5]
+        assert all(r.command == BaseControl(0, 0) for r in halted[first_zero:]), halted[-5:]
         tick_for(2.0, lambda: fw.active_command() != BaseControl(0, 0))
         assert fw.active_command() != BaseControl(0, 0), "the new run drives once at rest"
         daemon.apply_now(Request("stop"), time.monotonic())
