@@ -21,11 +21,13 @@ from qbotd.config_control import DaemonSection, RunSection, SafetySection, Start
 from qbotd.config_drivers import KobukiSection, NatNetSection, PlantSection
 from qbotd.config_errors import ConfigError
 from qbotd.config_errors import require as _require
+from qbotd.config_estimation import ControlSection
 from qbotd.config_outputs import RecordingSection, TelemetrySection
 
 __all__ = [
     "Config",
     "ConfigError",
+    "ControlSection",
     "DaemonSection",
     "KobukiSection",
     "NatNetSection",
@@ -50,6 +52,7 @@ class Config:
     run: RunSection = field(default_factory=RunSection)
     start_gate: StartGateSection = field(default_factory=StartGateSection)
     safety: SafetySection = field(default_factory=SafetySection)
+    control: ControlSection = field(default_factory=ControlSection)
     natnet: NatNetSection = field(default_factory=NatNetSection)
     kobuki: KobukiSection = field(default_factory=KobukiSection)
     plant: PlantSection = field(default_factory=PlantSection)
