@@ -12,10 +12,10 @@ def test_a_starved_read_does_not_count_as_silence() -> None:
     clock.on_connect(0.0)
     clock.on_read(0.0, 0.001, got_bytes=True, timeout_s=0.01)
     clock.on_packet(0.001)
-    # The next read waited 10 ms in the kernel, then 300 ms for the GIL: it listened
-    # 10 ms, not 310.
+    # The next read was to wait 10 ms and came back 300 ms late: the pause may have
+    # covered the wait, so it is credited with nothing, not 310 ms (nor 10).
     clock.on_read(0.001, 0.311, got_bytes=False, timeout_s=0.01)
-    assert clock.silence_s(0.312) == pytest.approx(0.01)
+    assert clock.silence_s(0.312) == 0.0
     # The read after it finds the packets that waited meanwhile.
     clock.on_read(0.311, 0.312, got_bytes=True, timeout_s=0.01)
     clock.on_packet(0.312)
@@ -57,7 +57,52 @@ def test_a_read_waits_until_the_silence_would_pass_the_next_limit() -> None:
     assert clock.read_timeout_s(0.71, 0.2, 1.0) == pytest.approx(1.006 - 0.71)
 
 
-def test_a_late_reader_waits_at_least_a_millisecond() -> None:
+def test_a_late_reader_waits_for_the_listening_it_still_owes() -> None:
+    # Back 0.5 s after the link opened with nothing heard or listened: a pause is not
+    # silence, so the read waits until listening would pass the limit (the gap counts 5 ms).
     clock = ListeningClock(stall_s=1.0)
     clock.on_connect(0.0)
-    assert clock.read_timeout_s(0.5, 0.2, 1.0) == pytest.approx(0.001)
+    assert clock.read_timeout_s(0.5, 0.2, 1.0) == pytest.approx(0.201 - 0.005)
+
+
+def test_a_whole_machine_stall_during_a_wait_is_not_silence() -> None:
+    # Seen on a throttled VM: the host froze the machine for 120 ms during a read that was
+    # to wait 86 ms, so the simulated base was frozen too. Credited with its whole wait,
+    # the read showed 101 ms of silence and faulted every run.
+    clock = ListeningClock(stall_s=1.0)
+    clock.on_connect(0.0)
+    clock.on_read(0.0, 0.015, got_bytes=True, timeout_s=0.1)
+    clock.on_packet(0.015)
+    wait_s = clock.read_timeout_s(0.016, 0.1, 1.0)
+    assert wait_s == pytest.approx(0.1, abs=1e-9)
+    clock.on_read(0.016, 0.146, got_bytes=False, timeout_s=wait_s)  # 30 ms late
+    assert clock.silence_s(0.146) == pytest.approx(0.001)  # only the gap before it
+    # the base, thawed with the machine, is heard on the next read
+    clock.on_read(0.146, 0.160, got_bytes=True, timeout_s=0.05)
+    clock.on_packet(0.160)
+    assert clock.silence_s(0.161) == 0.0
+
+
+def test_a_read_woken_within_ordinary_scheduling_latency_is_credited_its_wait() -> None:
+    clock = ListeningClock(stall_s=1.0)
+    clock.on_connect(0.0)
+    clock.on_read(0.0, 0.102, got_bytes=False, timeout_s=0.1)
+    assert clock.silence_s(0.102) == pytest.approx(0.1)
+    clock.on_read(0.102, 0.2, got_bytes=True, timeout_s=0.1)  # bytes, but no packet
+    assert clock.silence_s(0.2) == pytest.approx(0.198)
+
+
+@pytest.mark.parametrize("lateness_s", [0.02, 0.2])
+def test_a_dead_base_behind_late_reads_is_silent_by_the_wall_clock_after_the_stall_limit(
+    lateness_s: float,
+) -> None:
+    clock = ListeningClock(stall_s=1.0)
+    clock.on_connect(0.0)
+    t = 0.0
+    for _ in range(100):  # reads that each come back late by more than their 10 ms wait
+        clock.on_read(t, t + 0.01 + lateness_s, got_bytes=False, timeout_s=0.01)
+        t += 0.01 + lateness_s
+        if t > 1.0:
+            break
+    assert clock.silence_s(0.99) < 0.1
+    assert clock.silence_s(t) == pytest.approx(t)
