@@ -12,7 +12,10 @@ A read that came back late (more than ``_LATE_S`` after its timeout) shows its t
 off the CPU, and the pause may have covered the whole wait: a host that throttles the whole
 machine for 100 to 150 ms freezes a simulated base and the reader alike, and a reader
 credited with its wait would see a silence no base had (seen: every run beside two CPU
-hogs faulted at 101 ms). So a late read is credited with nothing.
+hogs faulted at 101 ms). So a late read is credited with nothing, and no read waits
+longer than ``_MAX_WAIT_S``: a pause longer than one wait then always shows as a late
+read, and at most one wait of a pause can pass for listening. (A streaming base wakes
+the reader every packet, 20 ms apart, so the cap costs nothing until the base is quiet.)
 
 The reader waits in each read until the silence would pass the next limit
 (read_timeout_s), so a streaming base wakes it once a packet and a quiet one is seen past
@@ -35,6 +38,8 @@ _GAP_CREDIT_S = 0.005
 # A read back later than this past its timeout was paused (woken late by more than any
 # scheduler's ordinary latency: 0.1 to 2 ms measured on the loaded 2-core machine).
 _LATE_S = 0.005
+# The longest wait of one read (a quarter of the default 100 ms limit; see above).
+_MAX_WAIT_S = 0.025
 
 
 class ListeningClock:
@@ -85,8 +90,8 @@ class ListeningClock:
 
     def read_timeout_s(self, now: float, *limits_s: float) -> float:
         """How long a read starting at ``now`` may wait for bytes: until the listened
-        silence would pass the next of the ascending ``limits_s``, at most half the stall
-        limit (a waiting reader is never taken for a stalled one)."""
+        silence would pass the next of the ascending ``limits_s``, at most ``_MAX_WAIT_S``
+        and half the stall limit (a waiting reader is never taken for a stalled one)."""
         gap_s = min(max(0.0, now - self.polled_s), _GAP_CREDIT_S)
         silence_s = self.listened_s + gap_s
         wait_s = self._stall_s
@@ -94,4 +99,4 @@ class ListeningClock:
             if silence_s <= limit_s:
                 wait_s = limit_s + _PAST_LIMIT_S - silence_s
                 break
-        return min(max(wait_s, _MIN_WAIT_S), 0.5 * self._stall_s)
+        return min(max(wait_s, _MIN_WAIT_S), _MAX_WAIT_S, 0.5 * self._stall_s)

@@ -40,43 +40,46 @@ def test_a_reader_gone_for_longer_than_the_stall_limit_counts_by_the_wall_clock(
     assert clock.silence_s(1.2) == pytest.approx(1.2)
 
 
-def test_a_read_waits_until_the_silence_would_pass_the_next_limit() -> None:
+def test_reads_wait_in_steps_until_the_silence_passes_each_limit() -> None:
     clock = ListeningClock(stall_s=1.0)
     clock.on_connect(0.0)
     clock.on_read(0.0, 0.005, got_bytes=True, timeout_s=0.2)
     clock.on_packet(0.005)
-    wait_s = clock.read_timeout_s(0.006, 0.2, 1.0)
-    assert wait_s == pytest.approx(0.2, abs=1e-9)  # ends 1 ms past the limit
-    # a base silent all that time: the one read shows the silence past the limit
-    clock.on_read(0.006, 0.006 + wait_s, got_bytes=False, timeout_s=wait_s)
-    assert clock.silence_s(0.21) > 0.2
-    assert clock.silence_s(0.21) == pytest.approx(0.201)
-    # then the next limit, in waits of at most half the stall limit
-    assert clock.read_timeout_s(0.21, 0.2, 1.0) == pytest.approx(0.5)
-    clock.on_read(0.21, 0.71, got_bytes=False, timeout_s=0.5)
-    assert clock.read_timeout_s(0.71, 0.2, 1.0) == pytest.approx(1.006 - 0.71)
+    t = 0.005
+    waits = []
+    while clock.silence_s(t) <= 0.1 and len(waits) < 20:  # a base silent all that time
+        wait_s = clock.read_timeout_s(t, 0.1, 1.0)
+        waits.append(wait_s)
+        clock.on_read(t, t + wait_s, got_bytes=False, timeout_s=wait_s)
+        t += wait_s
+    # no wait longer than a quarter of the default limit; the last ends 1 ms past it
+    assert waits == pytest.approx([0.025, 0.025, 0.025, 0.025, 0.001])
+    assert clock.silence_s(t) == pytest.approx(0.101)
+    # then toward the next limit, in the same steps
+    assert clock.read_timeout_s(t, 0.1, 1.0) == pytest.approx(0.025)
 
 
 def test_a_late_reader_waits_for_the_listening_it_still_owes() -> None:
     # Back 0.5 s after the link opened with nothing heard or listened: a pause is not
-    # silence, so the read waits until listening would pass the limit (the gap counts 5 ms).
+    # silence, so the reader still has the whole limit to listen for, in capped steps.
     clock = ListeningClock(stall_s=1.0)
     clock.on_connect(0.0)
-    assert clock.read_timeout_s(0.5, 0.2, 1.0) == pytest.approx(0.201 - 0.005)
+    assert clock.read_timeout_s(0.5, 0.2, 1.0) == pytest.approx(0.025)
 
 
 def test_a_whole_machine_stall_during_a_wait_is_not_silence() -> None:
-    # Seen on a throttled VM: the host froze the machine for 120 ms during a read that was
-    # to wait 86 ms, so the simulated base was frozen too. Credited with its whole wait,
-    # the read showed 101 ms of silence and faulted every run.
+    # Seen on a throttled VM: the host froze the machine for 100 to 150 ms, the simulated
+    # base with it. A reader credited with a wait the freeze covered showed 101 ms of
+    # silence and faulted every run.
     clock = ListeningClock(stall_s=1.0)
     clock.on_connect(0.0)
     clock.on_read(0.0, 0.015, got_bytes=True, timeout_s=0.1)
     clock.on_packet(0.015)
     wait_s = clock.read_timeout_s(0.016, 0.1, 1.0)
-    assert wait_s == pytest.approx(0.1, abs=1e-9)
-    clock.on_read(0.016, 0.146, got_bytes=False, timeout_s=wait_s)  # 30 ms late
-    assert clock.silence_s(0.146) == pytest.approx(0.001)  # only the gap before it
+    assert wait_s == pytest.approx(0.025)
+    clock.on_read(0.016, 0.041, got_bytes=False, timeout_s=wait_s)  # before the freeze
+    clock.on_read(0.041, 0.146, got_bytes=False, timeout_s=wait_s)  # 80 ms late
+    assert clock.silence_s(0.146) == pytest.approx(0.026)  # the gap and the first wait
     # the base, thawed with the machine, is heard on the next read
     clock.on_read(0.146, 0.160, got_bytes=True, timeout_s=0.05)
     clock.on_packet(0.160)
