@@ -9,10 +9,11 @@ piecewise-constant wheel speeds, so when it is stepped does not change where it 
 
 Model: each wheel follows its commanded speed (saturated at ``max_wheel_speed_mps``)
 after a pure ``actuation_latency_s`` delay; the body moves as a unicycle with
-``v = forward_speed_scale * (v_l + v_r) / 2`` and ``omega = (v_r - v_l) / wheel_base_m``,
-integrated exactly over each step (constant velocities within a step). The forward
-speed scale models the thesis's calibration error (its robot drove wider circles than
-commanded); ``start_delay_s`` models the base that starts moving late after the first
+``v = forward_speed_scale * (v_l + v_r) / 2`` and
+``omega = omega_scale * (v_r - v_l) / wheel_base_m``, integrated exactly over each step
+(constant velocities within a step). The forward speed scale models the thesis's
+calibration error (its robot drove wider circles than commanded), the turn-rate scale a
+wrong effective axle; ``start_delay_s`` models the base that starts moving late after the first
 non-zero command.
 """
 
@@ -36,6 +37,7 @@ class PlantParams:
     wheel_base_m: distance between the wheel contact points.
     max_wheel_speed_mps: each wheel saturates at this speed.
     forward_speed_scale: actual forward speed over commanded (1.0 is a perfect base).
+    omega_scale: actual turn rate over commanded (1.0 is a perfect base).
     actuation_latency_s: delay between a wheel command and its effect.
     start_delay_s: after the first non-zero command the wheels stay still this long.
     """
@@ -45,6 +47,7 @@ class PlantParams:
     forward_speed_scale: float = 1.0
     actuation_latency_s: float = 0.0
     start_delay_s: float = 0.0
+    omega_scale: float = 1.0
 
     def __post_init__(self) -> None:
         if not self.wheel_base_m > 0.0:
@@ -53,6 +56,8 @@ class PlantParams:
             raise ValueError(f"max_wheel_speed_mps must be > 0, got {self.max_wheel_speed_mps}")
         if not self.forward_speed_scale > 0.0:
             raise ValueError(f"forward_speed_scale must be > 0, got {self.forward_speed_scale}")
+        if not self.omega_scale > 0.0:
+            raise ValueError(f"omega_scale must be > 0, got {self.omega_scale}")
         if self.actuation_latency_s < 0.0 or self.start_delay_s < 0.0:
             raise ValueError("actuation_latency_s and start_delay_s must be >= 0")
 
@@ -84,7 +89,8 @@ class DiffDrivePlant:
     """A thread-safe differential-drive robot with exact unicycle integration.
 
     clock: if given (e.g. ``time.monotonic``), the plant is self-clocked: it advances to
-    ``clock()`` before every command and read, and ``step`` is refused (one owner of time).
+    ``clock()`` before every command and read, and ``step`` is refused (one owner of time);
+    then ``clock_origin_s + state().time_s`` is the state's time on that clock.
     """
 
     def __init__(
@@ -98,6 +104,7 @@ class DiffDrivePlant:
         start = pose or Pose2D(0.0, 0.0, 0.0)
         self._clock = clock
         self._clock_s = clock() if clock is not None else 0.0
+        self.clock_origin_s = self._clock_s  # never changes: the clock at plant time 0
         self._lock = threading.Lock()
         self._time_s = 0.0
         self._x_m, self._y_m, self._theta_rad = start.x_m, start.y_m, start.theta_rad
@@ -176,11 +183,11 @@ class DiffDrivePlant:
             return
         dt_s = min(dt_s, self._time_s - max(start_s, self._moving_from_s))
         left_mps, right_mps = self._wheels_mps
-        scale = self.params.forward_speed_scale
-        # The scale error acts on the common mode only, as a wrong wheel radius on both sides would
-        # act on the forward speed while the turn rate stays as commanded.
-        v_mps = scale * 0.5 * (left_mps + right_mps)
-        omega_radps = (right_mps - left_mps) / self.params.wheel_base_m
+        params = self.params
+        # The forward-speed error acts on the common mode only (a wrong wheel radius on both
+        # sides), the turn-rate error on the differential mode only (a wrong effective axle).
+        v_mps = params.forward_speed_scale * 0.5 * (left_mps + right_mps)
+        omega_radps = params.omega_scale * (right_mps - left_mps) / params.wheel_base_m
         self._left_m += (v_mps - 0.5 * omega_radps * self.params.wheel_base_m) * dt_s
         self._right_m += (v_mps + 0.5 * omega_radps * self.params.wheel_base_m) * dt_s
         dtheta = omega_radps * dt_s

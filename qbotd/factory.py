@@ -12,12 +12,13 @@ from dataclasses import dataclass, field
 from drivers.hal import Pose2D
 from drivers.kobuki.driver import KobukiBase
 from drivers.natnet.client import NatNetClient
-from drivers.plant import DiffDrivePlant, PlantParams
+from drivers.plant import DiffDrivePlant
 from drivers.pose.pipeline import PosePipeline
 from drivers.pose.projection import GroundProjection, UpAxis
 from drivers.pose.source import MocapPoseSource
 from qbotd.config import Config
-from qbotd.hal import Base, OdometryPoseSource, PlantBase, PlantPoseSource, PoseSourceLike
+from qbotd.hal import Base, OdometryPoseSource, PlantBase, PoseSourceLike
+from qbotd.simplant import plant_from_config, plant_pose_source
 
 __all__ = ["Drivers", "StartupError", "make_drivers"]
 
@@ -96,17 +97,8 @@ def _natnet(config: Config) -> MocapPoseSource:
 def make_drivers(config: Config) -> Drivers:
     """Open the drivers the config names (raises StartupError)."""
     if config.drive_sink == "plant":
-        p = config.plant
-        plant = DiffDrivePlant(
-            PlantParams(
-                wheel_base_m=config.run.wheel_base_m,
-                forward_speed_scale=p.forward_speed_scale,
-                actuation_latency_s=p.actuation_latency_s,
-                start_delay_s=p.start_delay_s,
-            ),
-            pose=Pose2D(*p.start_pose),
-        )
-        source = PlantPoseSource(plant, noise_m=p.pose_noise_m, seed=p.seed)
+        plant = DiffDrivePlant(plant_from_config(config), pose=Pose2D(*config.plant.start_pose))
+        source = plant_pose_source(plant, config.plant)
         return Drivers(PlantBase(plant), source, plant, {"base": "plant", "pose": "plant"})
     if config.pose_source == "natnet":
         config.natnet.check_host("natnet")  # ConfigError before waiting for the base

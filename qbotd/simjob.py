@@ -1,5 +1,8 @@
 """``qbotd sim``: the main job. The world simulator in its own process (mock Kobuki on a pty,
 simulated Motive on loopback UDP), and the daemon against it through the real drivers.
+
+The world writes its true track and the firmware's command pickups into the job's
+temporary directory when it stops (:meth:`WorldProcess.stop`), for qbotd.simtruth.
 """
 
 from __future__ import annotations
@@ -17,53 +20,50 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from drivers.hal import Pose2D
-from qbotd.config import Config, PlantSection
-from qbotd.factory import StartupError
+import numpy as np
 
-__all__ = ["WorldProcess", "sim_config", "world_arguments", "world_process"]
+from qbotd.config import Config
+from qbotd.factory import StartupError
+from qbotd.simtruth import read_floats
+
+__all__ = ["WorldProcess", "sim_config", "world_process"]
 
 logger = logging.getLogger(__name__)
 
 READY_TIMEOUT_S = 15.0
+# The world joins its threads (2 s each at most) and writes its logs before it exits.
+STOP_TIMEOUT_S = 10.0
 
 
 @dataclass
 class WorldProcess:
-    """A running ``python -m drivers.sim``: its pty link, NatNet port, and stdin for faults."""
+    """A running ``python -m drivers.sim``: its pty link, NatNet port, stdin for faults,
+    and where it writes its truth and pickup logs on exit."""
 
     proc: subprocess.Popen[str]
     link: Path
     device: str
     command_port: int
+    truth_path: Path | None = None
+    pickup_path: Path | None = None
+
+    def stop(self) -> None:
+        """End the simulator (SIGTERM: it writes its logs), waiting a bounded time."""
+        _terminate(self.proc, timeout_s=STOP_TIMEOUT_S)
+
+    def truth_track(self) -> np.ndarray:
+        """After :meth:`stop`: the true track, rows (stamp_s, x_m, y_m, theta_rad)."""
+        return read_floats(self.truth_path, 4) if self.truth_path else np.empty((0, 4))
+
+    def pickups_s(self) -> np.ndarray:
+        """After :meth:`stop`: the firmware's command pickup stamps."""
+        return read_floats(self.pickup_path, 1)[:, 0] if self.pickup_path else np.empty(0)
 
     def send(self, line: str) -> None:
         """Send one fault/command line to the simulator."""
         if self.proc.stdin is not None and self.proc.poll() is None:
             self.proc.stdin.write(line.rstrip("\n") + "\n")
             self.proc.stdin.flush()
-
-
-def world_arguments(
-    plant: PlantSection,
-    *,
-    x0: Pose2D | None = None,
-    speed_scale: float | None = None,
-    start_delay_s: float | None = None,
-    pose_noise_m: float | None = None,
-) -> list[str]:
-    """The world simulator's plant flags: each from its command-line value if given, else
-    from the config's ``[plant]`` (so every key of that section has an effect here too)."""
-    pose = x0 if x0 is not None else Pose2D(*plant.start_pose)
-    return [
-        # One word with '=': a pose starting with '-' would otherwise read as an option.
-        f"--x0={pose.x_m!r},{pose.y_m!r},{pose.theta_rad!r}",
-        f"--speed-scale={plant.forward_speed_scale if speed_scale is None else speed_scale!r}",
-        f"--start-delay={plant.start_delay_s if start_delay_s is None else start_delay_s!r}",
-        f"--pose-noise={plant.pose_noise_m if pose_noise_m is None else pose_noise_m!r}",
-        f"--actuation-latency={plant.actuation_latency_s!r}",
-        f"--seed={plant.seed}",
-    ]
 
 
 @contextmanager
@@ -73,6 +73,7 @@ def world_process(
     """Start the world simulator, wait for READY, and stop it on exit."""
     with tempfile.TemporaryDirectory(prefix="qbotd-sim-") as tmp:
         link = Path(directory or tmp) / "kobuki"
+        truth, pickups = Path(tmp) / "truth.f64", Path(tmp) / "pickups.f64"
         cmd = [
             sys.executable,
             "-m",
@@ -81,6 +82,8 @@ def world_process(
             str(link),
             "--command-port",
             "0",
+            f"--truth-log={truth}",
+            f"--pickup-log={pickups}",
             *args,
         ]
         proc = subprocess.Popen(
@@ -88,7 +91,7 @@ def world_process(
         )
         try:
             device, port = _await_ready(proc)
-            yield WorldProcess(proc, link, device, port)
+            yield WorldProcess(proc, link, device, port, truth, pickups)
         finally:
             _terminate(proc)
 
@@ -114,11 +117,11 @@ def _await_ready(proc: subprocess.Popen[str]) -> tuple[str, int]:
     raise StartupError(f"world simulator not ready within {READY_TIMEOUT_S:g} s")
 
 
-def _terminate(proc: subprocess.Popen[str]) -> None:
+def _terminate(proc: subprocess.Popen[str], timeout_s: float = 3.0) -> None:
     if proc.poll() is None:
         proc.terminate()
         try:
-            proc.wait(timeout=3.0)
+            proc.wait(timeout=timeout_s)
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait(timeout=3.0)

@@ -5,13 +5,15 @@ on a virtual clock: at each tick the pose is read, the command computed and held
 step while the plant integrates exactly (zero-order hold, as on the robot). The thesis's
 27 s default case takes well under a second.
 
-The config's ``[plant]`` section is applied whole: forward-speed scale, actuation latency
-and start delay shape the plant, pose noise and seed the pose source, and start pose is
-where the run starts unless an ``x0`` is given. The control period is bounded
-(``MIN_DT_S`` .. ``MAX_DT_S``): no faster than the daemon's own loop can run (its
-``daemon.rate_hz`` is at most 1000), no slower than 0.1 s (five Kobuki feedback periods,
-ten times the robot's 10 ms), beyond which the held command is no longer the
-continuous-time law the table was solved for.
+The config's ``[plant]`` section is applied (qbotd.simplant): forward-speed and turn-rate
+scale, actuation latency and start delay shape the plant; pose and angle noise, lost
+frames and seed the pose source; start pose is where the run starts unless an ``x0`` is
+given (only ``bump_period_s`` is the world simulator's alone). The run is also judged on
+the plant's true pose (qbotd.truth): its state at every tick, before the command acts.
+The control period is bounded (``MIN_DT_S`` .. ``MAX_DT_S``): no faster than the
+daemon's own loop can run (its ``daemon.rate_hz`` is at most 1000), no slower than 0.1 s
+(five Kobuki feedback periods, ten times the robot's 10 ms), beyond which the held
+command is no longer the continuous-time law the table was solved for.
 """
 
 from __future__ import annotations
@@ -19,14 +21,18 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
+import numpy as np
+
 from drivers.hal import Pose2D
 from drivers.plant import DiffDrivePlant, PlantParams
 from gains import GainTable
 from qbotd.config import Config, ConfigError
 from qbotd.daemon import Daemon, Request
-from qbotd.hal import PlantBase, PlantPoseSource
-from qbotd.modes import ACTIVE_MODES
+from qbotd.hal import PlantBase
+from qbotd.modes import ACTIVE_MODES, Mode
+from qbotd.simplant import plant_from_config, plant_pose_source
 from qbotd.summary import RunSummary
+from qbotd.truth import TruthSummary, truth_summary
 
 __all__ = ["MAX_DT_S", "MIN_DT_S", "SimulationResult", "plant_from_config", "simulate"]
 
@@ -36,12 +42,14 @@ MAX_DT_S = 0.1
 
 @dataclass(frozen=True)
 class SimulationResult:
-    """How the run ended, why, and its summary; ``refused`` holds a start-gate refusal."""
+    """How the run ended, why, and its summary; ``refused`` holds a start-gate refusal;
+    ``truth`` the run judged on the plant's true pose."""
 
     mode: str
     reason: str
     summary: RunSummary | None
     refused: str | None = None
+    truth: TruthSummary | None = None
 
 
 class _VirtualTime:
@@ -50,17 +58,6 @@ class _VirtualTime:
 
     def __call__(self) -> float:
         return self.now_s
-
-
-def plant_from_config(config: Config) -> PlantParams:
-    """The plant the config's ``[plant]`` section (and ``run.wheel_base_m``) describes."""
-    p = config.plant
-    return PlantParams(
-        wheel_base_m=config.run.wheel_base_m,
-        forward_speed_scale=p.forward_speed_scale,
-        actuation_latency_s=p.actuation_latency_s,
-        start_delay_s=p.start_delay_s,
-    )
 
 
 def simulate(
@@ -93,20 +90,35 @@ def simulate(
     start = x0 if x0 is not None else Pose2D(*config.plant.start_pose)
     plant = DiffDrivePlant(params, pose=start)
     base = PlantBase(plant, clock)
-    source = PlantPoseSource(
-        plant, noise_m=config.plant.pose_noise_m, seed=config.plant.seed, clock=clock
-    )
+    source = plant_pose_source(plant, config.plant, clock)
     daemon = Daemon(config, table, base, source)
     refused = daemon.apply_now(Request("start", check_gate=check_gate), clock.now_s)
     if refused is not None:
         return SimulationResult(daemon.mode.value, refused, None, refused)
     limit = int((table.duration + config.run.motion_timeout_s + 1.0) / dt_s) + 2
+    track = np.full((limit, 4), np.nan)  # tick time, true pose: the run's truth
+    t0_s = None
+    k = 0
     for k in range(limit):
         clock.now_s = k * dt_s
+        pose = plant.state().pose
+        track[k] = (clock.now_s, pose.x_m, pose.y_m, pose.theta_rad)
         daemon.tick(clock.now_s)
+        if t0_s is None and daemon.mode is Mode.RUNNING:
+            t0_s = clock.now_s  # the tick that began the run is trajectory time 0
         if daemon.mode not in ACTIVE_MODES:
             break
         plant.step(dt_s)
     if daemon.mode in ACTIVE_MODES:  # pragma: no cover - the table ends first
         daemon.apply_now(Request("stop"), clock.now_s)
-    return SimulationResult(daemon.mode.value, daemon.reason, daemon.summary)
+    truth = None
+    if t0_s is not None:
+        rows = track[round(t0_s / dt_s) : k + 1]
+        t_s = np.minimum(rows[:, 0] - t0_s, table.duration)
+        profile = table.reference.profile(t_s)
+        nominal = np.stack([profile.x_m, profile.y_m, profile.theta_rad], axis=1)
+        truth = dataclasses.replace(
+            truth_summary(t_s, rows[:, 1:], nominal, finished=daemon.mode is Mode.FINISHED),
+            effective_actuation_latency_s=params.actuation_latency_s,
+        )
+    return SimulationResult(daemon.mode.value, daemon.reason, daemon.summary, truth=truth)

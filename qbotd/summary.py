@@ -23,7 +23,7 @@ import numpy as np
 
 __all__ = [
     "DEFAULT_PATH_FLOOR_M", "HEADING_SETTLE_RAD", "POSITION_SETTLE_M", "RunLog", "RunSummary",
-    "path_length_m", "summarise",
+    "path_length_m", "settle_index", "summarise",
 ]  # fmt: skip
 
 POSITION_SETTLE_M = 0.01
@@ -110,6 +110,16 @@ def path_length_m(xy_m: np.ndarray, floor_m: float = DEFAULT_PATH_FLOOR_M) -> fl
     return total + math.hypot(x - ax, y - ay)
 
 
+def settle_index(position_error_m: np.ndarray, heading_error_rad: np.ndarray) -> int | None:
+    """The first sample from which the position error stays below ``POSITION_SETTLE_M`` and
+    the heading error below ``HEADING_SETTLE_RAD`` to the end (None: the last one is out)."""
+    good = (position_error_m < POSITION_SETTLE_M) & (np.abs(heading_error_rad) < HEADING_SETTLE_RAD)
+    bad = ~good
+    if len(bad) == 0 or bad[-1]:
+        return None
+    return int(np.flatnonzero(bad)[-1]) + 1 if bad.any() else 0
+
+
 def summarise(
     t_s: np.ndarray,
     xy_m: np.ndarray,
@@ -120,14 +130,13 @@ def summarise(
 ) -> RunSummary:
     """Summary of a run given as arrays: times (N,), positions (N, 2), errors (N, 3)."""
     pos_err = np.hypot(error[:, 0], error[:, 1])
-    bad = ~((pos_err < POSITION_SETTLE_M) & (np.abs(error[:, 2]) < HEADING_SETTLE_RAD))
+    first = settle_index(pos_err, error[:, 2])
     path = path_length_m(xy_m, path_floor_m)
     settle: float | None
     rms: float | None
-    if bad[-1] or not finished:
+    if first is None or not finished:
         settle, rms = None, None
     else:
-        first = int(np.flatnonzero(bad)[-1]) + 1 if bad.any() else 0
         settle = float(t_s[first])
         rms = float(np.sqrt(np.mean(pos_err[first:] ** 2)))
     return RunSummary(

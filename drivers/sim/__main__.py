@@ -52,20 +52,39 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument(
         "--x0", type=cliargs.pose, default=Pose2D(0.4, 0.0, math.pi / 2), help="X,Y,THETA"
     )
-    p.add_argument(
-        "--speed-scale", type=cliargs.non_negative, default=1.0, help="forward-speed error"
+    plant = p.add_argument_group("plant imperfections (SI units; all off by default)")
+    plant.add_argument(
+        "--speed-scale", type=cliargs.positive, default=1.0, help="driven / commanded forward speed"
     )
-    p.add_argument("--actuation-latency", type=cliargs.non_negative, default=0.0, help="plant, s")
-    p.add_argument("--start-delay", type=cliargs.non_negative, default=0.0, help="late start, s")
-    p.add_argument("--kobuki-latency", type=cliargs.non_negative, default=0.0, help="firmware, s")
-    p.add_argument("--pose-noise", type=cliargs.non_negative, default=0.0, help="mocap noise, m")
-    p.add_argument("--angle-noise", type=cliargs.non_negative, default=0.0, help="mocap noise, rad")
-    p.add_argument("--bump-period", type=cliargs.non_negative, default=0.0, help="floor bumps, s")
+    plant.add_argument(
+        "--omega-scale", type=cliargs.positive, default=1.0, help="driven / commanded turn rate"
+    )
+    plant.add_argument(
+        "--kobuki-latency",
+        "--actuation-latency",
+        dest="kobuki_latency",
+        type=cliargs.non_negative,
+        default=0.0,
+        help="actuation latency, s (command read by the firmware to wheels moving)",
+    )
+    for flag, what in (("--start-delay", "late start, s"), ("--pose-noise", "mocap noise, m")):
+        plant.add_argument(flag, type=cliargs.non_negative, default=0.0, help=what)
+    plant.add_argument(
+        "--angle-noise", type=cliargs.non_negative, default=0.0, help="mocap noise, rad"
+    )
+    plant.add_argument(
+        "--drop", type=cliargs.probability, default=0.0, help="fraction of mocap frames lost"
+    )
+    plant.add_argument(
+        "--bump-period", type=cliargs.non_negative, default=0.0, help="floor bumps, s (0: none)"
+    )
+    p.add_argument("--truth-log", help="on exit, write the true track here (drivers.sim.tracklog)")
+    p.add_argument("--pickup-log", help="on exit, write the firmware's command pickups here")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("-v", "--verbose", action="store_true", help="log to stderr")
     args = p.parse_args(cliargs.pose_argv(argv))
-    if args.speed_scale <= 0.0:
-        p.error("--speed-scale must be > 0")
+    if args.drop >= 1.0:
+        p.error("--drop must be < 1 (every frame lost is no mocap at all)")
     return args
 
 
@@ -111,13 +130,18 @@ def main(argv: list[str] | None = None) -> int:
             rigid_body_id=args.rigid_body_id,
             start_pose=args.x0,
             forward_speed_scale=args.speed_scale,
-            actuation_latency_s=args.actuation_latency,
+            omega_scale=args.omega_scale,
+            # Applied by the plant, exactly; the firmware's own option would round it up to
+            # its next 20 ms tick (WorldParams.kobuki_latency_s).
+            actuation_latency_s=args.kobuki_latency,
             start_delay_s=args.start_delay,
-            kobuki_latency_s=args.kobuki_latency,
             pose_noise_m=args.pose_noise,
             pose_noise_rad=args.angle_noise,
+            drop_fraction=args.drop,
             bump_period_s=args.bump_period,
             seed=args.seed,
+            truth_log=args.truth_log,
+            pickup_log=args.pickup_log,
         )
     )
     stop = threading.Event()

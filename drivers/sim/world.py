@@ -6,9 +6,13 @@ pty and NatNet on loopback. The plant is self-clocked (it advances to the monoto
 whenever the firmware commands or samples it and whenever Motive reads its pose), so the
 simulator has no thread of its own stepping it: two threads wake, the firmware's at 50 Hz
 and Motive's at the mocap rate. The plant carries the lab's imperfections on request: a
-forward-speed scale error (the thesis's robot drove wider circles than commanded),
-actuation latency, a late start, pose noise, and periodic floor bumps that kick the
-measured pose for a moment.
+forward-speed scale error (the thesis's robot drove wider circles than commanded), a
+turn-rate scale error, actuation latency, a late start, pose and angle noise, lost mocap
+frames, and periodic floor bumps that kick the measured pose for a moment.
+
+With ``truth_log`` the true pose is kept at every mocap frame read, and with
+``pickup_log`` the firmware's command pickups; both are written on :meth:`WorldSim.stop`
+(``drivers.sim.tracklog``), for the job to judge the run on the truth.
 """
 
 from __future__ import annotations
@@ -19,10 +23,12 @@ import time
 from dataclasses import dataclass
 
 from drivers.hal import Pose2D
+from drivers.kobuki.commands import BaseControl
 from drivers.kobuki.firmware import KobukiFirmware
 from drivers.natnet.sim.faults import FaultOptions
 from drivers.natnet.sim.server import MotiveServer
 from drivers.plant import DiffDrivePlant, PlantParams
+from drivers.sim.tracklog import TrackLog, write_floats
 
 __all__ = ["WorldParams", "WorldSim"]
 
@@ -37,12 +43,15 @@ class WorldParams:
     server's UDP ports on ``host`` (0 picks free ports). natnet_version, mocap_rate_hz,
     rigid_body_id: the stream. start_pose: where the robot stands. wheel_base_m: the
     plant's real axle (the firmware decodes commands with 0.230 m; 0.235 is Quanser's figure).
-    forward_speed_scale,
-    actuation_latency_s, start_delay_s: plant imperfections. kobuki_latency_s: firmware
-    command latency (the real one has about 0.2 s). pose_noise_m, pose_noise_rad: mocap
-    noise. bump_period_s, bump_duration_s, bump_m, bump_rad: every period the measured
-    pose jumps sideways and turns for a moment (floor steps, marker wobble).
-    seed: for every random choice.
+    forward_speed_scale, omega_scale, actuation_latency_s, start_delay_s: plant
+    imperfections (the actuation latency is applied exactly, by the plant).
+    kobuki_latency_s: the firmware's own command latency (it holds a command until its
+    first 20 ms tick past the latency, so it is quantised to that tick; the real base has
+    about 0.2 s). pose_noise_m, pose_noise_rad: mocap noise. drop_fraction: the share of
+    mocap frames lost on the wire. bump_period_s, bump_duration_s, bump_m, bump_rad: every
+    period the measured pose jumps sideways and turns for a moment (floor steps, marker
+    wobble). seed: for every random choice. truth_log, pickup_log: files written on stop
+    (see the module docstring), or None.
     """
 
     link_path: str
@@ -57,16 +66,20 @@ class WorldParams:
     start_pose: Pose2D = Pose2D(0.4, 0.0, math.pi / 2)
     wheel_base_m: float = 0.230
     forward_speed_scale: float = 1.0
+    omega_scale: float = 1.0
     actuation_latency_s: float = 0.0
     start_delay_s: float = 0.0
     kobuki_latency_s: float = 0.0
     pose_noise_m: float = 0.0
     pose_noise_rad: float = 0.0
+    drop_fraction: float = 0.0
     bump_period_s: float = 0.0
     bump_duration_s: float = 0.03
     bump_m: float = 0.005
     bump_rad: float = 0.02
     seed: int = 0
+    truth_log: str | None = None
+    pickup_log: str | None = None
 
 
 class WorldSim:
@@ -78,6 +91,7 @@ class WorldSim:
             PlantParams(
                 wheel_base_m=params.wheel_base_m,
                 forward_speed_scale=params.forward_speed_scale,
+                omega_scale=params.omega_scale,
                 actuation_latency_s=params.actuation_latency_s,
                 start_delay_s=params.start_delay_s,
             ),
@@ -103,10 +117,14 @@ class WorldSim:
             latency_s=params.mocap_latency_s,
             seed=params.seed,
             faults=FaultOptions(
-                position_noise_m=params.pose_noise_m, angle_noise_rad=params.pose_noise_rad
+                position_noise_m=params.pose_noise_m,
+                angle_noise_rad=params.pose_noise_rad,
+                drop_probability=params.drop_fraction,
             ),
         )
         self._start_s = 0.0
+        # Appended by the Motive thread only (in _measured_pose), written after it stops.
+        self._track = TrackLog() if params.truth_log else None
 
     def start(self) -> None:
         """Start the firmware's pty and the Motive server (the plant's clock already runs)."""
@@ -115,9 +133,22 @@ class WorldSim:
         self.motive.start()
 
     def stop(self) -> None:
-        """Stop everything and remove the pty link."""
+        """Stop everything, remove the pty link, and write the logs asked for."""
         self.motive.stop()
         self.firmware.stop()
+        params = self.params
+        try:
+            if self._track is not None and params.truth_log:
+                self._track.write(params.truth_log)
+            if params.pickup_log:
+                write_floats(params.pickup_log, self.pickups_s())
+        except OSError as exc:
+            logger.warning("cannot write the world's logs: %s", exc)
+
+    def pickups_s(self) -> list[float]:
+        """When the firmware took base controls (one stamp per read, the link's pickups)."""
+        stamps = {r.stamp_s for r in self.firmware.received() if isinstance(r.command, BaseControl)}
+        return sorted(stamps)
 
     def __enter__(self) -> WorldSim:
         self.start()
@@ -141,7 +172,10 @@ class WorldSim:
         return self.plant.state().pose
 
     def _measured_pose(self) -> Pose2D:
-        p = self.plant.state().pose
+        state = self.plant.state()
+        p = state.pose
+        if self._track is not None:
+            self._track.append(self.plant.clock_origin_s + state.time_s, p)
         params = self.params
         if params.bump_period_s > 0.0:
             phase_s = (time.monotonic() - self._start_s) % params.bump_period_s
