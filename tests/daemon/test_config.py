@@ -149,3 +149,19 @@ def test_plant_seed_must_be_non_negative() -> None:
         parse_config({"plant": {"seed": -1}})
     for seed in (0, 7, 2**63 - 1):
         assert parse_config({"plant": {"seed": seed}}).plant.seed == seed
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "message"),
+    [
+        ("forward_speed_scale", 0.0, "must be in (0, 2]"),
+        ("omega_scale", 2.5, "must be in (0, 2]"),
+        ("actuation_latency_s", -0.1, "must be >= 0"),
+        ("angle_noise_rad", -1e-3, "must be >= 0"),
+        ("bump_period_s", -1.0, "must be >= 0"),
+        ("drop_fraction", 1.0, "must be in [0, 1)"),
+    ],
+)
+def test_plant_imperfections_are_checked_by_key(key: str, value: float, message: str) -> None:
+    with pytest.raises(ConfigError, match=rf"^plant\.{key}: {re.escape(message)}"):
+        parse_config({"plant": {key: value}})

@@ -55,6 +55,27 @@ def test_forward_speed_scale_widens_circle() -> None:
     assert plant.state().pose.x_m == pytest.approx(0.24)
 
 
+def test_omega_scale_turns_faster_and_tightens_circle() -> None:
+    omega, v = 1.0, 0.2
+    plant = DiffDrivePlant(PlantParams(omega_scale=1.25), pose=Pose2D(0.0, 0.0, 0.0))
+    plant.command_body(v, omega)
+    run(plant, 1.0)
+    state = plant.state()
+    assert state.pose.theta_rad == pytest.approx(1.25)  # the turn rate is 1.25x the command
+    radius_m = v / (1.25 * omega)  # the forward speed is as commanded: a tighter circle
+    assert state.pose.x_m == pytest.approx(radius_m * math.sin(1.25))
+    assert state.pose.y_m == pytest.approx(radius_m * (1.0 - math.cos(1.25)))
+    with pytest.raises(ValueError, match="omega_scale"):
+        PlantParams(omega_scale=0.0)
+
+
+def test_a_clocked_plant_names_its_clock_origin() -> None:
+    now = [100.0]
+    plant = DiffDrivePlant(clock=lambda: now[0])
+    now[0] = 100.25
+    assert plant.clock_origin_s + plant.state().time_s == pytest.approx(100.25)
+
+
 def test_non_finite_command_stops() -> None:
     plant = DiffDrivePlant()
     plant.command_wheels(math.nan, 0.3)

@@ -1,0 +1,92 @@
+"""``qbotd sim``'s truth from the world's logs: run window, link latency, tick ring, files."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from drivers.hal import Pose2D
+from drivers.sim.tracklog import TrackLog, write_floats
+from qbotd.records import Event
+from qbotd.simtruth import RunWindow, TickStamps, link_latency_s, read_floats, run_window, sim_truth
+from qbotd.tables import open_table
+
+
+def test_the_run_window_is_the_last_run_from_running_to_its_end() -> None:
+    events = [
+        Event("starting", 1.0, ""), Event("running", 1.5, ""), Event("stopped", 3.0, ""),
+        Event("starting", 4.0, ""), Event("running", 4.2, ""), Event("finished", 31.21, ""),
+    ]  # fmt: skip
+    assert run_window(events, 27.0) == RunWindow(4.2, 31.2, True)  # clipped to the horizon
+    assert run_window(events[:3], 27.0) == RunWindow(1.5, 3.0, False)
+    assert run_window(events[:2], 27.0) == RunWindow(1.5, 28.5, False)  # no end seen
+    assert run_window(events[:1], 27.0) is None
+
+
+@pytest.mark.parametrize("phase_ms", [0.5, 3.0, 7.5, 9.5])
+def test_the_link_latency_is_the_pickup_wait_plus_the_longer_hold(phase_ms: float) -> None:
+    # daemon ticks every 10 ms, the firmware reads every 20 ms, phase_ms after a tick
+    rng = np.random.default_rng(1)
+    ticks = 100.0 + 0.01 * np.arange(3000) + rng.uniform(0.0, 2e-4, 3000)  # wake-up jitter
+    pickups = 100.0 + phase_ms / 1000.0 + 0.02 * np.arange(1400) + 2e-4
+    window = RunWindow(101.0, 127.0, True)
+    got = link_latency_s(pickups, ticks, window)
+    # wait phase_ms (minus the jitter's mean, 0.1 ms, plus the pickups' 0.2 ms) + (20 - 10) / 2
+    assert got == pytest.approx((phase_ms + 0.1) / 1000.0 + 0.005, abs=1e-4)
+    assert link_latency_s(pickups[:1], ticks, window) is None
+
+
+def test_a_plant_fed_through_such_a_link_lags_the_recorded_commands_by_that_much() -> None:
+    # A ramp command sampled every 10 ms, picked up every 20 ms 4 ms after a tick: the
+    # wheels' input equals the recorded command (held from its stamp) delayed by the link's
+    # latency, on average over each hold.
+    ticks = 0.01 * np.arange(2000)
+    pickups = 0.004 + 0.02 * np.arange(990)
+    link_s = link_latency_s(pickups, ticks, RunWindow(1.0, 19.0, True))
+    assert link_s is not None
+    t = np.arange(1.0, 19.0, 1e-4)
+    applied = ticks[np.searchsorted(ticks, pickups[np.searchsorted(pickups, t, "right") - 1], "right") - 1]
+    recorded = ticks[np.searchsorted(ticks, t - link_s, "right") - 1]  # u(t) = t, held
+    assert float(np.mean(applied - recorded)) == pytest.approx(0.0, abs=1e-4)
+
+
+def test_tick_stamps_keep_the_newest_in_order() -> None:
+    ticks = TickStamps(4)
+    for k in range(10):
+        ticks.record_tick(type("Rec", (), {"stamp_s": float(k)})())  # type: ignore[arg-type]
+    assert ticks.stamps().tolist() == [6.0, 7.0, 8.0, 9.0]
+    few = TickStamps(4)
+    few.record_tick(type("Rec", (), {"stamp_s": 1.5})())  # type: ignore[arg-type]
+    assert few.stamps().tolist() == [1.5]
+
+
+def test_world_logs_read_back(tmp_path: Path) -> None:
+    log = TrackLog(max_rows=3)
+    for k in range(5):
+        log.append(10.0 + k, Pose2D(0.1 * k, -0.2, math.pi))
+    log.write(tmp_path / "truth.f64")
+    rows = read_floats(tmp_path / "truth.f64", 4)
+    assert rows.tolist() == [[10.0 + k, 0.1 * k, -0.2, math.pi] for k in range(3)]  # capped
+    write_floats(tmp_path / "pickups.f64", [1.0, 2.5])
+    assert read_floats(tmp_path / "pickups.f64", 1)[:, 0].tolist() == [1.0, 2.5]
+    assert read_floats(tmp_path / "missing.f64", 4).shape == (0, 4)
+
+
+def test_sim_truth_judges_the_window_against_the_tables_nominal() -> None:
+    table = open_table("builtin:circle_r0.5_T9")
+    t = np.arange(0.0, 30.0, 1.0 / 120.0)
+    profile = table.reference.profile(np.minimum(t, table.duration))
+    track = np.stack([1000.0 + t, profile.x_m, profile.y_m + 0.004, profile.theta_rad], axis=1)
+    window = RunWindow(1000.0, 1000.0 + table.duration, True)
+    ticks = 1000.0 + 0.01 * np.arange(2800)
+    pickups = 1000.003 + 0.02 * np.arange(1400)
+    truth = sim_truth(track, table, window, configured_latency_s=0.1, pickups_s=pickups, ticks_s=ticks)
+    assert truth.truth_settle_time_s == 0.0  # 4 mm off: inside the band from the start
+    assert truth.truth_max_position_error_m == pytest.approx(0.004)
+    rms_m = math.hypot(truth.truth_rms_cross_track_m or 0.0, truth.truth_rms_along_track_m or 0.0)
+    assert rms_m == pytest.approx(0.004)
+    assert truth.truth_path_length_m == pytest.approx(3 * 2 * math.pi * 0.5, rel=1e-4)
+    assert truth.effective_actuation_latency_s == pytest.approx(0.1 + 0.003 + 0.005)
