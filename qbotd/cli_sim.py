@@ -73,7 +73,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
     """The main job: daemon + world simulator over a pty and loopback UDP."""
     from qbotd.service import Service
     from qbotd.simjob import sim_config, world_process
-    from qbotd.simtruth import TickStamps, run_window, sim_truth
+    from qbotd.simtruth import TickLog, run_window, sim_truth
 
     table = open_table(args.table)
     base = _config(args)
@@ -90,7 +90,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
         if args.rate is not None:
             config = config.replace(daemon__rate_hz=args.rate)
         horizon_s = table.duration + config.run.motion_timeout_s + _TRUTH_SLACK_S
-        ticks = TickStamps(int(horizon_s * config.daemon.rate_hz))
+        ticks = TickLog(int(horizon_s * config.daemon.rate_hz))
         service = Service(
             config,
             table,
@@ -101,7 +101,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
         )
         result = service.run()
         world.stop()  # it writes its truth as it exits
-        track, pickups = world.truth_track(), world.pickups_s()
+        track, pickups = world.truth_track(), world.pickups()
     if result.refusal is not None:
         print(f"qbotd sim: start {result.refusal}", file=sys.stderr)
         return 1
@@ -116,8 +116,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
             table,
             window,
             configured_latency_s=base.plant.actuation_latency_s,
-            pickups_s=pickups,
-            ticks_s=ticks.stamps(),
+            pickups=pickups,
+            ticks=ticks.rows(),
         ).to_dict()
     loop = result.loop
     out = {

@@ -55,9 +55,9 @@ class WorldProcess:
         """After :meth:`stop`: the true track, rows (stamp_s, x_m, y_m, theta_rad)."""
         return read_floats(self.truth_path, 4) if self.truth_path else np.empty((0, 4))
 
-    def pickups_s(self) -> np.ndarray:
-        """After :meth:`stop`: the firmware's command pickup stamps."""
-        return read_floats(self.pickup_path, 1)[:, 0] if self.pickup_path else np.empty(0)
+    def pickups(self) -> np.ndarray:
+        """After :meth:`stop`: the firmware's command pickups, rows (stamp_s, speed, radius)."""
+        return read_floats(self.pickup_path, 3) if self.pickup_path else np.empty((0, 3))
 
     def send(self, line: str) -> None:
         """Send one fault/command line to the simulator."""

@@ -4,7 +4,8 @@ firmware's command pickups, each as raw little-endian float64 (``numpy.fromfile`
 Both stamps are ``time.monotonic()``, which every process on the machine shares, so the job
 can put them beside its own ticks. The truth file holds rows ``(stamp_s, x_m, y_m,
 theta_rad)``, one per mocap frame read (the stream's rate), theta continuous; the pickup
-file one stamp per firmware read that took a base control (the link's command pickup).
+file rows ``(stamp_s, speed_mmps, radius_mm)``, one per firmware read that took a base
+control (the link's command pickup), with the command that took effect.
 """
 
 from __future__ import annotations

@@ -141,14 +141,18 @@ class WorldSim:
             if self._track is not None and params.truth_log:
                 self._track.write(params.truth_log)
             if params.pickup_log:
-                write_floats(params.pickup_log, self.pickups_s())
+                write_floats(params.pickup_log, [v for row in self.pickups() for v in row])
         except OSError as exc:
             logger.warning("cannot write the world's logs: %s", exc)
 
-    def pickups_s(self) -> list[float]:
-        """When the firmware took base controls (one stamp per read, the link's pickups)."""
-        stamps = {r.stamp_s for r in self.firmware.received() if isinstance(r.command, BaseControl)}
-        return sorted(stamps)
+    def pickups(self) -> list[tuple[float, int, int]]:
+        """The firmware's command pickups: (read stamp, speed mm/s, radius mm) of the base
+        control that took effect at each read (of several read at once, the last)."""
+        taken: dict[float, tuple[float, int, int]] = {}
+        for r in self.firmware.received():
+            if isinstance(r.command, BaseControl):
+                taken[r.stamp_s] = (r.stamp_s, r.command.speed_mmps, r.command.radius_mm)
+        return sorted(taken.values())
 
     def __enter__(self) -> WorldSim:
         self.start()

@@ -53,7 +53,7 @@ def test_the_world_logs_its_truth_and_the_firmwares_pickups(tmp_path: Path) -> N
         assert world.device_path is not None
         fd = os.open(world.device_path, os.O_RDWR | os.O_NOCTTY)
         try:
-            os.write(fd, encode_packet(BaseControl(0, 0)))  # one pickup, at a firmware tick
+            os.write(fd, encode_packet(BaseControl(0, 0), BaseControl(120, -450)))  # read at once
             _wait_rows(world, 30)
         finally:
             os.close(fd)
@@ -63,9 +63,12 @@ def test_the_world_logs_its_truth_and_the_firmwares_pickups(tmp_path: Path) -> N
     rows = read_floats(truth, 4)
     assert len(rows) >= 30
     assert np.all(np.diff(rows[:, 0]) > 0.0) and before <= rows[0, 0] and rows[-1, 0] <= after
-    assert np.allclose(rows[:, 1:], [START.x_m, START.y_m, START.theta_rad])  # it stood still
-    taken = read_floats(pickups, 1)[:, 0]
-    assert len(taken) == 1 and before <= taken[0] <= after
+    taken = read_floats(pickups, 3)
+    assert len(taken) == 1 and before <= taken[0, 0] <= after
+    assert taken[0, 1:].tolist() == [120.0, -450.0]  # the last one read wins
+    still = rows[rows[:, 0] <= taken[0, 0]]
+    assert len(still) and np.allclose(still[:, 1:], [START.x_m, START.y_m, START.theta_rad])
+    assert rows[-1, 2] > START.y_m  # then it drove off (forward is +y here)
 
 
 @pytest.mark.parametrize("period_s", [0.0, 10.0])
