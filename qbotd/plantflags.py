@@ -27,6 +27,7 @@ class PlantFlag:
     flag: str
     key: str
     kind: Callable[[str], float]
+    metavar: str
     help: str
     in_process: bool = True  # does ``qbotd simulate`` model it
 
@@ -37,19 +38,23 @@ class PlantFlag:
 
 
 PLANT_FLAGS = (
-    PlantFlag("--speed-scale", "forward_speed_scale", cliargs.positive,
-              "driven / commanded forward speed (the thesis's robot: about 1/0.83 = 1.2)"),
-    PlantFlag("--omega-scale", "omega_scale", cliargs.positive, "driven / commanded turn rate"),
-    PlantFlag("--kobuki-latency", "actuation_latency_s", cliargs.non_negative,
+    PlantFlag("--speed-scale", "forward_speed_scale", cliargs.positive, "K",
+              "the robot drives K times the commanded forward speed (the thesis's robot drove "
+              "wider circles, which its 0.83 correction shrinks: K = 1/0.83 = 1.2)"),
+    PlantFlag("--omega-scale", "omega_scale", cliargs.positive, "K",
+              "the robot turns K times the commanded rate"),
+    PlantFlag("--kobuki-latency", "actuation_latency_s", cliargs.non_negative, "S",
               "actuation latency, s"),
-    PlantFlag("--pose-noise", "pose_noise_m", cliargs.non_negative, "mocap position noise, m"),
-    PlantFlag("--angle-noise", "angle_noise_rad", cliargs.non_negative,
-              "mocap heading noise, rad"),
-    PlantFlag("--drop", "drop_fraction", cliargs.probability, "fraction of mocap frames lost"),
-    PlantFlag("--start-delay", "start_delay_s", cliargs.non_negative,
-              "the base starts moving this late, s"),
-    PlantFlag("--bump-period", "bump_period_s", cliargs.non_negative,
-              "a floor bump every this many s (0: none)", in_process=False),
+    PlantFlag("--pose-noise", "pose_noise_m", cliargs.non_negative, "M",
+              "mocap position noise (standard deviation), m"),
+    PlantFlag("--angle-noise", "angle_noise_rad", cliargs.non_negative, "RAD",
+              "mocap heading noise (standard deviation), rad"),
+    PlantFlag("--drop", "drop_fraction", cliargs.probability, "FRACTION",
+              "fraction of mocap frames lost, in [0, 1)"),
+    PlantFlag("--start-delay", "start_delay_s", cliargs.non_negative, "S",
+              "the base starts moving S late"),
+    PlantFlag("--bump-period", "bump_period_s", cliargs.non_negative, "S",
+              "a floor bump every S (0: none)", in_process=False),
 )  # fmt: skip
 
 
@@ -60,7 +65,9 @@ def add_plant_flags(parser: argparse.ArgumentParser, *, world: bool) -> None:
     )
     for f in PLANT_FLAGS:
         if world or f.in_process:
-            group.add_argument(f.flag, type=f.kind, help=f"{f.help} [plant] {f.key}")
+            group.add_argument(
+                f.flag, type=f.kind, metavar=f.metavar, help=f"{f.help} (plant.{f.key})"
+            )
 
 
 def plant_from_args(plant: PlantSection, args: argparse.Namespace) -> PlantSection:
