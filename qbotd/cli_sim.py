@@ -74,6 +74,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
     from qbotd.service import Service
     from qbotd.simjob import sim_config, world_process
     from qbotd.simtruth import TickLog, run_window, sim_truth
+    from qbotd.truth import NO_TRUTH
 
     table = open_table(args.table)
     base = _config(args)
@@ -109,7 +110,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
     summary.pop("samples", None)
     limit_s = config.run.max_duration_s
     window = run_window(result.events, min(table.duration, limit_s or table.duration))
-    truth: dict[str, Any] = {}
+    truth = NO_TRUTH.to_dict()  # the same keys whatever happened
     if window is not None and len(track) >= 2:
         truth = sim_truth(
             track,

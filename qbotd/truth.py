@@ -20,7 +20,7 @@ import numpy as np
 
 from qbotd.summary import settle_index
 
-__all__ = ["TruthSummary", "truth_summary", "wrap_angle"]
+__all__ = ["NO_TRUTH", "TruthSummary", "truth_summary", "wrap_angle"]
 
 
 @dataclass(frozen=True)
@@ -46,7 +46,7 @@ class TruthSummary:
         return asdict(self)
 
 
-NO_TRUTH = TruthSummary(None, None, None, None, 0.0)
+NO_TRUTH = TruthSummary(None, None, None, None, 0.0)  # no run, or too short a track
 
 
 def wrap_angle(angle_rad: np.ndarray) -> np.ndarray:

@@ -35,3 +35,19 @@ def test_sim_reports_the_truth_and_the_effective_latency(tmp_path: Path) -> None
     # configured 50 ms plus the link's own: the wait for the firmware's 20 ms pickup and
     # its longer hold, 5 to 15 ms by construction (measured 5.7 to 14 ms on a loaded VM)
     assert 0.05 <= out["effective_actuation_latency_s"] <= 0.05 + 0.025, out
+
+
+@pytest.mark.system
+def test_a_run_that_never_ran_still_has_the_truth_keys(tmp_path: Path) -> None:
+    base = tmp_path / "base.toml"
+    base.write_text("[safety]\nfeedback_timeout_s = 0.5\n[run]\nmotion_timeout_s = 1.0\n")
+    proc = subprocess.run(
+        [sys.executable, "-m", "qbotd", "sim", "--start-delay", "5", "--no-telemetry", "--no-record", "--json",
+         "--config", str(base)],
+        capture_output=True, text=True, timeout=120, cwd=tmp_path,
+    )  # fmt: skip
+    assert proc.returncode == 1, proc.stderr[-3000:]
+    out = json.loads(proc.stdout)
+    assert out["mode"] == "fault" and "did not move" in out["reason"], out  # the late start
+    assert all(out[k] is None for k in TRUTH_KEYS if k != "truth_path_length_m"), out
+    assert out["truth_path_length_m"] == 0.0
