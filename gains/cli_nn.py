@@ -22,7 +22,8 @@ import numpy as np
 from gains.compare import TABLE_GOAL, Comparison, compare
 from gains.errors import GainsError
 from gains.nn import ACCEPT_FRACTION, ENTRY_NAMES, load_network, save_network
-from gains.nnfit import METHODS, FitOptions, FitProgress, fit_networks
+from gains.nnoptions import AUTO_SAMPLES, METHODS, FitOptions, FitProgress
+from gains.nnpool import default_jobs, fit_networks_parallel
 from gains.tablefile import load_table
 
 __all__ = ["main", "register"]
@@ -94,10 +95,11 @@ def cmd_fit_nn(args: argparse.Namespace) -> int:
     except GainsError as exc:
         return _fail(str(exc))
     start = time.perf_counter()
-    network = fit_networks(
+    network = fit_networks_parallel(
         table,
         options,
         progress=None if args.quiet else _print_progress,
+        jobs=args.jobs,
         command=_command_line(args),
     )
     elapsed_s = time.perf_counter() - start
@@ -112,13 +114,19 @@ def cmd_fit_nn(args: argparse.Namespace) -> int:
             e["entry"]: e["max_error_fraction_of_range"] for e in entries
         },
         "restarts": {e["entry"]: e["restarts"] for e in entries},
+        "jobs": network.meta["training"]["jobs"],
+        "stride": network.meta["training"]["stride"],
         "goal_fraction_of_range": ACCEPT_FRACTION,
         "ok": worst <= ACCEPT_FRACTION,
     }
     if args.json:
         print(json.dumps(summary))
     else:
-        print(f"wrote {out}: six [1, 7, 7, 1] networks in {elapsed_s:.1f} s (seed {options.seed})")
+        training = network.meta["training"]
+        print(
+            f"wrote {out}: six [1, 7, 7, 1] networks in {elapsed_s:.1f} s (seed {options.seed}, "
+            f"{training['samples']} samples, {training['jobs']} worker(s))"
+        )
         for e in entries:
             print(
                 f"  {e['entry']}: max error {100 * e['max_error_fraction_of_range']:.4f} % of "
@@ -193,7 +201,9 @@ def register(subparsers: Any) -> None:
         "Levenberg-Marquardt with the analytic Jacobian (as MATLAB's trainlm), restarting "
         "(seeded) until the max "
         "error at the table's interval midpoints is within --target of the entry's range. "
-        "Progress goes to stderr. Exit 0 if every entry is within 1 % of its range, 1 if not "
+        "The six entries are fitted in --jobs worker processes with a one-thread BLAS each. "
+        "Progress goes to stderr (an entry's restarts when that entry is done). "
+        "Exit 0 if every entry is within 1 % of its range, 1 if not "
         "(the file is written either way), 2 on bad input (nothing written).",
     )
     fit.add_argument("table", type=Path, help="gain-table file (from `python -m gains build`)")
@@ -202,8 +212,8 @@ def register(subparsers: Any) -> None:
     fit.add_argument(
         "--epochs",
         type=_int_at_least(1),
-        default=300,
-        help="Levenberg-Marquardt iterations per restart (default 300)",
+        default=2000,
+        help="Levenberg-Marquardt iterations per restart (default 2000)",
     )
     fit.add_argument(
         "--method",
@@ -218,11 +228,22 @@ def register(subparsers: Any) -> None:
     fit.add_argument(
         "--target",
         type=_fraction,
-        default=0.002,
-        help="stop restarting at this max error, as a fraction of the range (default 0.002)",
+        default=0.005,
+        help="stop restarting at this max error, as a fraction of the range (default 0.005, "
+        "half the 1 %% goal)",
     )
     fit.add_argument(
-        "--stride", type=_int_at_least(1), default=1, help="train on every Nth sample (default 1)"
+        "--stride",
+        type=_int_at_least(0),
+        default=0,
+        help=f"train on every Nth grid sample (default 0: the N leaving about {AUTO_SAMPLES}); "
+        "the check is always at every interval midpoint",
+    )
+    fit.add_argument(
+        "--jobs",
+        type=_int_at_least(1),
+        default=default_jobs(),
+        help=f"worker processes, one entry each at a time (default {default_jobs()}: the cores)",
     )
     fit.add_argument("--quiet", action="store_true", help="no progress on stderr")
     fit.add_argument("--json", action="store_true", help="print the summary as one JSON object")

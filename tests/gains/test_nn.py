@@ -112,7 +112,7 @@ def test_fit_options_are_validated(default_table: GainTable) -> None:
         {"method": "sgd"},
         {"max_restarts": 0},
         {"target_fraction": float("nan")},
-        {"stride": 0},
+        {"stride": -1},
     ):
         with pytest.raises(GainsError):
             FitOptions(**bad)  # type: ignore[arg-type]
