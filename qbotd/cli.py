@@ -20,11 +20,11 @@ from typing import Any
 
 from drivers import cliargs
 from gains import GainsError
-from qbotd import benchreport
+from qbotd import benchreport, cli_gains, tableload
 from qbotd.config import Config, ConfigError, load_config
 from qbotd.factory import StartupError
 from qbotd.simulate import MAX_DT_S, MIN_DT_S
-from qbotd.tables import builtin_names, open_table
+from qbotd.tables import builtin_names
 from qbotd.telemetry.endpoints import listen_endpoint
 
 __all__ = ["main"]
@@ -55,8 +55,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     """Batch simulation against the in-process plant."""
     from qbotd.simulate import simulate
 
-    table = open_table(args.table)
     config = load_config(args.config) if args.config else Config()
+    table = tableload.open_gains(args.table, config, ".")
     if args.v_correction is not None:
         config = config.replace(run__v_correction=args.v_correction)
     result = simulate(table, args.x0, dt_s=args.dt, config=config, check_gate=not args.no_gate)
@@ -74,8 +74,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
     from qbotd.service import Service
     from qbotd.simjob import sim_config, world_arguments, world_process
 
-    table = open_table(args.table)
     base = load_config(args.config) if args.config else Config()
+    table = tableload.open_gains(args.table, base, ".")
     world_args = world_arguments(
         base.plant,
         x0=args.x0,
@@ -135,7 +135,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from qbotd.service import Service
 
     config = load_config(args.config)
-    table = open_table(config.run.table, config.base_dir)
+    table = tableload.open_gains(config.run.table, config)
     result = Service(config, table, table_name=config.run.table).run()
     logger.info("stopped in mode %s (%s)", result.mode, result.reason)
     return 0
@@ -276,6 +276,7 @@ def make_parser() -> argparse.ArgumentParser:
     stop.add_argument("--config", type=Path, required=True, help="the service's TOML config")
     stop.set_defaults(func=cmd_stop_base)
     benchreport.add_parser(sub)
+    cli_gains.add_parser(sub)
     return parser
 
 

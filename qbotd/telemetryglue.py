@@ -74,7 +74,7 @@ class CommandBridge:
         self._daemon = daemon
         self._timeout_s = config.telemetry.command_timeout_s
         self._capacity = config.telemetry.command_queue
-        self._loader = TableLoader(Path(config.base_dir))
+        self._loader = TableLoader(Path(config.base_dir), config.gains)
         self._lock = threading.Lock()
         self._work: collections.deque[_Work] = collections.deque()
         self._closed = False
