@@ -74,7 +74,7 @@ def test_compare_gains_prints_both_sides(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("table", "network", "message"),
     [
-        ("builtin:circle_r0.5_T18", None, "gains.network (default: the sibling of"),
+        ("alone.npz", None, "gains.network (default: the sibling of"),
         ("builtin:circle_r0.2_T3.6", "builtin:circle_r0.5_T9", "was fitted to another table"),
         ("builtin:circle_r0.5_T9", str(TABLES / "circle_r0.5_T9.npz"), "not a gain-network file"),
         ("builtin:circle_r0.5_T9", "absent.nn.npz", "gains.network: no network file"),
@@ -87,6 +87,9 @@ def test_a_bad_network_is_one_line_naming_the_key(
 ) -> None:
     if network == "fifo":
         os.mkfifo(tmp_path / "fifo")
+    if table == "alone.npz":  # a table with no network beside it
+        table = str(tmp_path / table)
+        Path(table).write_bytes((TABLES / "circle_r0.5_T9.npz").read_bytes())
     config = write_config(tmp_path / "n.toml", network=network)
     began = time.monotonic()
     proc = qbotd("simulate", "--table", table, "--config", str(config))
@@ -98,7 +101,10 @@ def test_a_bad_network_is_one_line_naming_the_key(
         assert proc.returncode == 2 and message in proc.stderr, proc.stderr
 
 
+@pytest.mark.timing
 def test_sim_runs_with_the_networks(tmp_path: Path) -> None:
+    """Real time through the world simulator: beside the other helpers' load (load average
+    4.8 on 2 cores) one run in four faulted with "feedback silent for 101 ms", as any sim."""
     config = write_config(tmp_path / "n.toml")
     proc = qbotd("sim", "--duration", "2", "--no-telemetry", "--no-record",
                  "--config", str(config))  # fmt: skip  (no --json: it silences the log)
@@ -125,24 +131,27 @@ def test_every_key_has_its_effect(tmp_path: Path) -> None:
         open_gains("builtin:circle_r0.5_T9", named.replace(base_dir=str(tmp_path / "x")))
 
 
-def test_a_table_switch_uses_the_new_tables_networks_or_refuses() -> None:
+def test_a_table_switch_uses_the_new_tables_networks_or_refuses(tmp_path: Path) -> None:
     start = open_table("builtin:circle_r0.5_T9")
+    alone = tmp_path / "alone.npz"  # a table with no network beside it
+    alone.write_bytes((TABLES / "circle_r0.5_T9.npz").read_bytes())
     daemon, _, _, _ = make_daemon(start, gains__source="network")
     bridge = CommandBridge(daemon, daemon.config)
     try:
         replies = Replies()
-        bridge.accept(LoadCommand("builtin:circle_r0.5_T9"), replies)
         bridge.accept(LoadCommand("builtin:circle_r0.5_T18"), replies)
+        bridge.accept(LoadCommand(str(alone)), replies)
         deadline = time.monotonic() + 10.0
         while len(replies.got) < 2 and time.monotonic() < deadline:
             daemon.tick(0.0)  # the loop applies the load
             time.sleep(0.005)
         first, second = replies.got
         assert first.ok, first
-        assert isinstance(daemon.table, NetworkGainTable)
         kept = daemon.table
+        assert isinstance(kept, NetworkGainTable) and kept.network.duration_s == 54.0
+        assert "circle_r0.5_T18.npz" in kept.network.meta["command"]  # T18's own networks
         assert not second.ok and "gains.network" in (second.error or ""), second
-        assert "circle_r0.5_T18.nn.npz" in (second.error or "")
+        assert "alone.nn.npz" in (second.error or "")
         assert daemon.table is kept  # a refused switch keeps the running table
     finally:
         bridge.close()

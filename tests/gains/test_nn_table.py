@@ -69,3 +69,17 @@ def test_tick_cost_measures_all_three_in_one_run(pair: tuple[GainTable, NetworkG
     for cold in (cost.table_cold_us, cost.network_cold_us, cost.network_numpy_cold_us):
         assert cold is not None and 0.0 < cold < 100_000.0
     assert measure_tick_cost(*pair, calls=10).table_cold_us is None
+
+
+@pytest.mark.parametrize(
+    "name", sorted(p.name.removesuffix(".npz") for p in TABLES.glob("*.npz") if ".nn." not in p.name)
+)
+def test_every_shipped_table_has_its_networks_within_the_goal(name: str) -> None:
+    """builtin:NAME with [gains] source = "network" finds gains/tables/NAME.nn.npz."""
+    from gains.compare import compare
+
+    table, network = load_table(TABLES / f"{name}.npz"), load_network(TABLES / f"{name}.nn.npz")
+    network.check_matches(table)
+    assert network.meta["command"].startswith(f"python -m gains fit-nn gains/tables/{name}.npz")
+    result = compare(table, network, samples=500, seed=2)
+    assert result.network_ok
