@@ -67,6 +67,10 @@ def test_compare_gains_prints_both_sides(tmp_path: Path) -> None:
     assert text.returncode == 0, text.stderr
     assert "settle time (s)" in text.stdout and "gains_at (us per call)" in text.stdout
     assert "table" in text.stdout.splitlines()[0] and "network" in text.stdout.splitlines()[0]
+    other = qbotd("compare-gains", "--table", "builtin:circle_r0.2_T3.6", "--network",
+                  "builtin:circle_r0.5_T9")  # fmt: skip
+    assert other.returncode == 2 and "gains.network" in other.stderr and other.stdout == ""
+    assert "fitted to another table" in other.stderr and "Traceback" not in other.stderr
     helped = qbotd("compare-gains", "--help")
     assert helped.returncode == 0 and "--network" in helped.stdout and "side by side" in helped.stdout
 
