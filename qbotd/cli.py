@@ -18,10 +18,9 @@ from pathlib import Path
 
 from drivers import cliargs
 from gains import GainsError
-from qbotd import benchreport, cli_sim
+from qbotd import benchreport, cli_gains, cli_sim, tableload
 from qbotd.config import ConfigError, load_config
 from qbotd.factory import StartupError
-from qbotd.tables import open_table
 
 __all__ = ["main"]
 
@@ -33,7 +32,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from qbotd.service import Service
 
     config = load_config(args.config)
-    table = open_table(config.run.table, config.base_dir)
+    table = tableload.open_gains(config.run.table, config)
     result = Service(config, table, table_name=config.run.table).run()
     logger.info("stopped in mode %s (%s)", result.mode, result.reason)
     return 0
@@ -75,6 +74,7 @@ def make_parser() -> argparse.ArgumentParser:
     stop.add_argument("--config", type=Path, required=True, help="the service's TOML config")
     stop.set_defaults(func=cmd_stop_base)
     benchreport.add_parser(sub)
+    cli_gains.add_parser(sub)
     return parser
 
 

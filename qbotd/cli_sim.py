@@ -13,10 +13,11 @@ from pathlib import Path
 from typing import Any
 
 from drivers import cliargs
+from qbotd import tableload
 from qbotd.config import Config, load_config
 from qbotd.plantflags import add_plant_flags, plant_from_args, world_arguments
 from qbotd.simulate import MAX_DT_S, MIN_DT_S
-from qbotd.tables import builtin_names, open_table
+from qbotd.tables import builtin_names
 from qbotd.telemetry.endpoints import listen_endpoint
 
 __all__ = ["DEFAULT_TABLE", "add_parsers", "cmd_sim", "cmd_simulate", "print_summary"]
@@ -56,8 +57,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     """Batch simulation against the in-process plant."""
     from qbotd.simulate import simulate
 
-    table = open_table(args.table)
     config = _config(args)
+    table = tableload.open_gains(args.table, config, ".")
     result = simulate(table, args.x0, dt_s=args.dt, config=config, check_gate=not args.no_gate)
     if result.refused is not None:
         print(f"qbotd simulate: start refused: {result.refused}", file=sys.stderr)
@@ -76,8 +77,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
     from qbotd.simtruth import TickLog, run_window, sim_truth
     from qbotd.truth import NO_TRUTH
 
-    table = open_table(args.table)
     base = _config(args)
+    table = tableload.open_gains(args.table, base, ".")
     world_args = world_arguments(base.plant, x0=args.x0) + ["--version", args.natnet_version]
     with world_process(world_args) as world:
         config = sim_config(
