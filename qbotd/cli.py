@@ -20,7 +20,7 @@ from typing import Any
 
 from drivers import cliargs
 from gains import GainsError
-from qbotd import benchreport
+from qbotd import benchreport, cli_calibrate
 from qbotd.config import Config, ConfigError, load_config
 from qbotd.factory import StartupError
 from qbotd.simulate import MAX_DT_S, MIN_DT_S
@@ -276,6 +276,7 @@ def make_parser() -> argparse.ArgumentParser:
     stop.add_argument("--config", type=Path, required=True, help="the service's TOML config")
     stop.set_defaults(func=cmd_stop_base)
     benchreport.add_parser(sub)
+    cli_calibrate.add_parser(sub)
     return parser
 
 

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from qbotd.config_control import DaemonSection, RunSection, SafetySection, StartGateSection
+from qbotd.config_corrections import CorrectionEntry, OnlineCalibrationSection
 from qbotd.config_drivers import KobukiSection, NatNetSection, PlantSection
 from qbotd.config_errors import ConfigError
 from qbotd.config_errors import require as _require
@@ -28,9 +29,11 @@ __all__ = [
     "Config",
     "ConfigError",
     "ControlSection",
+    "CorrectionEntry",
     "DaemonSection",
     "KobukiSection",
     "NatNetSection",
+    "OnlineCalibrationSection",
     "PlantSection",
     "RecordingSection",
     "RunSection",
@@ -53,6 +56,8 @@ class Config:
     start_gate: StartGateSection = field(default_factory=StartGateSection)
     safety: SafetySection = field(default_factory=SafetySection)
     control: ControlSection = field(default_factory=ControlSection)
+    corrections: tuple[CorrectionEntry, ...] = ()  # per table; [run] is the fallback
+    online_calibration: OnlineCalibrationSection = field(default_factory=OnlineCalibrationSection)
     natnet: NatNetSection = field(default_factory=NatNetSection)
     kobuki: KobukiSection = field(default_factory=KobukiSection)
     plant: PlantSection = field(default_factory=PlantSection)
@@ -82,6 +87,8 @@ class Config:
             value = getattr(self, f.name)
             if dataclasses.is_dataclass(value):
                 value.check(f.name)  # type: ignore[union-attr]
+        for i, entry in enumerate(self.corrections):
+            entry.check(f"corrections[{i}]")
 
     def resolve(self, path: str) -> Path:
         """A path from the config, relative to the config file's directory."""

@@ -16,6 +16,7 @@ from typing import Protocol
 
 from drivers.hal import DriveCommand
 from gains import GainTable
+from qbotd.calibration.online import online_estimator
 from qbotd.commandqueue import (
     CANCELLED_BY_STOP,
     CANCELLED_SHUTDOWN,
@@ -24,7 +25,8 @@ from qbotd.commandqueue import (
     is_stale,
 )
 from qbotd.config import Config
-from qbotd.controller import ControlParams, control
+from qbotd.config_corrections import control_params
+from qbotd.controller import control
 from qbotd.fusion import CoastingEstimator, FusedPose
 from qbotd.hal import Base, PoseSourceLike
 from qbotd.modes import ACTIVE_MODES, Mode
@@ -73,13 +75,10 @@ class Daemon:
         self.base = base
         self.pose_source = pose_source
         self.outputs = list(outputs)
-        run = config.run
-        self.params = ControlParams(
-            v_correction=run.v_correction,
-            omega_correction=run.omega_correction,
-            max_wheel_speed_mps=run.max_wheel_speed_mps,
-            wheel_base_m=run.wheel_base_m,
-        )
+        # the table's corrections ([[corrections]], else [run]); the online estimator
+        # (None unless [online_calibration] enabled) adapts them during a run
+        self.params = control_params(config.corrections, config.run, table, table_name)
+        self._online = online_estimator(config)
         self.mode = Mode.IDLE
         self._mode_value: str = Mode.IDLE.value  # the mode's str, kept with it (read per tick)
         self.reason = ""
@@ -208,6 +207,8 @@ class Daemon:
         )
         for output in self.outputs:
             output.record_tick(rec)
+        if self._online is not None:
+            self.params = self._online.update(rec, self.params)
         self.seq += 1
 
     def _check_safety(self, fused: FusedPose, now_s: float) -> None:
@@ -267,6 +268,9 @@ class Daemon:
         if request.table is not None:
             self.table = request.table
             self.table_name = request.table_name or ""
+            self.params = control_params(
+                self.config.corrections, self.config.run, self.table, self.table_name
+            )
             self._log = RunLog(self._capacity(self.table))
             self._prime_heading()
             self.t_s = 0.0
