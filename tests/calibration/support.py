@@ -5,6 +5,7 @@ the daemon's own recording manager to a real .rrd file."""
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from pathlib import Path
 
 from drivers.hal import Pose2D
@@ -36,9 +37,11 @@ def record_run(
     table: str = TABLE,
     angle_noise_rad: float = 0.0,
     dt_s: float = 0.01,
+    watch: Callable[[Daemon], None] | None = None,
 ) -> tuple[Daemon, DiffDrivePlant, list[Pose2D]]:
     """One run of ``table`` on ``config`` (its [plant] shapes the plant), recorded to
-    ``path`` (None: not recorded); returns the daemon, the plant and the true pose per tick."""
+    ``path`` (None: not recorded); returns the daemon, the plant and the true pose per tick.
+    watch: called with the daemon after every tick."""
     config = dataclasses.replace(
         config, daemon=dataclasses.replace(config.daemon, rate_hz=1.0 / dt_s)
     )
@@ -72,6 +75,8 @@ def record_run(
             clock.now_s = k * dt_s
             daemon.tick(clock.now_s)
             truth.append(plant.state().pose)
+            if watch is not None:
+                watch(daemon)
             if daemon.mode not in ACTIVE_MODES:
                 break
             plant.step(dt_s)
