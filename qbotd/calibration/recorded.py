@@ -26,7 +26,8 @@ __all__ = ["CalibrationError", "RecordedRun", "read_recording"]
 _NS = 1e-9
 # the ticks before a run's first running tick kept for the latency shift (s)
 _LEAD_S = 1.0
-_MEASURED = ("/pose_measured/x", "/pose_measured/y", "/pose_measured/theta")
+# the raw mocap pose, three scalars a row (x_m, y_m, theta_rad), in recordings that have it
+_MEASURED = "/pose_measured"
 
 
 class CalibrationError(ValueError):
@@ -143,9 +144,9 @@ def read_recording(path: Path | str) -> RecordedRun:
         u_v = _series(cols, "/u/v", ticks)[:, 0]
         u_w = _series(cols, "/u/omega", ticks)[:, 0]
         age = _series(cols, "/timing/pose_age_s", ticks)[:, 0]
-        if all(e in cols for e in _MEASURED):
+        if _MEASURED in cols:
             source = "pose_measured"
-            pose = np.column_stack([_series(cols, e, ticks)[:, 0] for e in _MEASURED])
+            pose = _series(cols, _MEASURED, ticks, width=3)
         else:
             source = "pose"
             xy = _series(cols, "/xy/actual", ticks, "Points2D:positions", 2)

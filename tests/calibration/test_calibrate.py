@@ -173,3 +173,54 @@ def test_a_run_that_does_not_turn_cannot_calibrate_the_turn_rate(tmp_path: Path)
     with pytest.raises(CalibrationError, match="turned 0.00 rad"):
         calibrate_run(run)
     assert math.isclose(float(np.nanmax(run.pose[:, 0])), 0.998, abs_tol=1e-3)
+
+
+def unicycle_recording(path: Path, scale: float, latency_s: float, age_s: float) -> None:
+    """A recording written with qbotd's own column writer, of a unicycle driven by varying
+    commands with a known speed scale and latency, poses ``age_s`` old at their ticks: the
+    raw poses in ``pose_measured`` (as the daemon records them from issue 11 on), and a
+    ``pose`` that is wrong (a filtered estimate 0.3 s behind) so only the raw one fits."""
+    import rerun as rr
+
+    from qbotd.recording.blueprint import TIMELINE
+    from qbotd.recording.columns import send_ticks
+
+    dt, n, sub = 0.01, 1200, 20
+    t = np.arange(n) * dt
+    u = np.column_stack((0.25 + 0.1 * np.sin(0.9 * t), 0.8 * np.sin(0.5 * t) + 0.3))
+    fine = np.arange(0, n * sub) * (dt / sub)  # integrate on a fine grid
+    idx = np.clip(np.floor((fine - latency_s) / dt).astype(int), -1, n - 1)
+    held = np.where(idx[:, None] >= 0, u[np.maximum(idx, 0)], 0.0)
+    theta = np.concatenate(([0.0], np.cumsum(held[:-1, 1]) * dt / sub))
+    v = scale * held[:, 0]
+    x = np.concatenate(([0.0], np.cumsum(v[:-1] * np.cos(theta[:-1])) * dt / sub))
+    y = np.concatenate(([0.0], np.cumsum(v[:-1] * np.sin(theta[:-1])) * dt / sub))
+    def at(lag_s: float) -> np.ndarray:
+        return np.column_stack([np.interp(t - lag_s, fine, c) for c in (x, y, theta)])
+
+    measured, wrong = at(age_s), at(age_s + 0.3)
+    ticks = [TickRecord(seq=i, t_s=float(t[i]), stamp_s=float(t[i]), pose=tuple(wrong[i]),
+                        nominal=(0.0, 0.0, 0.0), error=(0.0, 0.0, 0.0), u=tuple(u[i]),
+                        mode="running", gains=(0.0,) * 6, pose_age_s=age_s, lateness_s=0.0,
+                        compute_s=0.0) for i in range(n)]  # type: ignore[arg-type]  # fmt: skip
+    stream = rr.RecordingStream("qbotd")
+    stream.save(path)
+    stream.log("xy/reference", rr.LineStrips2D([circle()]), static=True)
+    send_ticks(stream, ticks)
+    indexes = [rr.TimeColumn(TIMELINE, duration=t), rr.TimeColumn("tick", sequence=np.arange(n))]
+    stream.send_columns("pose_measured", indexes=indexes,
+                        columns=rr.Scalars.columns(scalars=measured))  # fmt: skip
+    stream.flush()
+    stream.disconnect()
+
+
+def test_the_raw_pose_measured_is_preferred_and_pose_ages_count(tmp_path: Path) -> None:
+    path = tmp_path / "unicycle.rrd"
+    unicycle_recording(path, 1.2, 0.08, 0.015)
+    run = read_recording(path)
+    assert run.source == "pose_measured"
+    cal = calibrate_run(run)
+    assert cal.speed_scale == pytest.approx(1.2, rel=1e-3)
+    assert cal.omega_scale == pytest.approx(1.0, rel=1e-3)
+    assert cal.actuation_latency_s == pytest.approx(0.08, abs=0.002)
+    assert cal.pose_latency_s == pytest.approx(0.015) and cal.pose_latency_s_sigma < 1e-9
