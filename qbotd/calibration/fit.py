@@ -174,6 +174,11 @@ def calibrate_run(run: RecordedRun, limits: FitLimits | None = None) -> Calibrat
     sv, rss_v, sxx_v = _fit(xv, travel)
     sw, rss_w, sxx_w = _fit(xw, turn)
     ages = run.pose_age_s[run.running & np.isfinite(run.pose_age_s)]
+    if not (math.isfinite(lag_sigma) and math.isfinite(sv) and math.isfinite(sw)):
+        raise CalibrationError(
+            "the commands hardly changed over the run: the latency cannot be told from it "
+            "(calibrate on a run with a start or a transient, e.g. from the thesis's start)"
+        )
     return Calibration(
         speed_scale=sv,
         speed_scale_sigma=math.sqrt(rss_v / max(n - 1, 1) / sxx_v),
