@@ -13,15 +13,25 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from drivers import cliargs
+
 __all__ = ["add_parser", "cmd_calibrate"]
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
     """Fit the recording, print the estimates, write the fragment."""
-    from qbotd.calibration import CalibrationError, calibrate_run, fragment, read_recording, table
+    from qbotd.calibration import (
+        CalibrationError,
+        FitLimits,
+        calibrate_run,
+        fragment,
+        read_recording,
+        table,
+    )
 
+    limits = FitLimits(max_latency_s=args.max_latency, window_s=args.max_latency + 0.1)
     try:
-        cal = calibrate_run(read_recording(args.recording))
+        cal = calibrate_run(read_recording(args.recording), limits)
         text = fragment(cal, args.recording.name)
     except CalibrationError as exc:
         message = str(exc)
@@ -59,6 +69,14 @@ def add_parser(sub: Any) -> None:
     )
     parser.add_argument("recording", type=Path, help="a .rrd recording written by qbotd")
     parser.add_argument("--out", type=Path, help="write the TOML fragment here")
+    parser.add_argument(
+        "--max-latency",
+        type=cliargs.bounded(0.05, 0.9, "s"),
+        default=0.5,
+        metavar="S",
+        help="search the actuation latency up to this, s (default 0.5; the windows are "
+        "0.1 s longer)",
+    )
     parser.add_argument(
         "--json", action="store_true", help="print the estimates as one JSON object"
     )

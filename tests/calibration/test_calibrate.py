@@ -224,3 +224,15 @@ def test_the_raw_pose_measured_is_preferred_and_pose_ages_count(tmp_path: Path) 
     assert cal.omega_scale == pytest.approx(1.0, rel=1e-3)
     assert cal.actuation_latency_s == pytest.approx(0.08, abs=0.002)
     assert cal.pose_latency_s == pytest.approx(0.015) and cal.pose_latency_s_sigma < 1e-9
+
+
+def test_help_and_the_latency_search_bound(tmp_path: Path) -> None:
+    assert "usage: qbotd calibrate" in qbotd("calibrate", "--help").stdout
+    path = tmp_path / "unicycle.rrd"
+    unicycle_recording(path, 1.0, 0.3, 0.0)
+    found = {m: json.loads(qbotd("calibrate", str(path), "--json", "--max-latency", m).stdout)
+             for m in ("0.5", "0.2")}  # fmt: skip
+    assert found["0.5"]["actuation_latency_s"] == pytest.approx(0.3, abs=0.002)
+    assert found["0.2"]["actuation_latency_s"] <= 0.2 + 1e-9  # searched up to 0.2 s only
+    bad = qbotd("calibrate", str(path), "--max-latency", "2")
+    assert bad.returncode == 2 and "must be in [0.05, 0.9] s" in bad.stderr
