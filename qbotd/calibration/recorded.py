@@ -5,8 +5,8 @@ Time: ``trajectory_time`` is the tick's stamp minus the run's start while the ru
 running (exactly: the daemon sets ``t_s = now_s - t0_s``); the ticks before it (idle,
 starting, all at ``t_s = 0``) are placed by their tick number at the loop's period
 measured on the running ticks, and the ticks after its end (``t_s`` held) are dropped.
-Pose: ``pose_measured`` (the raw mocap pose, when the recording has it) else the
-recorded ``pose``; its stamp is the tick's stamp minus ``pose_age_s``.
+Pose: ``pose_measured`` (the raw mocap pose, when the recording has it and it holds any)
+else the recorded ``pose``; its stamp is the tick's stamp minus ``pose_age_s``.
 
     CalibrationError (ValueError): the file is missing, cut short, not a qbotd recording,
     or holds too little to calibrate; the message is one line.
@@ -144,10 +144,10 @@ def read_recording(path: Path | str) -> RecordedRun:
         u_v = _series(cols, "/u/v", ticks)[:, 0]
         u_w = _series(cols, "/u/omega", ticks)[:, 0]
         age = _series(cols, "/timing/pose_age_s", ticks)[:, 0]
-        if _MEASURED in cols:
+        pose = _series(cols, _MEASURED, ticks, width=3) if _MEASURED in cols else None
+        if pose is not None and np.isfinite(pose).all(axis=1).any():
             source = "pose_measured"
-            pose = _series(cols, _MEASURED, ticks, width=3)
-        else:
+        else:  # before issue 11, or a run with no raw pose at all (odometry)
             source = "pose"
             xy = _series(cols, "/xy/actual", ticks, "Points2D:positions", 2)
             heading = _series(cols, "/xy/robot", ticks, "Arrows2D:vectors", 2)

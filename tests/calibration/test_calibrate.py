@@ -5,6 +5,7 @@ it must refuse in one line."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import subprocess
@@ -61,7 +62,9 @@ def test_known_answers(tmp_path: Path, scale: float, latency_s: float, seed: int
         truth = {"speed_scale": scale, "omega_scale": 1.0, "actuation_latency_s": latency_s}[key]
         sigma = getattr(cal, f"{key}_sigma")
         assert 0.0 < sigma < 0.02 and abs(getattr(cal, key) - truth) < 5.0 * sigma, key
-    assert cal.pose_latency_s == 0.0 and cal.pose_series == "pose"  # the plant's poses are fresh
+    assert cal.pose_latency_s == 0.0  # the plant's poses are fresh
+    raw = "pose_measured" in {f.name for f in dataclasses.fields(TickRecord)}  # issue 11 on
+    assert cal.pose_series == ("pose_measured" if raw else "pose")
 
 
 def test_the_thesis_robot_through_the_command_line(tmp_path: Path) -> None:
@@ -199,17 +202,22 @@ def unicycle_recording(path: Path, scale: float, latency_s: float, age_s: float)
         return np.column_stack([np.interp(t - lag_s, fine, c) for c in (x, y, theta)])
 
     measured, wrong = at(age_s), at(age_s + 0.3)
+    raw = "pose_measured" in {f.name for f in dataclasses.fields(TickRecord)}  # issue 11 on
+    extra: list[dict[str, object]] = [
+        {"pose_measured": tuple(measured[i])} if raw else {} for i in range(n)
+    ]
     ticks = [TickRecord(seq=i, t_s=float(t[i]), stamp_s=float(t[i]), pose=tuple(wrong[i]),
                         nominal=(0.0, 0.0, 0.0), error=(0.0, 0.0, 0.0), u=tuple(u[i]),
                         mode="running", gains=(0.0,) * 6, pose_age_s=age_s, lateness_s=0.0,
-                        compute_s=0.0) for i in range(n)]  # type: ignore[arg-type]  # fmt: skip
+                        compute_s=0.0, **extra[i]) for i in range(n)]  # type: ignore[arg-type]  # fmt: skip
     stream = rr.RecordingStream("qbotd")
     stream.save(path)
     stream.log("xy/reference", rr.LineStrips2D([circle()]), static=True)
     send_ticks(stream, ticks)
-    indexes = [rr.TimeColumn(TIMELINE, duration=t), rr.TimeColumn("tick", sequence=np.arange(n))]
-    stream.send_columns("pose_measured", indexes=indexes,
-                        columns=rr.Scalars.columns(scalars=measured))  # fmt: skip
+    if not raw:  # written as the daemon writes it from issue 11 on
+        index = [rr.TimeColumn(TIMELINE, duration=t), rr.TimeColumn("tick", sequence=np.arange(n))]
+        stream.send_columns("pose_measured", indexes=index,
+                            columns=rr.Scalars.columns(scalars=measured))  # fmt: skip
     stream.flush()
     stream.disconnect()
 

@@ -40,8 +40,11 @@ def test_the_deploy_example_holds_table_3_with_every_field() -> None:
     config = load_config(DEPLOY / "qbotd.toml")
     for name in builtin_names():
         table = open_table(f"builtin:{name}")
-        radius = table.reference.params()["radius_m"]
         v, w, where = correction_for(config.corrections, config.run, table, f"builtin:{name}")
+        if table.reference.kind != "circle":  # no radius, no entry: [run]'s
+            assert (v, w, where) == (config.run.v_correction, config.run.omega_correction, "run")
+            continue
+        radius = table.reference.params()["radius_m"]
         assert (v, w) == (TABLE3[radius], 1.0) and where.startswith("corrections["), name
     entries = tomllib.loads((DEPLOY / "qbotd.toml").read_text())["corrections"]
     shown = set().union(*(set(e) for e in entries))
@@ -154,7 +157,8 @@ def test_qbotctl_start_with_a_table_picks_its_correction(spawn: Spawn, tmp_path:
 
         assert wait_until(recorded, 30.0, poll_s=0.1), "the 1 s run's recording never completed"
         path = sorted((tmp_path / "runs").glob("*.rrd"), key=lambda p: p.stat().st_mtime)[n]
-        assert corrections_in(path, table) == pytest.approx(TABLE3[radius], abs=1e-6), table
+        # 0.005: Table 3's values are 0.025 or more apart (see test_fragment_processes)
+        assert corrections_in(path, table) == pytest.approx(TABLE3[radius], abs=0.005), table
 
 
 def test_the_fallback_is_run_when_no_entry_matches() -> None:

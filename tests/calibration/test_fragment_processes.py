@@ -82,5 +82,7 @@ def test_run_takes_it_and_applies_it(fragment: Path, spawn: Spawn, tmp_path: Pat
     runs = fragment.parent / "runs"
     assert wait_until(lambda: any(has_footer(p) for p in runs.glob("*.rrd")), 30.0, 0.1)
     path = next(p for p in runs.glob("*.rrd") if has_footer(p))
-    assert corrections_in(path, "builtin:circle_r0.5_T9") == pytest.approx(expected, abs=1e-6)
+    # within 0.005, not exactly: with latency compensation the law acts on the pose
+    # predicted ahead, while the recording holds the error and gain at the tick
+    assert corrections_in(path, "builtin:circle_r0.5_T9") == pytest.approx(expected, abs=0.005)
     assert expected == pytest.approx(1 / 1.15, abs=0.005)
