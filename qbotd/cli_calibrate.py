@@ -32,7 +32,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     limits = FitLimits(max_latency_s=args.max_latency, window_s=args.max_latency + 0.1)
     try:
         cal = calibrate_run(read_recording(args.recording), limits)
-        text = fragment(cal, args.recording.name)
+        text = fragment(cal, args.recording.name, args.table)
     except CalibrationError as exc:
         message = str(exc)
         prefix = "" if message.startswith(str(args.recording)) else f"{args.recording}: "
@@ -69,6 +69,12 @@ def add_parser(sub: Any) -> None:
     )
     parser.add_argument("recording", type=Path, help="a .rrd recording written by qbotd")
     parser.add_argument("--out", type=Path, help="write the TOML fragment here")
+    parser.add_argument(
+        "--table",
+        metavar="NAME",
+        help="write the corrections as a [[corrections]] entry for this table (the one the "
+        "run used: a spec or its name, e.g. circle_r0.5_T9) instead of [run]",
+    )
     parser.add_argument(
         "--max-latency",
         type=cliargs.bounded(0.05, 0.9, "s"),

@@ -38,10 +38,18 @@ def table(cal: Calibration, source: str) -> str:
     return "\n".join(lines)
 
 
-def fragment(cal: Calibration, source: str) -> str:
+def fragment(cal: Calibration, source: str, table: str | None = None) -> str:
     """The TOML fragment; raises CalibrationError when a value is beyond what the config
-    can hold (a correction outside (0, 2], a latency over 1 s)."""
+    can hold (a correction outside (0, 2], a latency over 1 s). table: write the
+    corrections as a ``[[corrections]]`` entry for that table instead of ``[run]``."""
     v_corr, w_corr = 1.0 / cal.speed_scale, 1.0 / cal.omega_scale
+    if table is None:
+        where = "[run]"
+    else:
+        where = (
+            "[[corrections]]\n# The corrections of this table alone ([run]'s hold for the "
+            f"others).\ntable = {_toml_string(table)}"
+        )
     text = f"""\
 # Written by qbotd calibrate from {source}
 # ({cal.windows} windows over {cal.duration_s:.1f} s; one sigma after each value):
@@ -51,7 +59,7 @@ def fragment(cal: Calibration, source: str) -> str:
 pose latency {cal.pose_latency_s:.4f} +- {cal.pose_latency_s_sigma:.4f} s.
 # Use it as --config, or copy the keys into the robot's config (deploy/CALIBRATION.md).
 
-[run]
+{where}
 # 1 / speed_scale: multiplies the nominal forward speed (the thesis's robot needed 0.83).
 v_correction = {v_corr:.6g}
 # 1 / omega_scale: multiplies the nominal turn rate.
@@ -68,3 +76,10 @@ actuation_latency_s = {cal.actuation_latency_s:.6g}
     except ConfigError as exc:
         raise CalibrationError(f"the calibration cannot be written as a config: {exc}") from None
     return text
+
+
+def _toml_string(text: str) -> str:
+    """A TOML basic string (JSON's escapes are TOML's for these)."""
+    import json
+
+    return json.dumps(text, ensure_ascii=False)

@@ -244,3 +244,22 @@ def test_help_and_the_latency_search_bound(tmp_path: Path) -> None:
     assert found["0.2"]["actuation_latency_s"] <= 0.2 + 1e-9  # searched up to 0.2 s only
     bad = qbotd("calibrate", str(path), "--max-latency", "2")
     assert bad.returncode == 2 and "must be in [0.05, 0.9] s" in bad.stderr
+
+
+def test_a_fragment_for_one_table(tmp_path: Path) -> None:
+    from qbotd.config_corrections import correction_for
+    from qbotd.tables import open_table
+
+    path = tmp_path / "unicycle.rrd"
+    unicycle_recording(path, 1.2, 0.05, 0.0)
+    out = tmp_path / "t9.toml"
+    done = qbotd("calibrate", str(path), "--table", "circle_r0.5_T9", "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    config = load_config(out)
+    assert set(tomllib.loads(out.read_text())) == {"corrections", "control"}
+    for name, expected in (("circle_r0.5_T9", 1 / 1.2), ("circle_r0.5_T18", 1.0)):
+        v, _, _ = correction_for(config.corrections, config.run, open_table(f"builtin:{name}"),
+                                 f"builtin:{name}")  # fmt: skip
+        assert v == pytest.approx(expected, rel=1e-3), name
+    bad = qbotd("calibrate", str(path), "--table", "", "--out", str(out))
+    assert bad.returncode == 2 and "cannot be written as a config" in bad.stderr
