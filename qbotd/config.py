@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from qbotd.config_control import DaemonSection, RunSection, SafetySection, StartGateSection
+from qbotd.config_corrections import CorrectionEntry, OnlineCalibrationSection
 from qbotd.config_drivers import KobukiSection, NatNetSection, PlantSection
 from qbotd.config_errors import ConfigError
 from qbotd.config_errors import require as _require
@@ -29,10 +30,12 @@ __all__ = [
     "Config",
     "ConfigError",
     "ControlSection",
+    "CorrectionEntry",
     "DaemonSection",
     "GainsSection",
     "KobukiSection",
     "NatNetSection",
+    "OnlineCalibrationSection",
     "PlantSection",
     "RecordingSection",
     "RunSection",
@@ -56,6 +59,8 @@ class Config:
     safety: SafetySection = field(default_factory=SafetySection)
     control: ControlSection = field(default_factory=ControlSection)
     gains: GainsSection = field(default_factory=GainsSection)
+    corrections: tuple[CorrectionEntry, ...] = ()  # per table; [run] is the fallback
+    online_calibration: OnlineCalibrationSection = field(default_factory=OnlineCalibrationSection)
     natnet: NatNetSection = field(default_factory=NatNetSection)
     kobuki: KobukiSection = field(default_factory=KobukiSection)
     plant: PlantSection = field(default_factory=PlantSection)
@@ -85,6 +90,8 @@ class Config:
             value = getattr(self, f.name)
             if dataclasses.is_dataclass(value):
                 value.check(f.name)  # type: ignore[union-attr]
+        for i, entry in enumerate(self.corrections):
+            entry.check(f"corrections[{i}]")
 
     def resolve(self, path: str) -> Path:
         """A path from the config, relative to the config file's directory."""
