@@ -22,6 +22,7 @@ from qbotd.config_drivers import KobukiSection, NatNetSection, PlantSection
 from qbotd.config_errors import ConfigError
 from qbotd.config_errors import require as _require
 from qbotd.config_estimation import ControlSection
+from qbotd.config_filter import FilterSection
 from qbotd.config_outputs import RecordingSection, TelemetrySection
 
 __all__ = [
@@ -29,6 +30,7 @@ __all__ = [
     "ConfigError",
     "ControlSection",
     "DaemonSection",
+    "FilterSection",
     "KobukiSection",
     "NatNetSection",
     "PlantSection",
@@ -53,6 +55,7 @@ class Config:
     start_gate: StartGateSection = field(default_factory=StartGateSection)
     safety: SafetySection = field(default_factory=SafetySection)
     control: ControlSection = field(default_factory=ControlSection)
+    filter: FilterSection = field(default_factory=FilterSection)
     natnet: NatNetSection = field(default_factory=NatNetSection)
     kobuki: KobukiSection = field(default_factory=KobukiSection)
     plant: PlantSection = field(default_factory=PlantSection)

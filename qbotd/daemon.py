@@ -12,25 +12,20 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Callable, Sequence
-from typing import Protocol
 
 from drivers.hal import DriveCommand
 from gains import GainTable
-from qbotd.commandqueue import (
-    CANCELLED_BY_STOP,
-    CANCELLED_SHUTDOWN,
-    Request,
-    RequestQueue,
-    is_stale,
-)
+from qbotd.commandqueue import CANCELLED_BY_STOP, Request, is_stale
 from qbotd.config import Config
 from qbotd.controller import ControlParams, control
-from qbotd.fusion import CoastingEstimator, FusedPose
+from qbotd.estimate import PoseEstimator
+from qbotd.fusion import FusedPose
 from qbotd.hal import Base, PoseSourceLike
 from qbotd.modes import ACTIVE_MODES, Mode
-from qbotd.records import Event, TickRecord
+from qbotd.records import Event, Output, TickRecord
+from qbotd.requestport import RequestPort
+from qbotd.runstart import MotionStart, start_verdict
 from qbotd.safety import base_event_reason, base_health_reason, geofence_reason, pose_reason
-from qbotd.startgate import start_mismatch, start_refusal, untracked_reason
 from qbotd.summary import RunLog, RunSummary
 
 __all__ = ["Daemon", "Output", "Request"]
@@ -38,19 +33,10 @@ __all__ = ["Daemon", "Output", "Request"]
 logger = logging.getLogger(__name__)
 
 _STOP = DriveCommand(0.0, 0.0)
-_NAN3 = (math.nan, math.nan, math.nan)
 _NO_GAINS = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
-class Output(Protocol):
-    """Where ticks and events go (telemetry, recorder); both calls must never block."""
-
-    def record_tick(self, rec: TickRecord) -> None: ...
-
-    def record_event(self, ev: Event) -> None: ...
-
-
-class Daemon:
+class Daemon(RequestPort):
     """The control daemon's state machine, driven one tick at a time.
 
     config: the deployment; table: the gain table loaded at start-up (table_name says
@@ -67,6 +53,7 @@ class Daemon:
         table_name: str = "",
         outputs: Sequence[Output] = (),
     ) -> None:
+        super().__init__()
         self.config = config
         self.table = table
         self.table_name = table_name
@@ -89,12 +76,9 @@ class Daemon:
         self.runs = 0
         self.summary: RunSummary | None = None
         self.on_run_end: Callable[[Daemon], None] | None = None
-        self._estimator = CoastingEstimator(config.safety.pose_fresh_s)
-        # Thread-safe on its own; only the loop thread takes from it (see qbotd.commandqueue).
-        self._requests = RequestQueue()
-        self._start_s = 0.0
+        self._estimator = PoseEstimator(config)
+        self._motion = MotionStart(run)
         self._t0_s = 0.0
-        self._wheels0 = (0.0, 0.0)
         self._overrun_fault = False
         self._halt = False  # after a fault: zero until the base's feedback shows it at rest
         # Link silence is a fault only for a base with a link (decided once, not per tick).
@@ -119,32 +103,6 @@ class Daemon:
             set_reference(theta0)
         self._estimator.reset()
 
-    # -- requests from other threads -----------------------------------------------------
-
-    def submit(self, request: Request, *, timeout_s: float = 2.0) -> str | None:
-        """Queue a request for the loop thread and wait up to ``timeout_s``.
-
-        None: applied. Otherwise what happened: a refusal, or (and then it never runs)
-        "timed out and cancelled", "cancelled: a stop came first".
-        """
-        return self._requests.submit(request, timeout_s)
-
-    def stop_generation(self) -> int:
-        """Stamp for a start arriving now (Request.stop_generation); later stops cancel it."""
-        return self._requests.stop_generation()
-
-    def note_stop(self) -> None:
-        """A stop has arrived (it is on its way to submit): cancel every start stamped before."""
-        self._requests.note_stop()
-
-    def cancel_pending(self, reason: str = CANCELLED_SHUTDOWN) -> int:
-        """Cancel every queued request (when the loop will not tick again); how many."""
-        return self._requests.cancel_all(reason)
-
-    def apply_now(self, request: Request, now_s: float) -> str | None:
-        """Apply a request immediately; only from the loop thread (or with no loop at all)."""
-        return self._apply(request, now_s)
-
     def overrun_streak(self, streak: int) -> None:
         """Loop callback: a streak of overruns is a fault (applied on the next tick)."""
         self._overrun_fault = True
@@ -154,15 +112,15 @@ class Daemon:
 
     def tick(self, now_s: float, lateness_s: float = 0.0, compute_s: float = 0.0) -> None:
         """One control period at monotonic time ``now_s``."""
-        self._apply_requests(now_s)
+        self.apply_requests(now_s)
         odometry = self.base.odometry()
         for event in self.base.events():
             self._emit(f"base_{event.kind}", event.detail, event.stamp_s)
             reason = base_event_reason(event, self.config.safety)
             if reason is not None and self.mode in ACTIVE_MODES:
                 self._fault(reason, now_s)
-        fused = self._estimator.update(self.pose_source.latest(), odometry, now_s)
-        self.last_fused = fused
+        est = self._estimator.update(self.pose_source.latest(), odometry, now_s)
+        fused = self.last_fused = est.fused
         if self.mode in ACTIVE_MODES:
             self._check_safety(fused, now_s)
         if self.mode is Mode.STARTING:
@@ -173,18 +131,17 @@ class Daemon:
             if self.t_s >= self.run_duration_s:
                 self.t_s = self.run_duration_s
                 finishing = True
-        pose = (
-            _NAN3 if fused.pose is None else (fused.pose.x_m, fused.pose.y_m, fused.pose.theta_rad)
-        )
+        pose, t_s = est.pose, self.t_s
+        nominal = self.table.nominal_floats_at(min(t_s, self.table.duration))[0]
+        error = (pose[0] - nominal[0], pose[1] - nominal[1], pose[2] - nominal[2])
         if self.mode in ACTIVE_MODES and fused.pose is not None:
-            out = control(pose, self.t_s, self.table, self.params)
+            # the law at the moment its command acts: predicted pose, t + the same horizon
+            out = control(est.predicted, t_s + est.horizon_s, self.table, self.params)
             cmd = _STOP if finishing else DriveCommand(out.v_mps, out.omega_radps)
-            nominal, error, gains = out.nominal, out.error, out.gains
-            self._log.append(self.t_s, pose, error)
+            gains = out.gains
+            self._log.append(t_s, pose, error)
         else:
             cmd = _STOP
-            nominal = self.table.nominal_floats_at(min(self.t_s, self.table.duration))[0]
-            error = (pose[0] - nominal[0], pose[1] - nominal[1], pose[2] - nominal[2])
             gains = _NO_GAINS
         if finishing:
             self._end(Mode.FINISHED, f"completed {self.t_s:.2f} s of the trajectory", now_s)
@@ -192,6 +149,7 @@ class Daemon:
             cmd = _STOP
             self._halt = not self._base_at_rest()
         self.base.command(cmd)
+        self._estimator.sent(now_s, cmd, self.params)
         rec = TickRecord(
             seq=self.seq,
             t_s=self.t_s,
@@ -205,6 +163,7 @@ class Daemon:
             pose_age_s=fused.age_s,
             lateness_s=lateness_s,
             compute_s=compute_s,
+            pose_measured=est.measured,
         )
         for output in self.outputs:
             output.record_tick(rec)
@@ -225,26 +184,16 @@ class Daemon:
             self._fault(reason, now_s)
 
     def _maybe_begin(self, left_m: float, right_m: float, now_s: float) -> None:
-        run = self.config.run
-        travel_m = 0.5 * (abs(left_m - self._wheels0[0]) + abs(right_m - self._wheels0[1]))
-        if run.start_on == "command" or travel_m >= run.motion_threshold_m:
+        verdict = self._motion.poll(left_m, right_m, now_s)
+        if verdict == "begin":
             self._t0_s = now_s
             self.t_s = 0.0
-            self._set_mode(Mode.RUNNING, f"base moving after {now_s - self._start_s:.2f} s", now_s)
-        elif now_s - self._start_s > run.motion_timeout_s:
-            self._fault(
-                f"base did not move within {run.motion_timeout_s:.1f} s of the start", now_s
-            )
+            waited_s = now_s - self._motion.start_s
+            self._set_mode(Mode.RUNNING, f"base moving after {waited_s:.2f} s", now_s)
+        elif verdict is not None:
+            self._fault(verdict, now_s)
 
     # -- requests, applied on the loop thread ------------------------------------------
-
-    def _apply_requests(self, now_s: float) -> None:
-        for slot in self._requests.take():  # stops first; stale starts already cancelled
-            result: str | None = "internal error"
-            try:
-                result = self._apply(slot.request, now_s)
-            finally:
-                slot.finish(result)
 
     def _apply(self, request: Request, now_s: float) -> str | None:
         match request.verb:
@@ -276,30 +225,18 @@ class Daemon:
             return f"already {self.mode.value}"
         if request.table is not None:
             self._load(request)
-        if self.config.drive_sink == "kobuki":
-            reason = base_health_reason(self.base.health(), self.config.safety)
-            if reason is not None:
-                return f"refused: {reason}"
         self._prime_heading()
-        fused = self._estimator.update(self.pose_source.latest(), self.base.odometry(), now_s)
+        fused = self._estimator.update(self.pose_source.latest(), self.base.odometry(), now_s).fused
         pose = None if fused.pose is None or fused.source != "mocap" else fused.pose
-        xyt = None if pose is None else (pose.x_m, pose.y_m, pose.theta_rad)
-        untracked = untracked_reason(self.pose_source) if xyt is None else ""
-        if request.check_gate:
-            reason = start_refusal(xyt, self.table, self.config.start_gate, untracked=untracked)
-            if reason is not None:
-                self._emit("start_refused", reason, now_s)
-                return f"refused: {reason}"
-        elif xyt is None:
-            return f"refused: no valid pose: {untracked}"
-        if request.expected_x0 is not None and xyt is not None:
-            reason = start_mismatch(xyt, request.expected_x0, self.config.start_gate)
-            if reason is not None:
-                self._emit("start_refused", reason, now_s)
-                return f"refused: {reason}"
+        reason, event = start_verdict(
+            request, self.config, self.table, self.base, self.pose_source, pose=pose
+        )
+        if reason is not None:
+            if event:
+                self._emit("start_refused", reason.removeprefix("refused: "), now_s)
+            return reason
         odometry = self.base.odometry()
-        self._wheels0 = (odometry.left_m, odometry.right_m)
-        self._start_s = now_s
+        self._motion.arm(odometry.left_m, odometry.right_m, now_s)
         self._overrun_fault = False
         self.t_s = 0.0
         self.summary = None

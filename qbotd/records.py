@@ -6,9 +6,13 @@ frozen so no consumer can change what another sees.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import Protocol
 
-__all__ = ["Event", "TickRecord"]
+__all__ = ["Event", "Output", "TickRecord"]
+
+_NAN3 = (math.nan, math.nan, math.nan)
 
 
 @dataclass(frozen=True, slots=True)
@@ -18,15 +22,18 @@ class TickRecord:
     seq: tick counter since the daemon started (never resets within a process).
     t_s: trajectory time of the run (0 before a run starts).
     stamp_s: monotonic time of the tick.
-    pose: measured (x_m, y_m, theta_rad) in the world frame, heading unwrapped.
+    pose: the estimate of the pose now (x_m, y_m, theta_rad): the filtered mocap pose
+    carried to the tick's time by the commands sent (qbotd.estimate); world frame,
+    heading unwrapped; what the run is judged on.
     nominal: reference (x*, y*, theta*) at t_s.
     error: pose - nominal, (ex_m, ey_m, etheta_rad).
     u: command sent to the base after limits (v_mps, omega_radps).
     mode: the run mode ("idle", "running", "finished", "stopped", "fault", ...).
     gains: the 2x3 LQR gain applied, row-major (6 floats).
-    pose_age_s: age of the pose used (NaN when none).
+    pose_age_s: age of the measurement used, from its own stamp (NaN when none).
     lateness_s: how late the tick woke after its deadline.
     compute_s: how long the previous tick's work took.
+    pose_measured: the raw mocap pose the tick received (NaN when none fresh).
     """
 
     seq: int
@@ -41,6 +48,7 @@ class TickRecord:
     pose_age_s: float
     lateness_s: float
     compute_s: float
+    pose_measured: tuple[float, float, float] = _NAN3
 
 
 @dataclass(frozen=True, slots=True)
@@ -51,3 +59,11 @@ class Event:
     stamp_s: float
     detail: str
     t_s: float = 0.0
+
+
+class Output(Protocol):
+    """Where ticks and events go (telemetry, recorder); both calls must never block."""
+
+    def record_tick(self, rec: TickRecord) -> None: ...
+
+    def record_event(self, ev: Event) -> None: ...

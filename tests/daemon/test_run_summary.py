@@ -80,10 +80,14 @@ def test_the_path_floor_comes_from_the_config() -> None:
     xy = np.array([[0.0, 0.0], [0.04, 0.0], [0.0, 0.0], [0.04, 0.0], [0.2, 0.0]])
     assert path_length_m(xy, floor_m=0.01) == pytest.approx(0.28)
     assert path_length_m(xy, floor_m=0.1) == pytest.approx(0.2)  # the jitter is not counted
-    fine = parse_config({"run": {"path_floor_m": 0.001}})
+    fine = parse_config({"run": {"path_floor_m": 0.001}, "filter": {"enabled": False}})
     assert fine.run.path_floor_m == 0.001
-    noisy = run_on_plant(0.003, config=fine)  # a floor below the noise counts the noise
+    noisy = run_on_plant(0.003, config=fine)  # a floor below the raw noise counts the noise
     assert noisy.summary.path_length_m > 1.2 * noisy.true_path_m
+    # the pose filter removes most of that noise before the summary sees it
+    filtered = run_on_plant(0.003, config=fine.replace(filter__enabled=True))
+    print(noisy.summary.path_length_m, filtered.summary.path_length_m, filtered.true_path_m)
+    assert filtered.summary.path_length_m < noisy.summary.path_length_m
     with pytest.raises(ConfigError, match="run.path_floor_m"):
         parse_config({"run": {"path_floor_m": 0.0}})
 
