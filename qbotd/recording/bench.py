@@ -85,6 +85,8 @@ def bench_ticks(n: int, *, seed: int = 1) -> list[TickRecord]:
             u=(0.5 * w + rng.gauss(0.0, 1e-2), w + rng.gauss(0.0, 1e-2)), mode="running",
             gains=gains, pose_age_s=abs(rng.gauss(4e-3, 2e-3)), lateness_s=late,
             compute_s=abs(rng.gauss(3e-4, 1e-4)),
+            pose_measured=(pose[0] + rng.gauss(0.0, 1e-3), pose[1] + rng.gauss(0.0, 1e-3),
+                           pose[2] + rng.gauss(0.0, 5e-3)),
         ))  # fmt: skip
     return ticks
 

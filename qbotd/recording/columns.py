@@ -2,7 +2,8 @@
 
 Entities: ``xy/reference`` (static), ``xy/actual``, ``xy/robot``, ``error/*``, ``u/*``,
 ``gains/*``, ``timing/{pose_age_s,lateness_s,compute_s}`` (one value per tick, the same
-values as the zenoh state samples), ``events``.
+values as the zenoh state samples), ``pose_measured`` (three values per tick: the raw
+mocap x, y, theta beside the filtered ``xy/actual``; NaN when none), ``events``.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ def log_static(stream: rr.RecordingStream, reference: np.ndarray) -> None:
         stream.log(f"gains/{name}", rr.SeriesLines(names=[name]), static=True)
     for name in ("pose_age_s", "lateness_s", "compute_s"):
         stream.log(f"timing/{name}", rr.SeriesLines(names=[name]), static=True)
+    stream.log("pose_measured", rr.SeriesLines(names=["x", "y", "theta"]), static=True)
 
 
 # Per-tick fields in one row each, columns in this order (send_ticks builds the array once).
@@ -48,11 +50,11 @@ _SCALAR_COLUMNS: Final = (
 
 
 def tick_rows(ticks: list[TickRecord]) -> np.ndarray:
-    """The ticks as one N x 19 float64 array: t_s, seq, pose(3), error(3), u(2), gains(6),
-    pose_age_s, lateness_s, compute_s (one pass, one allocation)."""
+    """The ticks as one N x 22 float64 array: t_s, seq, pose(3), error(3), u(2), gains(6),
+    pose_age_s, lateness_s, compute_s, pose_measured(3) (one pass, one allocation)."""
     return np.array(
         [(r.t_s, r.seq, *r.pose, *r.error, *r.u, *r.gains, r.pose_age_s, r.lateness_s,
-          r.compute_s) for r in ticks],
+          r.compute_s, *r.pose_measured) for r in ticks],
         dtype=np.float64,
     )  # fmt: skip
 
@@ -73,6 +75,9 @@ def send_ticks(stream: rr.RecordingStream, ticks: list[TickRecord]) -> None:
     )
     for entity, i in _SCALAR_COLUMNS:
         stream.send_columns(entity, indexes=indexes, columns=rr.Scalars.columns(scalars=rows[:, i]))
+    stream.send_columns(
+        "pose_measured", indexes=indexes, columns=rr.Scalars.columns(scalars=rows[:, 19:22])
+    )
 
 
 def log_event(stream: rr.RecordingStream, ev: Event) -> None:

@@ -47,6 +47,7 @@ def encode_tick(rec: TickRecord) -> bytes:
             "pose_age": _finite_or_none(rec.pose_age_s),
             "lateness": rec.lateness_s,
             "compute": rec.compute_s,
+            "pose_measured": list(rec.pose_measured),
         },
         use_bin_type=True,
     )

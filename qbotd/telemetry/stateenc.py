@@ -1,7 +1,7 @@
 """The state message, encoded with precompiled structs: the same bytes as msgpack's packer.
 
 ``schema.encode_tick`` (the reference) builds a dict of lists and packs it (2.7 us back to
-back, 30 us on a busy telemetry thread); this writes the identical msgpack (a 12-entry
+back, 30 us on a busy telemetry thread); this writes the identical msgpack (a 13-entry
 fixmap, keys in the documented order, every float as float64, ``seq`` in msgpack's smallest
 int form, ``pose_age`` nil when not finite) from three precompiled ``struct.Struct`` packs
 and one join, 1.1 us back to back. A float field holding an int is written as a float
@@ -28,7 +28,7 @@ def _key(name: str) -> bytes:
 
 
 _F: Final = b"\xcb"  # msgpack float64
-_HEAD: Final = b"\x8c" + _key("seq")  # fixmap of 12 entries
+_HEAD: Final = b"\x8d" + _key("seq")  # fixmap of 13 entries
 # t, stamp, pose[3], nominal[3], error[3], u[2], then the key "mode"
 _A_CONST: Final = (
     _key("t") + _F, _key("stamp") + _F,
@@ -48,6 +48,9 @@ _COMPUTE: Final = _key("compute") + _F
 # pose_age finite: float64, lateness, compute; else nil, lateness, compute
 _C_AGE: Final = struct.Struct(f">1sd{len(_LATE)}sd{len(_COMPUTE)}sd")
 _C_NIL: Final = struct.Struct(f">{len(_LATE) + 1}sd{len(_COMPUTE)}sd")
+# then pose_measured[3]
+_MEASURED: Final = _key("pose_measured") + b"\x93" + _F
+_D: Final = struct.Struct(f">{len(_MEASURED)}sd1sd1sd")
 _NIL_LATE: Final = b"\xc0" + _LATE
 
 
@@ -87,5 +90,7 @@ def encode_state(rec: TickRecord) -> bytes:
         tail = _C_AGE.pack(_F, age, _LATE, rec.lateness_s, _COMPUTE, rec.compute_s)
     else:
         tail = _C_NIL.pack(_NIL_LATE, rec.lateness_s, _COMPUTE, rec.compute_s)
+    m = rec.pose_measured
+    measured = _D.pack(_MEASURED, m[0], _F, m[1], _F, m[2])
     head = _HEAD + (bytes((seq,)) if 0 <= seq < 0x80 else _uint(seq))
-    return b"".join((head, a, _str(rec.mode), b, tail))
+    return b"".join((head, a, _str(rec.mode), b, tail, measured))

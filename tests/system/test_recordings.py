@@ -149,6 +149,7 @@ _SAME_AS_STATE = {
     "/u/v": ("u", 0), "/u/omega": ("u", 1),
     "/timing/lateness_s": ("lateness", None), "/timing/compute_s": ("compute", None),
     "/timing/pose_age_s": ("pose_age", None),
+    **{f"/pose_measured#{i}": ("pose_measured", i) for i in range(3)},  # three values a row
     **{f"/gains/{name}": ("gains", i) for i, name in enumerate(
         ("k_v_x", "k_v_y", "k_v_theta", "k_omega_x", "k_omega_y", "k_omega_theta")
     )},
@@ -169,6 +170,12 @@ def recorded_series(path: Path) -> tuple[dict[str, dict[int, float]], dict[int, 
             column = batch.column("Points2D:positions").to_pylist()
             for seq, value in zip(ticks, column, strict=True):
                 xy[seq] = list(value[0])
+        elif entity == "/pose_measured":
+            column = batch.column("Scalars:scalars").to_pylist()
+            for i in range(3):
+                target = series.setdefault(f"{entity}#{i}", {})
+                for seq, value in zip(ticks, column, strict=True):
+                    target[seq] = value[i]
         elif entity in _SAME_AS_STATE:
             column = batch.column("Scalars:scalars").to_pylist()
             target = series.setdefault(entity, {})
@@ -194,10 +201,11 @@ def test_every_recorded_series_equals_the_state_telemetry(spawn: Spawn, tmp_path
         for seq in common:
             value = samples[seq][key] if index is None else samples[seq][key][index]
             # bit for bit: both carry the float64 the tick computed (NaN: no pose yet)
-            if value is None:
+            if value is None or (isinstance(value, float) and math.isnan(value)):
                 assert math.isnan(recorded[seq]), (entity, seq)
             else:
                 assert recorded[seq] == value, (entity, seq)
     assert len(xy) >= 200
     for seq in xy.keys() & samples.keys():
-        assert xy[seq] == samples[seq]["pose"][:2]
+        # Points2D are float32; the pose is the filter's float64 (no longer NatNet's float32)
+        assert xy[seq] == [float(np.float32(v)) for v in samples[seq]["pose"][:2]]

@@ -39,6 +39,7 @@ def rand_tick(rng: random.Random) -> TickRecord:
         error=(f(), f(), f()), u=(f(), f()), mode=rng.choice(modes),
         gains=(f(), f(), f(), f(), f(), f()),
         pose_age_s=rng.choice([math.nan, math.inf, f()]), lateness_s=f(), compute_s=f(),
+        pose_measured=(f(), f(), f()),
     )  # fmt: skip
 
 
@@ -55,12 +56,13 @@ def test_numpy_gains_and_a_daemon_like_tick_decode_as_documented() -> None:
         seq=7, t_s=1.25, stamp_s=123.5, pose=(0.4, 0.0, 1.5), nominal=(0.41, 0.0, 1.57),
         error=(-0.01, 0.0, -0.07), u=(0.35, 0.7), mode="running",
         gains=(g[0, 0], g[0, 1], g[0, 2], g[1, 0], g[1, 1], g[1, 2]),
-        pose_age_s=math.nan, lateness_s=1e-4, compute_s=3e-4,
+        pose_age_s=math.nan, lateness_s=1e-4, compute_s=3e-4, pose_measured=(0.401, 0.0, 1.49),
     )  # fmt: skip
     payload = encode_state(rec)
     assert payload == encode_tick(rec)
     msg = msgpack.unpackb(payload)
     assert list(msg) == ["seq", "t", "stamp", "pose", "nominal", "error", "u", "mode", "gains",
-                         "pose_age", "lateness", "compute"]  # fmt: skip
+                         "pose_age", "lateness", "compute", "pose_measured"]  # fmt: skip
+    assert msg["pose_measured"] == [0.401, 0.0, 1.49]
     assert msg["pose_age"] is None and msg["gains"] == [0.0, 0.5, 1.0, 1.5, 2.0, 2.5]
     assert decode_state(payload).u == (0.35, 0.7)

@@ -13,7 +13,7 @@ from qbotd.telemetry.demo import make_tick
 from qbotd.telemetry.schema import decode_map, encode_event, encode_status, encode_tick
 
 STATE_FIELDS = {"seq", "t", "stamp", "pose", "nominal", "error", "u", "mode", "gains",
-                "pose_age", "lateness", "compute"}  # fmt: skip
+                "pose_age", "lateness", "compute", "pose_measured"}  # fmt: skip
 
 
 def test_tick_round_trip() -> None:
