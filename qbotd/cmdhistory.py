@@ -3,7 +3,8 @@
 Each command is stored with the time it takes effect on the robot (its send time plus
 the believed actuation latency) and the model's pose at that moment, accumulated one
 exact arc at a time in a frame of its own. The motion between any two moments covered
-by the ring is then two lookups and one composition (``move``), whatever the horizon:
+by the ring is then two lookups and one composition (``move``; a caller that keeps
+its anchor, as the filter does, needs one lookup), whatever the horizon:
 no per-tick integration over the history, no numpy, no allocation beyond the floats.
 
 Before the oldest stored command the model stands still; after the newest it keeps the
@@ -80,8 +81,8 @@ class CommandHistory:
         self._eff[i], self._v[i], self._w[i] = effect_s, v_mps, omega_radps
         self._n += 1
 
-    def _at(self, t_s: float) -> tuple[float, float, float]:
-        """The model's pose at ``t_s`` in its own frame."""
+    def at(self, t_s: float) -> tuple[float, float, float]:
+        """The model's pose at ``t_s`` in its own frame (for ``carry``)."""
         n, cap, start, eff = self._n, self._cap, self._start, self._eff
         if n == 0:
             return 0.0, 0.0, 0.0
@@ -107,8 +108,8 @@ class CommandHistory:
         """The world pose (x, y, th) at ``from_s`` carried to ``to_s`` by the model's motion."""
         if from_s == to_s or self._n == 0:
             return x, y, th
-        ax, ay, ath = self._at(from_s)
-        bx, by, bth = self._at(to_s)
+        ax, ay, ath = self.at(from_s)
+        bx, by, bth = self.at(to_s)
         c, s = math.cos(ath), math.sin(ath)
         dx, dy = bx - ax, by - ay
         fwd, left = c * dx + s * dy, -s * dx + c * dy

@@ -89,16 +89,15 @@ class PoseEstimator:
             measured = (raw.x_m, raw.y_m, raw.theta_rad)
             if not f.valid or sample.stamp_s > f.stamp_s:
                 f.update(raw.x_m, raw.y_m, raw.theta_rad, sample.stamp_s)
-            x, y, th, stamp_s = f.x_m, f.y_m, f.theta_rad, f.stamp_s
-        else:
-            f.reset()
-            measured = NAN3
-            p = fused.pose
-            x, y, th, stamp_s = p.x_m, p.y_m, p.theta_rad, now_s
+            if not self._compensate:
+                pose = (f.x_m, f.y_m, f.theta_rad)
+                return Estimate(fused, pose, measured, pose, 0.0)
+            pose, predicted = f.pose_at(now_s), f.pose_at(now_s + self._latency_s)
+            return Estimate(fused, pose, measured, predicted, self._latency_s)
+        f.reset()  # coasting: the pose is now's; carried on from it
+        p = fused.pose
+        pose = (p.x_m, p.y_m, p.theta_rad)
         if not self._compensate:
-            pose = (x, y, th)
-            return Estimate(fused, pose, measured, pose, 0.0)
-        move = self.history.move
-        pose = move(x, y, th, stamp_s, now_s)
-        predicted = move(x, y, th, stamp_s, now_s + self._latency_s)
-        return Estimate(fused, pose, measured, predicted, self._latency_s)
+            return Estimate(fused, pose, NAN3, pose, 0.0)
+        predicted = self.history.move(*pose, now_s, now_s + self._latency_s)
+        return Estimate(fused, pose, NAN3, predicted, self._latency_s)

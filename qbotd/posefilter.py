@@ -41,6 +41,10 @@ class PoseFilter:
         self.valid = False
         self.x_m = self.y_m = self.theta_rad = 0.0
         self.stamp_s = -math.inf
+        # The model's pose at stamp_s and the trigonometry of both headings, kept per frame
+        # so carrying the estimate to any moment is one lookup (pose_at).
+        self._anchor = (0.0, 0.0, 0.0)
+        self._trig = (1.0, 0.0, 1.0, 0.0)  # cos, sin of the anchor's, then the estimate's
         self._p_pos = self._p_ang = 0.0
         self._skips = 0
         self.glitches = 0  # frames skipped as glitches since the daemon started
@@ -51,37 +55,69 @@ class PoseFilter:
         self.stamp_s = -math.inf
         self._skips = 0
 
+    def pose_at(self, t_s: float) -> tuple[float, float, float]:
+        """The estimate carried by the model from its stamp to ``t_s``."""
+        return self._carry(self._history.at(t_s))
+
+    def _carry(self, model: tuple[float, float, float]) -> tuple[float, float, float]:
+        bx, by, bth = model
+        ax, ay, ath = self._anchor
+        ca, sa, c, s = self._trig
+        dx, dy = bx - ax, by - ay
+        fwd, left = ca * dx + sa * dy, -sa * dx + ca * dy
+        return (
+            self.x_m + c * fwd - s * left,
+            self.y_m + s * fwd + c * left,
+            self.theta_rad + (bth - ath),
+        )
+
     def update(self, x_m: float, y_m: float, theta_rad: float, stamp_s: float) -> None:
         """Fuse one mocap frame true at ``stamp_s`` (monotonic)."""
         if not (self._on and self.valid):
-            self._restart(x_m, y_m, theta_rad, stamp_s)
+            self._skips = 0
+            self._set(x_m, y_m, theta_rad, stamp_s, p=(self._r_pos, self._r_ang))
             return
         dt = stamp_s - self.stamp_s
-        px, py, pth = self._history.move(self.x_m, self.y_m, self.theta_rad, self.stamp_s, stamp_s)
+        model = self._history.at(stamp_s)
+        px, py, pth = self._carry(model)
         p_pos = self._p_pos + self._q_pos * dt * dt
         p_ang = self._p_ang + self._q_ang * dt * dt
         ix, iy, ith = x_m - px, y_m - py, theta_rad - pth
         if math.hypot(ix, iy) > self._gate_pos or abs(ith) > self._gate_ang:
             self._skips += 1
             self.glitches += 1
-            if self._skips > self._max_skips:
-                self._restart(x_m, y_m, theta_rad, stamp_s)
+            if self._skips > self._max_skips:  # not a glitch: the mocap is right
+                self._skips = 0
+                self._set(x_m, y_m, theta_rad, stamp_s, p=(self._r_pos, self._r_ang), model=model)
             else:  # the model carries the estimate over the glitch
-                self.x_m, self.y_m, self.theta_rad, self.stamp_s = px, py, pth, stamp_s
-                self._p_pos, self._p_ang = p_pos, p_ang
+                self._set(px, py, pth, stamp_s, p=(p_pos, p_ang), model=model)
             return
         self._skips = 0
         k_pos = p_pos / (p_pos + self._r_pos)
         k_ang = p_ang / (p_ang + self._r_ang)
-        self.x_m = px + k_pos * ix
-        self.y_m = py + k_pos * iy
-        self.theta_rad = pth + k_ang * ith
-        self.stamp_s = stamp_s
-        self._p_pos = (1.0 - k_pos) * p_pos
-        self._p_ang = (1.0 - k_ang) * p_ang
+        self._set(
+            px + k_pos * ix, py + k_pos * iy, pth + k_ang * ith, stamp_s,
+            p=((1.0 - k_pos) * p_pos, (1.0 - k_ang) * p_ang), model=model,
+        )  # fmt: skip
 
-    def _restart(self, x_m: float, y_m: float, theta_rad: float, stamp_s: float) -> None:
+    def _set(
+        self,
+        x_m: float,
+        y_m: float,
+        theta_rad: float,
+        stamp_s: float,
+        *,
+        p: tuple[float, float],
+        model: tuple[float, float, float] | None = None,
+    ) -> None:
+        """The estimate at ``stamp_s``, its variances ``p``, the model's pose then (``model``)."""
         self.x_m, self.y_m, self.theta_rad, self.stamp_s = x_m, y_m, theta_rad, stamp_s
-        self._p_pos, self._p_ang = self._r_pos, self._r_ang
-        self._skips = 0
+        self._p_pos, self._p_ang = p
+        anchor = self._anchor = self._history.at(stamp_s) if model is None else model
+        self._trig = (
+            math.cos(anchor[2]),
+            math.sin(anchor[2]),
+            math.cos(theta_rad),
+            math.sin(theta_rad),
+        )
         self.valid = True
