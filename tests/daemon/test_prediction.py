@@ -1,0 +1,140 @@
+"""Latency compensation: the command model against a plant with a known latency, the law on
+the predicted pose, its off switch and the believed latency's effect."""
+
+from __future__ import annotations
+
+import math
+import random
+
+import pytest
+
+from drivers.hal import Pose2D
+from drivers.plant import DiffDrivePlant, PlantParams
+from gains import GainTable
+from qbotd.cmdhistory import CommandHistory, arc
+from qbotd.config import ConfigError, parse_config
+from qbotd.filterbench import tracking_figures
+from qbotd.modes import Mode
+from qbotd.tables import builtin_names, open_table
+from tests.daemon.conftest import Rig
+
+
+@pytest.mark.parametrize("latency_s", [0.0, 0.05, 0.2])
+def test_the_model_of_the_sent_commands_predicts_the_plant(latency_s: float) -> None:
+    # random commands at 100 Hz into a plant with a known actuation latency; from any true
+    # pose in the past, the model carries it to the plant's pose at any later moment up to
+    # now + latency (the commands acting until then are all sent)
+    rng = random.Random(int(latency_s * 1000) + 3)
+    dt = 0.01
+    plant = DiffDrivePlant(PlantParams(actuation_latency_s=latency_s))
+    history = CommandHistory(200)
+    truth: list[Pose2D] = []
+    n = 600
+    commands = [(rng.uniform(-0.3, 0.4), rng.uniform(-2.0, 2.0)) for _ in range(n)]
+    for k in range(n):
+        truth.append(plant.state().pose)  # at k * dt, before the command of tick k
+        v, w = commands[k]
+        plant.command_body(v, w)
+        history.append(k * dt + latency_s, v, w)
+        plant.step(dt)
+    future = plant.state().pose  # at n * dt
+    for _ in range(200):
+        a = rng.randrange(n - 100, n)
+        b = rng.randrange(a, n)
+        p = truth[a]
+        x, y, th = history.move(p.x_m, p.y_m, p.theta_rad, a * dt, b * dt)
+        assert (x, y, th) == pytest.approx(
+            (truth[b].x_m, truth[b].y_m, truth[b].theta_rad), abs=1e-9
+        )
+    p = truth[n - 50]
+    x, y, th = history.move(p.x_m, p.y_m, p.theta_rad, (n - 50) * dt, n * dt)
+    assert (x, y, th) == pytest.approx((future.x_m, future.y_m, future.theta_rad), abs=1e-9)
+
+
+def test_arc_is_exact_and_the_ring_forgets_the_oldest() -> None:
+    x, y, th = arc(0.5, 0.0, math.pi / 2, 0.5, 1.0, dt_s=math.pi)  # half a circle of r = 0.5
+    assert (x, y, th) == pytest.approx((-0.5, 0.0, 1.5 * math.pi), abs=1e-12)
+    assert arc(0.0, 0.0, 0.0, 1.0, 0.0, dt_s=2.0) == pytest.approx((2.0, 0.0, 0.0))
+    history = CommandHistory(3)
+    for k in range(10):
+        history.append(float(k), 1.0, 0.0)
+    assert len(history) == 3
+    # before the oldest kept command (t = 7) the model stands still
+    assert history.move(0.0, 0.0, 0.0, 1.0, 8.5) == pytest.approx((1.5, 0.0, 0.0))
+    with pytest.raises(ValueError, match="capacity"):
+        CommandHistory(1)
+
+
+def test_the_figure_eight_with_latency_holds_with_compensation_only() -> None:
+    on = tracking_figures(plant_latency_s=0.2, believed_latency_s=0.2, compensation=True)
+    off = tracking_figures(plant_latency_s=0.2, believed_latency_s=0.2, compensation=False)
+    print(on, off, sep="\n")
+    # measured: on settles at 5.04 s (5.05 s with no latency at all), 0.96 mm RMS
+    # cross-track after; off never settles, 26 mm RMS over the last half
+    assert on.settle_time_s is not None and on.settle_time_s < 6.0
+    assert on.rms_cross_track_m < 0.005
+    assert off.settle_time_s is None and off.rms_cross_track_m > 0.015
+
+
+def test_the_believed_latency_has_an_effect() -> None:
+    right = tracking_figures(plant_latency_s=0.2, believed_latency_s=0.2)
+    wrong = tracking_figures(plant_latency_s=0.2, believed_latency_s=0.0)
+    print(right, wrong, sep="\n")
+    assert right.rms_cross_track_m < 0.005 < wrong.rms_cross_track_m
+    with pytest.raises(ConfigError, match="control.actuation_latency_s"):
+        parse_config({"control": {"actuation_latency_s": 2.0}})
+
+
+def test_with_no_latency_the_compensation_changes_nothing(table: GainTable) -> None:
+    runs = {}
+    for on in (True, False):
+        rig = Rig(table, control__latency_compensation=on)
+        rig.start()
+        rig.run_until_end()
+        runs[on] = rig
+    a, b = (runs[on].capture.ticks for on in (True, False))
+    assert len(a) == len(b)
+    for ra, rb in zip(a, b, strict=True):
+        assert ra.u == pytest.approx(rb.u, abs=1e-9)
+    assert runs[True].daemon.summary == runs[False].daemon.summary
+
+
+def test_the_law_acts_on_the_predicted_pose_and_the_record_shows_now(table: GainTable) -> None:
+    rig = Rig(table, plant=PlantParams(actuation_latency_s=0.1), control__actuation_latency_s=0.1)
+    rig.start()
+    rig.step(400)
+    assert rig.daemon.mode is Mode.RUNNING
+    rec = rig.capture.ticks[-1]
+    # the record's pose is the estimate now: the plant's pose at the tick's time
+    truth = rig.plant.state().pose  # the plant has stepped one tick since
+    last = rig.capture.ticks[-2]
+    assert rec.pose_age_s == 0.0 and math.isfinite(last.pose_measured[0])
+    assert rec.pose_measured == pytest.approx(rec.pose, abs=1e-9)  # no noise, no lag
+    assert math.hypot(truth.x_m - rec.pose[0], truth.y_m - rec.pose[1]) < 0.01
+    # error is against the nominal at t, not at t + latency
+    nominal = table.nominal_floats_at(rec.t_s)[0]
+    assert rec.nominal == pytest.approx(nominal)
+
+
+def test_coasting_keeps_working_and_judges_the_measurements_age(table: GainTable) -> None:
+    rig = Rig(table, plant=PlantParams(actuation_latency_s=0.1), control__actuation_latency_s=0.1)
+    rig.start()
+    rig.step(300)
+    rig.pose.blind_until_s = rig.now_s + 0.3
+    rig.step(40)
+    coasting = [t for t in rig.capture.ticks[-40:] if t.pose_age_s > 0.05]
+    assert coasting and rig.daemon.mode is Mode.RUNNING
+    # the age is the last measurement's, growing tick by tick; no raw pose while blind
+    ages = [t.pose_age_s for t in coasting]
+    assert ages == sorted(ages) and ages[-1] > 0.2
+    assert all(math.isnan(t.pose_measured[0]) and math.isfinite(t.pose[0]) for t in coasting)
+    rig.run_until_end()
+    assert rig.daemon.mode is Mode.FINISHED
+    assert rig.daemon.summary is not None and rig.daemon.summary.max_position_error_m < 0.11
+
+
+def test_the_figure_eight_is_a_builtin() -> None:
+    assert "figure8_w0.8_T20" in builtin_names()
+    table = open_table("builtin:figure8_w0.8_T20")
+    assert table.reference.params() == {"half_width_m": 0.8, "period_s": 20.0}
+    assert table.duration == pytest.approx(40.0)
