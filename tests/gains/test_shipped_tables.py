@@ -38,3 +38,15 @@ def test_rebuilding_the_default_table_gives_the_same_numbers(tmp_path: Path) -> 
     rebuilt, shipped = load_table(out), load_table(TABLES / name)
     for field in ("times", "gains", "gains_dot", "p"):
         np.testing.assert_allclose(getattr(rebuilt, field), getattr(shipped, field), rtol=0, atol=1e-12)
+
+
+OTHER_ROWS = re.findall(r"\| `(figure8_[^`]+\.npz)` \|.*\| `(python -m gains build [^`]+)` \|", (TABLES / "README.md").read_text())
+
+
+def test_the_figure_eight_records_its_command() -> None:
+    assert [name for name, _ in OTHER_ROWS] == ["figure8_w0.8_T20.npz"]
+    assert sorted(p.name for p in TABLES.glob("figure8_*.npz")) == ["figure8_w0.8_T20.npz"]
+    name, command = OTHER_ROWS[0]
+    table = load_table(TABLES / name)
+    assert table.meta["command"] == command
+    assert table.duration / table.reference.params()["period_s"] == pytest.approx(2)
