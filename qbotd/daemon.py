@@ -132,16 +132,18 @@ class Daemon(RequestPort):
                 self.t_s = self.run_duration_s
                 finishing = True
         pose, t_s = est.pose, self.t_s
-        nominal = self.table.nominal_floats_at(min(t_s, self.table.duration))[0]
-        error = (pose[0] - nominal[0], pose[1] - nominal[1], pose[2] - nominal[2])
         if self.mode in ACTIVE_MODES and fused.pose is not None:
             # the law at the moment its command acts: predicted pose, t + the same horizon
             out = control(est.predicted, t_s + est.horizon_s, self.table, self.params)
             cmd = _STOP if finishing else DriveCommand(out.v_mps, out.omega_radps)
-            gains = out.gains
+            gains = out.gains  # the record's nominal and error are at t (the law's, if at t)
+            nominal, error = (
+                (out.nominal, out.error) if not est.horizon_s else self._error(pose, t_s)
+            )
             self._log.append(t_s, pose, error)
         else:
             cmd = _STOP
+            nominal, error = self._error(pose, t_s)
             gains = _NO_GAINS
         if finishing:
             self._end(Mode.FINISHED, f"completed {self.t_s:.2f} s of the trajectory", now_s)
@@ -168,6 +170,12 @@ class Daemon(RequestPort):
         for output in self.outputs:
             output.record_tick(rec)
         self.seq += 1
+
+    def _error(
+        self, pose: tuple[float, float, float], t_s: float
+    ) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+        nominal = self.table.nominal_floats_at(min(t_s, self.table.duration))[0]
+        return nominal, (pose[0] - nominal[0], pose[1] - nominal[1], pose[2] - nominal[2])
 
     def _check_safety(self, fused: FusedPose, now_s: float) -> None:
         safety = self.config.safety

@@ -18,7 +18,7 @@ The loop thread is the only user (one owner, no lock).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from drivers.hal import DriveCommand, PoseSample
 from qbotd.cmdhistory import CommandHistory
@@ -35,13 +35,13 @@ NAN3 = (math.nan, math.nan, math.nan)
 _HISTORY_MARGIN_S = 0.5
 
 
-@dataclass(frozen=True, slots=True)
-class Estimate:
+class Estimate(NamedTuple):
     """One tick's poses (x_m, y_m, theta_rad; NaN when none).
 
     fused: the freshness verdict the safety layer judges; pose: the estimate now;
     measured: the raw mocap frame in use (NaN when not fresh); predicted: where the law
     acts; horizon_s: how far ahead of now ``predicted`` is (0 without compensation).
+    Immutable (a tuple: built every tick, cheaper than a frozen dataclass).
     """
 
     fused: FusedPose
@@ -92,7 +92,10 @@ class PoseEstimator:
             if not self._compensate:
                 pose = (f.x_m, f.y_m, f.theta_rad)
                 return Estimate(fused, pose, measured, pose, 0.0)
-            pose, predicted = f.pose_at(now_s), f.pose_at(now_s + self._latency_s)
+            pose = f.pose_at(now_s)
+            if self._latency_s == 0.0:
+                return Estimate(fused, pose, measured, pose, 0.0)
+            predicted = f.pose_at(now_s + self._latency_s)
             return Estimate(fused, pose, measured, predicted, self._latency_s)
         f.reset()  # coasting: the pose is now's; carried on from it
         p = fused.pose
