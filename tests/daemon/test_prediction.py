@@ -138,3 +138,12 @@ def test_the_figure_eight_is_a_builtin() -> None:
     table = open_table("builtin:figure8_w0.8_T20")
     assert table.reference.params() == {"half_width_m": 0.8, "period_s": 20.0}
     assert table.duration == pytest.approx(40.0)
+
+
+def test_the_tick_cost_figure_is_measured_for_each_switch() -> None:
+    # speed is not asserted (qbotd.filterbench prints it); only that each setting runs
+    from qbotd.config import Config
+    from qbotd.filterbench import tick_cost_us
+
+    for config in (Config(), Config().replace(control__latency_compensation=False, filter__enabled=False)):
+        assert 0.0 < tick_cost_us(config, ticks=300) < 10_000.0
