@@ -49,57 +49,62 @@ class CommandHistory:
         self._x = [0.0] * capacity  # model pose at the effect time
         self._y = [0.0] * capacity
         self._th = [0.0] * capacity
-        self._start = 0  # physical index of the oldest entry
+        # Entries are numbered as appended; number s lives at s % capacity. The last lookup's
+        # entry is the next one's start: the loop's lookups move a step or two per tick.
+        self._total = 0
         self._n = 0
+        self._hint = 0
 
     def __len__(self) -> int:
         return self._n
 
     def clear(self) -> None:
         """Forget every command (the model stands still until the next one)."""
-        self._start = 0
         self._n = 0
 
     def append(self, effect_s: float, v_mps: float, omega_radps: float) -> None:
         """A command sent now that acts on the robot from ``effect_s`` on."""
-        cap = self._cap
+        cap, total = self._cap, self._total
+        i = total % cap
         if self._n == 0:
-            i = self._start
             self._x[i] = self._y[i] = self._th[i] = 0.0
         else:
-            last = (self._start + self._n - 1) % cap
-            effect_s = max(effect_s, self._eff[last])  # a latency that shrank: never backwards
-            x, y, th = arc(
+            last = (total - 1) % cap
+            if effect_s < self._eff[last]:  # a latency that shrank: never backwards
+                effect_s = self._eff[last]
+            self._x[i], self._y[i], self._th[i] = arc(
                 self._x[last], self._y[last], self._th[last],
                 self._v[last], self._w[last], dt_s=effect_s - self._eff[last],
             )  # fmt: skip
-            if self._n == cap:
-                self._start = (self._start + 1) % cap
-                self._n -= 1
-            i = (self._start + self._n) % cap
-            self._x[i], self._y[i], self._th[i] = x, y, th
         self._eff[i], self._v[i], self._w[i] = effect_s, v_mps, omega_radps
-        self._n += 1
+        self._total = total + 1
+        if self._n < cap:
+            self._n += 1
 
     def at(self, t_s: float) -> tuple[float, float, float]:
-        """The model's pose at ``t_s`` in its own frame (for ``carry``)."""
-        n, cap, start, eff = self._n, self._cap, self._start, self._eff
+        """The model's pose at ``t_s`` in its own frame (for ``move``)."""
+        n, cap, eff = self._n, self._cap, self._eff
         if n == 0:
             return 0.0, 0.0, 0.0
-        newest = (start + n - 1) % cap
-        if t_s >= eff[newest]:
-            i = newest
+        newest = self._total - 1
+        if t_s >= eff[newest % cap]:
+            s = newest
         else:
-            lo, hi = 0, n  # the last logical index with eff <= t_s, by bisection
-            while lo < hi:
-                mid = (lo + hi) >> 1
-                if eff[(start + mid) % cap] <= t_s:
-                    lo = mid + 1
-                else:
-                    hi = mid
-            if lo == 0:  # before the oldest command: standing still there
-                return self._x[start], self._y[start], self._th[start]
-            i = (start + lo - 1) % cap
+            oldest = newest - n + 1
+            s = self._hint
+            if s < oldest:  # (comparisons: cheaper than min and max on the loop thread)
+                s = oldest
+            elif s > newest:
+                s = newest
+            while s > oldest and eff[s % cap] > t_s:
+                s -= 1
+            while s < newest and eff[(s + 1) % cap] <= t_s:
+                s += 1
+            self._hint = s
+            if eff[s % cap] > t_s:  # before the oldest command: standing still there
+                i = s % cap
+                return self._x[i], self._y[i], self._th[i]
+        i = s % cap
         return arc(self._x[i], self._y[i], self._th[i], self._v[i], self._w[i], dt_s=t_s - eff[i])
 
     def move(

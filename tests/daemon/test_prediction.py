@@ -147,3 +147,26 @@ def test_the_tick_cost_figure_is_measured_for_each_switch() -> None:
 
     for config in (Config(), Config().replace(control__latency_compensation=False, filter__enabled=False)):
         assert 0.0 < tick_cost_us(config, ticks=300) < 10_000.0
+
+
+def test_the_lookup_from_the_last_one_equals_a_plain_search() -> None:
+    # the ring's walk from its last lookup against a linear search over what it keeps
+    rng = random.Random(11)
+    history = CommandHistory(40)
+    kept: list[tuple[float, float, float, tuple[float, float, float]]] = []
+    t = 0.0
+    for _ in range(300):
+        t += rng.choice([0.0, 0.004, 0.01, 0.03])
+        v, w = rng.uniform(-0.5, 0.5), rng.uniform(-3, 3)
+        history.append(t, v, w)
+        pose = (0.0, 0.0, 0.0) if not kept else arc(*kept[-1][3], kept[-1][1], kept[-1][2], dt_s=t - kept[-1][0])
+        kept = [*kept[-39:], (t, v, w, pose)]
+        for _ in range(5):
+            q = rng.uniform(kept[0][0] - 0.05, t + 0.3)
+            before = [k for k in kept if k[0] <= q]
+            if not before:
+                expected = kept[0][3]
+            else:
+                e_t, e_v, e_w, e_p = before[-1]
+                expected = arc(*e_p, e_v, e_w, dt_s=q - e_t)
+            assert history.at(q) == pytest.approx(expected, abs=1e-12)
