@@ -23,7 +23,9 @@ class FilterSection:
     position_noise_m, angle_noise_rad: one mocap frame's noise (std);
     model_speed_error_mps, model_turn_error_radps: the model's speed and turn-rate error
     (std) between frames; glitch_position_m, glitch_angle_rad: innovation limits;
-    glitch_frames: how many frames in a row may be skipped before the mocap is believed."""
+    glitch_frames: how many frames in a row may be skipped before the mocap is believed;
+    model_coast_s: a gap in the mocap up to this long is bridged by the command model
+    (with latency compensation on), a longer one coasts on odometry (0: always odometry)."""
 
     enabled: bool = True
     position_noise_m: float = 0.001
@@ -33,6 +35,7 @@ class FilterSection:
     glitch_position_m: float = 0.05
     glitch_angle_rad: float = 0.2
     glitch_frames: int = 5
+    model_coast_s: float = 0.2
 
     def check(self, key: str) -> None:
         """Validate the values."""
@@ -47,3 +50,4 @@ class FilterSection:
             0.0 < self.glitch_angle_rad <= 6.3, f"{key}.glitch_angle_rad", "must be in (0, 6.3] rad"
         )
         _require(0 <= self.glitch_frames <= 1000, f"{key}.glitch_frames", "must be in [0, 1000]")
+        _require(0.0 <= self.model_coast_s <= 1.0, f"{key}.model_coast_s", "must be in [0, 1] s")

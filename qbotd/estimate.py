@@ -6,8 +6,10 @@ own stamp. With ``[control] latency_compensation`` it is then carried by the com
 already sent (qbotd.cmdhistory) to now (``pose``: what the run is judged on) and on to
 now + ``actuation_latency_s`` (``predicted``: what the law acts on, at trajectory time
 t + that latency). Without it both are the estimate at its stamp, as a raw pose was.
-Coasting on odometry skips the filter (it restarts on the next fresh frame) and is
-carried forward the same way. The safety checks keep judging ``fused``: the
+A short gap in the mocap (a stall, a dropped frame: up to ``[filter] model_coast_s``
+after the filter's last frame) is bridged by the same model; a longer one coasts on
+odometry (qbotd.fusion) as before, carried forward the same way, and the filter restarts
+on the next fresh frame. The safety checks keep judging ``fused``: the
 measurement's age, never the prediction's.
 
 The model believes the robot drives ``1 / v_correction`` times the forward speed sent
@@ -20,7 +22,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from drivers.hal import DriveCommand, PoseSample
+from drivers.hal import DriveCommand, Pose2D, PoseSample
 from qbotd.cmdhistory import CommandHistory
 from qbotd.config import Config
 from qbotd.controller import ControlParams
@@ -58,6 +60,7 @@ class PoseEstimator:
         control = config.control
         self._latency_s = control.actuation_latency_s
         self._compensate = control.latency_compensation
+        self._model_coast_s = config.filter.model_coast_s
         reach_s = config.safety.pose_fresh_s + self._latency_s + _HISTORY_MARGIN_S
         self.history = CommandHistory(int(reach_s * config.daemon.rate_hz) + 8)
         self.filter = PoseFilter(config.filter, self.history)
@@ -89,16 +92,22 @@ class PoseEstimator:
             measured = (raw.x_m, raw.y_m, raw.theta_rad)
             if not f.valid or sample.stamp_s > f.stamp_s:
                 f.update(raw.x_m, raw.y_m, raw.theta_rad, sample.stamp_s)
-            if not self._compensate:
-                pose = (f.x_m, f.y_m, f.theta_rad)
-                return Estimate(fused, pose, measured, pose, 0.0)
-            pose = f.pose_at(now_s)
-            if self._latency_s == 0.0:
-                return Estimate(fused, pose, measured, pose, 0.0)
-            predicted = f.pose_at(now_s + self._latency_s)
-            return Estimate(fused, pose, measured, predicted, self._latency_s)
-        f.reset()  # coasting: the pose is now's; carried on from it
-        p = fused.pose
+        elif self._compensate and f.valid and now_s - f.stamp_s <= self._model_coast_s:
+            measured = NAN3  # a short gap (a stall, a dropped frame): the model carries on
+        else:
+            return self._coasting_estimate(fused, fused.pose, now_s)
+        if not self._compensate:
+            pose = (f.x_m, f.y_m, f.theta_rad)
+            return Estimate(fused, pose, measured, pose, 0.0)
+        pose = f.pose_at(now_s)
+        if self._latency_s == 0.0:
+            return Estimate(fused, pose, measured, pose, 0.0)
+        predicted = f.pose_at(now_s + self._latency_s)
+        return Estimate(fused, pose, measured, predicted, self._latency_s)
+
+    def _coasting_estimate(self, fused: FusedPose, p: Pose2D, now_s: float) -> Estimate:
+        """Coasting on odometry: the pose ``p`` is now's; the filter restarts on the next frame."""
+        self.filter.reset()
         pose = (p.x_m, p.y_m, p.theta_rad)
         if not self._compensate:
             return Estimate(fused, pose, NAN3, pose, 0.0)

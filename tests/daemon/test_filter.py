@@ -136,3 +136,32 @@ def test_a_frame_seen_on_two_ticks_is_fused_once() -> None:
     again = est.update(off, None, 0.02).pose[0]  # the same frame: no second pull
     assert 0.0 < once < 0.001 and again == once
     assert est.update(off, None, 0.02).measured == (0.001, 0.0, 0.0)
+
+
+def _gap_error(table: GainTable, model_coast_s: float) -> float:
+    """Largest |pose - truth| while the mocap is lost for 0.15 s, on a robot 1.2x faster
+    than the model believes (which its odometry measures and the model does not)."""
+    from drivers.plant import PlantParams
+
+    rig = Rig(table, plant=PlantParams(forward_speed_scale=1.2), filter__model_coast_s=model_coast_s)
+    rig.start()
+    rig.step(300)
+    rig.pose.blind_until_s = rig.now_s + 0.15
+    worst = 0.0
+    for _ in range(15):
+        truth = rig.plant.state().pose
+        rig.step()
+        rec = rig.capture.ticks[-1]
+        assert math.isnan(rec.pose_measured[0])
+        worst = max(worst, math.hypot(rec.pose[0] - truth.x_m, rec.pose[1] - truth.y_m))
+    return worst
+
+
+def test_model_coast_s_chooses_the_model_or_the_odometry_for_a_gap(table: GainTable) -> None:
+    by_model, by_odometry = _gap_error(table, 0.2), _gap_error(table, 0.0)
+    print(by_model, by_odometry)
+    # the model bridges the gap from the filter's estimate (here with its 20 % speed error);
+    # the odometry measures the wheels (and on a stalled host is as late as the mocap)
+    assert by_odometry < 0.001 < by_model < 0.02
+    with pytest.raises(ConfigError, match=r"filter\.model_coast_s"):
+        parse_config({"filter": {"model_coast_s": 2.0}})
