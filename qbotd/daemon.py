@@ -132,13 +132,17 @@ class Daemon(RequestPort):
                 self.t_s = self.run_duration_s
                 finishing = True
         pose, t_s = est.pose, self.t_s
+        if finishing:  # the estimate at the trajectory's end, not a late tick's overshoot
+            pose = self._estimator.pose_at(self._t0_s + t_s, pose)
         if self.mode in ACTIVE_MODES and fused.pose is not None:
             # the law at the moment its command acts: predicted pose, t + the same horizon
             out = control(est.predicted, t_s + est.horizon_s, self.table, self.params)
             cmd = _STOP if finishing else DriveCommand(out.v_mps, out.omega_radps)
             gains = out.gains  # the record's nominal and error are at t (the law's, if at t)
             nominal, error = (
-                (out.nominal, out.error) if not est.horizon_s else self._error(pose, t_s)
+                (out.nominal, out.error)
+                if not (est.horizon_s or finishing)
+                else self._error(pose, t_s)
             )
             self._log.append(t_s, pose, error)
         else:

@@ -105,6 +105,15 @@ class PoseEstimator:
         predicted = f.pose_at(now_s + self._latency_s)
         return Estimate(fused, pose, measured, predicted, self._latency_s)
 
+    def pose_at(
+        self, t_s: float, otherwise: tuple[float, float, float]
+    ) -> tuple[float, float, float]:
+        """The estimate carried to monotonic ``t_s`` (with compensation and a filter
+        estimate; else ``otherwise``)."""
+        if self._compensate and self.filter.valid:
+            return self.filter.pose_at(t_s)
+        return otherwise
+
     def _coasting_estimate(self, fused: FusedPose, p: Pose2D, now_s: float) -> Estimate:
         """Coasting on odometry: the pose ``p`` is now's; the filter restarts on the next frame."""
         self.filter.reset()

@@ -170,3 +170,21 @@ def test_the_lookup_from_the_last_one_equals_a_plain_search() -> None:
                 e_t, e_v, e_w, e_p = before[-1]
                 expected = arc(*e_p, e_v, e_w, dt_s=q - e_t)
             assert history.at(q) == pytest.approx(expected, abs=1e-12)
+
+
+@pytest.mark.parametrize("compensation", [True, False])
+def test_a_late_last_tick_is_judged_at_the_trajectorys_end(table: GainTable, compensation: bool) -> None:
+    rig = Rig(table, control__latency_compensation=compensation)
+    rig.start()
+    while rig.daemon.t_s < table.duration - 0.015:
+        rig.step()
+    rig.plant.step(0.04)  # the last tick wakes 40 ms late (a stall): the robot is 14 mm on
+    rig.now_s += 0.04
+    rig.run_until_end()
+    summary = rig.daemon.summary
+    assert summary is not None and rig.daemon.mode is Mode.FINISHED
+    final_m = math.hypot(*summary.final_error[:2])
+    if compensation:  # the estimate carried back to the end: the run settled
+        assert final_m < 0.002 and summary.settle_time_s is not None
+    else:  # the raw pose of a late tick against the end's reference
+        assert final_m > 0.005
