@@ -96,7 +96,12 @@ def test_with_no_latency_the_compensation_changes_nothing(table: GainTable) -> N
     assert len(a) == len(b)
     for ra, rb in zip(a, b, strict=True):
         assert ra.u == pytest.approx(rb.u, abs=1e-9)
-    assert runs[True].daemon.summary == runs[False].daemon.summary
+    on, off = runs[True].daemon.summary, runs[False].daemon.summary
+    assert on is not None and off is not None
+    assert on.settle_time_s == off.settle_time_s and on.samples == off.samples
+    # the last tick is judged at the trajectory's end with compensation: the same to rounding
+    assert on.path_length_m == pytest.approx(off.path_length_m, abs=1e-9)
+    assert on.final_error == pytest.approx(off.final_error, abs=1e-9)
 
 
 def test_the_law_acts_on_the_predicted_pose_and_the_record_shows_now(table: GainTable) -> None:
