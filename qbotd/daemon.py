@@ -4,7 +4,9 @@
 with the loop's timing, and commands from other threads (zenoh queryables, signal
 handlers, the CLI) are queued and applied at the start of the next tick, so the run
 state is only ever touched by the loop thread. Telemetry and recording are outputs with
-non-blocking ``record_tick``/``record_event`` methods that feed their own threads.
+non-blocking ``record_tick``/``record_event`` methods that feed their own threads. The
+pose is filtered and predicted to when the command acts (qbotd.estimate); the run's start
+rules are qbotd.runstart's, the request queue's door qbotd.requestport's.
 """
 
 from __future__ import annotations
