@@ -23,6 +23,7 @@ from qbotd.config_drivers import KobukiSection, NatNetSection, PlantSection
 from qbotd.config_errors import ConfigError
 from qbotd.config_errors import require as _require
 from qbotd.config_estimation import ControlSection
+from qbotd.config_filter import FilterSection
 from qbotd.config_gains import GainsSection
 from qbotd.config_outputs import RecordingSection, TelemetrySection
 
@@ -33,6 +34,7 @@ __all__ = [
     "CorrectionEntry",
     "DaemonSection",
     "GainsSection",
+    "FilterSection",
     "KobukiSection",
     "NatNetSection",
     "OnlineCalibrationSection",
@@ -61,6 +63,7 @@ class Config:
     gains: GainsSection = field(default_factory=GainsSection)
     corrections: tuple[CorrectionEntry, ...] = ()  # per table; [run] is the fallback
     online_calibration: OnlineCalibrationSection = field(default_factory=OnlineCalibrationSection)
+    filter: FilterSection = field(default_factory=FilterSection)
     natnet: NatNetSection = field(default_factory=NatNetSection)
     kobuki: KobukiSection = field(default_factory=KobukiSection)
     plant: PlantSection = field(default_factory=PlantSection)
