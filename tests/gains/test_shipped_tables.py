@@ -45,7 +45,8 @@ OTHER_ROWS = re.findall(r"\| `(figure8_[^`]+\.npz)` \|.*\| `(python -m gains bui
 
 def test_the_figure_eight_records_its_command() -> None:
     assert [name for name, _ in OTHER_ROWS] == ["figure8_w0.8_T20.npz"]
-    assert sorted(p.name for p in TABLES.glob("figure8_*.npz")) == ["figure8_w0.8_T20.npz"]
+    tables = sorted(p.name for p in TABLES.glob("figure8_*.npz") if not p.name.endswith(".nn.npz"))
+    assert tables == ["figure8_w0.8_T20.npz"]
     name, command = OTHER_ROWS[0]
     table = load_table(TABLES / name)
     assert table.meta["command"] == command
