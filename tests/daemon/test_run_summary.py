@@ -4,7 +4,10 @@ and a run that did not finish reports no settle time (DESIGN 3.5)."""
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -61,12 +64,25 @@ def run_on_plant(
     return Run(daemon.summary, true_m, daemon.mode)
 
 
-@pytest.mark.parametrize("noise_m", [0.003, 0.01])
-def test_path_length_does_not_add_up_pose_noise(noise_m: float) -> None:
+@pytest.mark.parametrize(("noise_m", "rel"), [(0.003, 0.01), (0.01, 0.03)])
+def test_path_length_does_not_add_up_pose_noise(noise_m: float, rel: float) -> None:
     run = run_on_plant(noise_m)
     assert run.mode is Mode.FINISHED
-    # before the fix: 16.4 m for 9.3 m at 0.003 (qbotd sim: 16.7 m), 47.6 m at 0.01
-    assert run.summary.path_length_m == pytest.approx(run.true_path_m, rel=0.03)
+    # before the fix: 16.4 m for 9.3 m at 0.003 (qbotd sim: 16.7 m), 47.6 m at 0.01;
+    # on the filtered pose and decimated: 0.2 % short at 0.003 (issue 12 asks 1 %)
+    assert run.summary.path_length_m == pytest.approx(run.true_path_m, rel=rel)
+
+
+def test_the_odometer_of_simulate_matches_the_truths_within_a_percent() -> None:
+    # Through the real command: the default case at 3 mm of mocap noise.
+    out = subprocess.run(
+        [sys.executable, "-m", "qbotd", "simulate", "--table", "builtin:circle_r0.5_T9",
+         "--x0=0.4,0,1.5708", "--pose-noise", "0.003", "--json"],
+        capture_output=True, text=True, timeout=120, check=True,
+    )  # fmt: skip
+    summary = json.loads(out.stdout)
+    assert summary["truth_path_length_m"] == pytest.approx(9.32, abs=0.01)
+    assert summary["path_length_m"] == pytest.approx(summary["truth_path_length_m"], rel=0.01)
 
 
 def test_path_length_without_noise_is_the_track_length() -> None:
@@ -86,7 +102,6 @@ def test_the_path_floor_comes_from_the_config() -> None:
     assert noisy.summary.path_length_m > 1.2 * noisy.true_path_m
     # the pose filter removes most of that noise before the summary sees it
     filtered = run_on_plant(0.003, config=fine.replace(filter__enabled=True))
-    print(noisy.summary.path_length_m, filtered.summary.path_length_m, filtered.true_path_m)
     assert filtered.summary.path_length_m < noisy.summary.path_length_m
     with pytest.raises(ConfigError, match="run.path_floor_m"):
         parse_config({"run": {"path_floor_m": 0.0}})
