@@ -156,6 +156,10 @@ def parse_config(data: dict[str, Any], *, base_dir: Path | str = ".") -> Config:
     """Build and validate a Config from already-parsed TOML data."""
     config: Config = _build("", Config, data)
     config = dataclasses.replace(config, base_dir=str(base_dir))
+    if config.start_gate.region:  # the measured start region, relative to the config file
+        region = str(config.resolve(config.start_gate.region))
+        gate = dataclasses.replace(config.start_gate, region=region)
+        config = dataclasses.replace(config, start_gate=gate)
     config.check()
     return config
 

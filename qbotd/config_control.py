@@ -5,7 +5,9 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass
+from pathlib import Path
 
+from qbotd.config_errors import ConfigError
 from qbotd.config_errors import require as _require
 
 __all__ = ["DaemonSection", "RunSection", "SafetySection", "StartGateSection"]
@@ -93,7 +95,15 @@ class RunSection:
 
 @dataclass(frozen=True)
 class StartGateSection:
-    """[start_gate]: where a run may start; semi-axes default to the thesis's 3r/2 and r."""
+    """[start_gate]: where a run may start.
+
+    kind "ellipse": the thesis's region (semi-axes default to 3r/2 and r) and a heading
+    limit; "region": the start region ``qbotd basin`` measured (``region``, a file relative
+    to the config's directory, loaded when the config is checked), judged by the criterion
+    below (converged within ``max_settle_s``, reversing and at the wheel limit on at most
+    the given fractions of the run's ticks) at the start's nearest grid point or at every
+    corner of its cell (``region_lookup``); "none": no check.
+    """
 
     kind: str = "ellipse"
     center_x_m: float = 0.0
@@ -103,10 +113,23 @@ class StartGateSection:
     max_heading_error_rad: float = math.pi
     x0_tolerance_m: float = 0.05
     x0_tolerance_rad: float = 0.2
+    region: str = ""
+    region_lookup: str = "nearest"
+    max_settle_s: float = 15.0
+    max_reversing_fraction: float = 0.02
+    max_saturated_fraction: float = 0.1
+
+    def region_path(self) -> Path:
+        """The region file (made absolute from the config file's directory when parsed)."""
+        return Path(self.region).expanduser()
 
     def check(self, key: str) -> None:
-        """Validate the values."""
-        _require(self.kind in ("ellipse", "none"), f"{key}.kind", "must be 'ellipse' or 'none'")
+        """Validate the values (kind "region": the file is read and checked here)."""
+        _require(
+            self.kind in ("ellipse", "region", "none"),
+            f"{key}.kind",
+            "must be 'ellipse', 'region' or 'none'",
+        )
         _require(
             self.semi_axis_x_m >= 0.0 and self.semi_axis_y_m >= 0.0,
             f"{key}.semi_axis_*",
@@ -122,6 +145,26 @@ class StartGateSection:
             f"{key}.x0_tolerance_*",
             "must be > 0",
         )
+        _require(
+            self.region_lookup in ("nearest", "cell"),
+            f"{key}.region_lookup",
+            "must be 'nearest' or 'cell'",
+        )
+        _require(self.max_settle_s > 0.0, f"{key}.max_settle_s", "must be > 0 s")
+        for name in ("max_reversing_fraction", "max_saturated_fraction"):
+            _require(0.0 <= getattr(self, name) <= 1.0, f"{key}.{name}", "must be in [0, 1]")
+        if self.kind == "region":
+            _require(
+                self.region != "",
+                f"{key}.region",
+                "kind = 'region' needs the file `qbotd basin --out PREFIX` wrote (PREFIX.npz)",
+            )
+            from qbotd.basinfile import RegionError, load_region  # numpy, only when used
+
+            try:
+                load_region(self.region_path())
+            except RegionError as exc:
+                raise ConfigError(f"{key}.region: {exc}") from None
 
 
 @dataclass(frozen=True)

@@ -5,6 +5,16 @@ around the circle's centre, with any heading in (-pi/2, 3pi/2) at (r, 0), conver
 default gate is that ellipse for circles, and a 0.3 m disc around x*(0) for other paths;
 both are configurable ([start_gate]). The heading must be within max_heading_error_rad of
 theta*(0) once put on its nearest branch.
+
+The ellipse is not a convergence boundary: in the noise-free model nearly every start
+converges, and the real failure modes are reversing and wheel saturation (issue 12; the
+ellipse admits (-0.7, 0, pi/2), which reverses on 8.6 % of its ticks on circle_r0.5_T9).
+``kind = "region"`` gates on the start region ``qbotd basin`` measured instead
+(qbotd.basinfile): the start's grid point must converge within ``max_settle_s`` and
+reverse and saturate on at most the configured fractions of its ticks; the heading is
+part of the region, so ``max_heading_error_rad`` and the semi-axes do not apply. A region
+measured for another table (by its fingerprint) refuses every start, naming
+``start_gate.region``. The file is read when the config is checked, never in a tick.
 """
 
 from __future__ import annotations
@@ -12,9 +22,12 @@ from __future__ import annotations
 import math
 
 from gains import GainTable
+from qbotd.basinfile import Criterion, RegionError, cached_region, table_fingerprint
 from qbotd.config import StartGateSection
 
-__all__ = ["gate_ellipse", "start_mismatch", "start_refusal", "untracked_reason"]
+__all__ = [
+    "gate_ellipse", "region_refusal", "start_mismatch", "start_refusal", "untracked_reason",
+]  # fmt: skip
 
 _NON_CIRCLE_RADIUS_M = 0.3
 _UNTRACKED = "the robot is not tracked"
@@ -54,6 +67,8 @@ def start_refusal(
         return f"no valid pose: {untracked}"
     if gate.kind == "none":
         return None
+    if gate.kind == "region":
+        return region_refusal(pose, table, gate)
     cx, cy, ax, ay = gate_ellipse(table, gate)
     x, y, theta = pose
     level = ((x - cx) / ax) ** 2 + ((y - cy) / ay) ** 2
@@ -70,6 +85,29 @@ def start_refusal(
             f"{theta0:.3f} rad, beyond the {gate.max_heading_error_rad:.3f} rad allowed"
         )
     return None
+
+
+def region_refusal(
+    pose: tuple[float, float, float], table: GainTable, gate: StartGateSection
+) -> str | None:
+    """Why the measured start region ``gate.region`` refuses ``pose`` (None: it admits it)."""
+    try:
+        region = cached_region(gate.region_path())
+    except RegionError as exc:  # pragma: no cover - the config check read it already
+        return f"start_gate.region: {exc}"
+    fingerprint = table_fingerprint(table)
+    if fingerprint != region.table_fingerprint:
+        return (
+            f"start_gate.region: {region.path} was measured for the table {region.table} "
+            f"({region.table_fingerprint}), not the loaded one ({fingerprint}); measure this "
+            "table's with `qbotd basin`"
+        )
+    criterion = Criterion(
+        max_settle_s=gate.max_settle_s,
+        max_reversing_fraction=gate.max_reversing_fraction,
+        max_saturated_fraction=gate.max_saturated_fraction,
+    )
+    return region.refusal(pose, criterion, nearest=gate.region_lookup == "nearest")
 
 
 def start_mismatch(
