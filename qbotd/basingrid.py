@@ -53,7 +53,11 @@ def _axis(low: float, high: float, step: float, name: str, *, periodic: bool = F
     if not step > 0.0:
         raise ConfigError(f"{name}: the step must be > 0, got {step:g}")
     count = math.floor((high - low) / step * (1.0 + _EDGE) + _EDGE) + 1
-    if periodic and abs(low + (count - 1) * step - high) <= _EDGE * step * count:
+    if periodic:
+        if abs(low + (count - 1) * step - high) > _EDGE * step * count:
+            raise ConfigError(
+                f"--theta-step: {step:g} rad does not divide the whole turn --theta-range covers"
+            )
         count -= 1  # the end of a whole turn is its start
     if count > 2000:
         raise ConfigError(f"{name}: {count} points at step {step:g}; at most 2000")

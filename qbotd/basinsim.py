@@ -198,6 +198,7 @@ def run_starts(table: GainTable, starts: np.ndarray, setup: SweepSetup) -> Outco
     gx0, gx1, gy0, gy1 = setup.geofence_m
     half_base = 0.5 * c.wheel_base_m
     limit = int((table.duration + setup.motion_timeout_s + 1.0) / dt) + 2
+    start_s = 0.0  # the start is applied before tick 0 (as qbotd simulate does)
     for k in range(limit):
         act = mode <= _RUNNING
         if not act.any():
@@ -215,7 +216,7 @@ def run_starts(table: GainTable, starts: np.ndarray, setup: SweepSetup) -> Outco
             else:
                 travel = 0.5 * (np.abs(plant.left) + np.abs(plant.right))
                 begin = starting & (travel >= setup.motion_threshold_m)
-                late = starting & ~begin & (now - 0.0 > setup.motion_timeout_s)
+                late = starting & ~begin & (now - start_s > setup.motion_timeout_s)
                 mode[late] = _FAULT
                 act &= ~late
             mode[begin] = _RUNNING
@@ -224,7 +225,10 @@ def run_starts(table: GainTable, starts: np.ndarray, setup: SweepSetup) -> Outco
         t = np.where(running, now - k0 * dt, 0.0)
         finishing = running & (t >= setup.run_duration_s)
         t[finishing] = setup.run_duration_s
-        gains, nom = _law_at(table, np.minimum(np.maximum(t, 0.0), table.duration))
+        tc = np.minimum(np.maximum(t, 0.0), table.duration)
+        if act.any() and not act.all():
+            tc[~act] = tc[act][0]  # the ended starts' law is not used: one time fewer
+        gains, nom = _law_at(table, tc)
         ex, ey, eth = x - nom[0], y - nom[1], thm - nom[2]
         v = c.v_correction * nom[3] - (gains[0] * ex + gains[1] * ey + gains[2] * eth)
         w = c.omega_correction * nom[4] - (gains[3] * ex + gains[4] * ey + gains[5] * eth)

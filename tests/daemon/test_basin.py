@@ -116,6 +116,8 @@ def test_grid_axes() -> None:
     assert half.shape == (1, 1, 3) and not half.theta_periodic
     with pytest.raises(ConfigError, match="--theta-range"):
         make_grid((0, 0), (0, 0), (-4.0, 4.0), 1.0, 0.5)
+    with pytest.raises(ConfigError, match="--theta-step: 1 rad does not divide the whole turn"):
+        make_grid((0, 0), (0, 0), (-math.pi, math.pi), 1.0, 1.0)
 
 
 @pytest.mark.parametrize("plant", [{"pose_noise_m": 0.003}, {"drop_fraction": 0.1}, {"angle_noise_rad": 0.01}])
