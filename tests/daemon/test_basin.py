@@ -14,6 +14,7 @@ prediction: with no noise and no latency those are an identity).
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -125,3 +126,33 @@ def test_unmodelled_imperfections_are_refused_by_key(table: GainTable, plant: di
     key = next(iter(plant))
     with pytest.raises(ConfigError, match=f"plant.{key}: the basin sweep is deterministic"):
         sweep_setup(parse_config({"plant": plant}), table)
+
+
+def test_the_acceptance_sweep_and_its_figures(table: GainTable, tmp_path: Path) -> None:
+    """The issue's sweep in two spawned workers: the figures deploy/BASIN.md reports."""
+    from qbotd.basinreport import basin_report
+
+    report = basin_report(
+        table, Config(), table_name=TABLE, ranges=((-1.0, 1.0), (-1.0, 1.0), (-math.pi, math.pi)),
+        steps=(0.1, math.pi / 8), dt_s=0.01, jobs=2, prefix=str(tmp_path / "c05"),
+    )  # fmt: skip
+    assert report["starts"] == 7056 and report["jobs"] == 2
+    assert report["converged"] == 7047  # the 9 others leave the 2.5 m geofence from a corner
+    assert report["admitted"] == 1956
+    assert report["ellipse"] == {"admitted": 1680, "reversing": 768, "saturated": 52, "refused_by_region": 820}
+    assert report["settle_time_s_max"] == pytest.approx(19.16)
+    # a sanity bound only (measured 3 to 21 s on the shared 2-core machine; target 60 s)
+    assert report["elapsed_s"] < 300.0
+
+
+@pytest.mark.parametrize(("name", "x_range"), [(TABLE, (0.2, 0.8)), ("builtin:circle_r0.2_T3.6", (-0.1, 0.5))])
+@pytest.mark.parametrize("latency_s", [0.0, 0.2])
+def test_near_the_start_every_start_converges(name: str, x_range: tuple[float, float], latency_s: float) -> None:
+    """The issue's finding on this grid: +-0.3 m around x*(0), every heading at pi/8."""
+    from qbotd.tables import open_table
+
+    table = open_table(name)
+    grid = make_grid(x_range, (-0.3, 0.3), (-math.pi, math.pi), 0.1, math.pi / 8)
+    config = parse_config({"plant": {"actuation_latency_s": latency_s}})
+    result = sweep(table, grid, sweep_setup(config, table, table_name=name))
+    assert len(grid.starts()) == 784 and result.outcomes.converged.all()
