@@ -21,6 +21,7 @@ from qbotd.basinreport import basin_report
 from qbotd.config import Config, ConfigError, load_config
 from qbotd.simulate import simulate
 from qbotd.tables import open_table
+from tests.daemon.conftest import Rig
 
 TABLE = "builtin:circle_r0.5_T9"
 RUN5 = Pose2D(-0.5, 0.0, -math.pi / 2)  # the thesis's run 5: converges in 8.3 s
@@ -133,3 +134,17 @@ def test_bad_regions_are_one_line_errors_naming_the_key(tmp_path: Path, gate: di
     with pytest.raises(ConfigError) as error:
         _config(tmp_path, **gate)
     assert message in str(error.value) and "\n" not in str(error.value)
+
+
+def test_the_daemon_emits_the_refusal_and_runs_the_admitted_start(table: GainTable, region_dir: Path) -> None:
+    region = str(region_dir / "circle.npz")
+    wide = Rig(table, x0=WIDE, start_gate__kind="region", start_gate__region=region)
+    refused = wide.start()
+    assert refused is not None and refused.startswith("refused: start (-0.700, 0.000, 1.571)")
+    assert wide.daemon.mode.value == "idle"
+    assert [e.detail for e in wide.capture.events if e.kind == "start_refused"] == [refused.removeprefix("refused: ")]
+    run5 = Rig(table, x0=RUN5, start_gate__kind="region", start_gate__region=region)
+    assert run5.start() is None
+    run5.run_until_end()
+    assert run5.daemon.mode.value == "finished"
+    assert run5.daemon.summary is not None and run5.daemon.summary.settle_time_s is not None
