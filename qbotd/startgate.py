@@ -107,7 +107,10 @@ def region_refusal(
         max_reversing_fraction=gate.max_reversing_fraction,
         max_saturated_fraction=gate.max_saturated_fraction,
     )
-    return region.refusal(pose, criterion, nearest=gate.region_lookup == "nearest")
+    try:
+        return region.refusal(pose, criterion, nearest=gate.region_lookup == "nearest")
+    except (ValueError, IndexError, KeyError) as exc:  # pragma: no cover - a broken file
+        return f"start_gate.region: cannot judge the start from {region.path}: {exc}"
 
 
 def start_mismatch(
