@@ -18,7 +18,7 @@ from typing import Any
 
 from drivers import cliargs
 from qbotd import tableload
-from qbotd.config import Config, load_config
+from qbotd.config import Config, ConfigError, load_config
 from qbotd.plantflags import PLANT_FLAGS, plant_from_args
 from qbotd.simulate import MAX_DT_S, MIN_DT_S
 
@@ -82,6 +82,9 @@ def cmd_basin(args: argparse.Namespace) -> int:
     """Sweep, write PREFIX.png and PREFIX.npz, print the figures."""
     from qbotd.basinreport import basin_report
 
+    folder = Path(args.out).expanduser().parent
+    if not folder.is_dir():
+        raise ConfigError(f"--out: no directory {folder} to write {Path(args.out).name}.png in")
     config = load_config(args.config) if args.config else Config()
     config = config.replace(plant=plant_from_args(config.plant, args))
     table = tableload.open_gains(args.table, config, ".")

@@ -105,3 +105,8 @@ def test_angles_and_spans() -> None:
     assert angle("2pi") == pytest.approx(2 * math.pi) and angle("0.25") == 0.25
     assert span("-pi,pi") == (-math.pi, math.pi)
     assert np.allclose(span("-1,1"), (-1.0, 1.0))
+
+
+def test_an_out_prefix_in_a_missing_directory_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    status = main(["basin", "--table", "builtin:circle_r0.2_T3.6", "--out", str(tmp_path / "no" / "x")])
+    assert status == 2 and "--out: no directory" in capsys.readouterr().err
