@@ -84,7 +84,14 @@ def test_twenty_sampled_starts_agree_with_qbotd_simulate(table: GainTable) -> No
 def test_plant_imperfections_agree_with_the_daemon(table: GainTable, plant: dict[str, float]) -> None:
     rng = np.random.default_rng(3)
     starts = np.vstack([rng.uniform([-1, -1, -math.pi], [1, 1, math.pi], (5, 3)), [[0.4, 0.0, math.pi / 2]]])
-    _agree(table, parse_config({"plant": plant}), starts)
+    # The sweep steps the law on the measured pose. The daemon's pose filter and latency
+    # prediction run on its belief of the robot ([run] corrections, [control] latency):
+    # with a plant that differs from that belief they are not an identity, so the daemon
+    # is compared with both off here (with no imperfection they are: the test above).
+    config = parse_config(
+        {"plant": plant, "filter": {"enabled": False}, "control": {"latency_compensation": False}}
+    )
+    _agree(table, config, starts)
 
 
 def test_geofence_and_max_duration_agree(table: GainTable) -> None:
