@@ -28,7 +28,7 @@ from gains.nnfit import TrainingData, fit_data, network_from_fits, training_data
 from gains.nnoptions import EntryFit, FitOptions, FitProgress, ProgressCallback
 from gains.table import GainTable
 
-__all__ = ["ONE_THREAD_ENV", "default_jobs", "fit_networks_parallel"]
+__all__ = ["ONE_THREAD_ENV", "default_jobs", "fit_networks_parallel", "one_thread_blas"]
 
 ONE_THREAD_ENV = {
     "OPENBLAS_NUM_THREADS": "1",
@@ -43,10 +43,11 @@ def default_jobs() -> int:
 
 
 @contextmanager
-def _environment(changes: dict[str, str]) -> Iterator[None]:
-    """``changes`` in os.environ while the block runs (workers spawned in it inherit them)."""
-    saved = {name: os.environ.get(name) for name in changes}
-    os.environ.update(changes)
+def one_thread_blas() -> Iterator[None]:
+    """``ONE_THREAD_ENV`` in os.environ while the block runs (workers spawned in it inherit
+    it); the environment as it was afterwards."""
+    saved = {name: os.environ.get(name) for name in ONE_THREAD_ENV}
+    os.environ.update(ONE_THREAD_ENV)
     try:
         yield
     finally:
@@ -79,7 +80,7 @@ def fit_networks_parallel(
     fits: dict[int, EntryFit] = {}
     context = multiprocessing.get_context("spawn")
     with (
-        _environment(ONE_THREAD_ENV),
+        one_thread_blas(),
         ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool,
     ):
         futures: dict[Future[tuple[EntryFit, list[FitProgress]]], int] = {

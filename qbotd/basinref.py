@@ -26,6 +26,7 @@ from qbotd.hal import PlantBase
 from qbotd.modes import ACTIVE_MODES, Mode
 from qbotd.records import Event, TickRecord
 from qbotd.simplant import plant_from_config, plant_pose_source
+from qbotd.simulate import VirtualTime
 from qbotd.summary import RunSummary
 
 __all__ = ["StartOutcome", "simulate_one"]
@@ -59,14 +60,6 @@ class _Commands:
         del ev
 
 
-class _VirtualTime:
-    def __init__(self) -> None:
-        self.now_s = 0.0
-
-    def __call__(self) -> float:
-        return self.now_s
-
-
 def simulate_one(
     table: GainTable,
     x0: Pose2D,
@@ -86,7 +79,7 @@ def simulate_one(
         daemon=dataclasses.replace(config.daemon, rate_hz=1.0 / dt_s, busy_wait_s=0.0),
         run=run,
     )
-    clock = _VirtualTime()
+    clock = VirtualTime()
     plant = DiffDrivePlant(params, pose=x0)
     source = plant_pose_source(plant, config.plant, clock)
     commands = _Commands()

@@ -3,7 +3,7 @@
 The grid's starts are cut into chunks (two per worker, so progress moves and a slow
 worker on the shared machine is balanced by the others); each chunk is stepped as arrays
 by :func:`qbotd.basinsim.run_starts`. Workers are fresh (spawned) interpreters with a
-one-thread BLAS (``gains.nnpool.ONE_THREAD_ENV``; the sweep does no BLAS work, but a
+one-thread BLAS (``gains.nnpool.one_thread_blas``; the sweep does no BLAS work, but a
 multi-threaded BLAS in each of two workers would fight for the two cores), each given the
 table and the setup once. ``jobs = 1`` runs the chunks in this process. Results do not
 depend on the chunking or the number of workers (each start is stepped on its own; the
@@ -15,15 +15,14 @@ from __future__ import annotations
 import multiprocessing
 import os
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
-from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
 
 from gains import GainTable
-from gains.nnpool import ONE_THREAD_ENV
+from gains.nnpool import one_thread_blas
 from qbotd.basingrid import Grid
 from qbotd.basinsim import Outcomes, SweepSetup, run_starts
 
@@ -58,20 +57,6 @@ class BasinResult:
 def default_jobs() -> int:
     """One worker per core."""
     return max(1, os.cpu_count() or 1)
-
-
-@contextmanager
-def _environment(changes: dict[str, str]) -> Iterator[None]:
-    saved = {name: os.environ.get(name) for name in changes}
-    os.environ.update(changes)
-    try:
-        yield
-    finally:
-        for name, value in saved.items():
-            if value is None:
-                os.environ.pop(name, None)
-            else:
-                os.environ[name] = value
 
 
 def _init_worker(table: GainTable, setup: SweepSetup) -> None:
@@ -114,7 +99,7 @@ def sweep(
     else:
         context = multiprocessing.get_context("spawn")
         with (
-            _environment(ONE_THREAD_ENV),
+            one_thread_blas(),
             ProcessPoolExecutor(
                 max_workers=jobs,
                 mp_context=context,

@@ -52,7 +52,9 @@ class SimulationResult:
     truth: TruthSummary | None = None
 
 
-class _VirtualTime:
+class VirtualTime:
+    """The simulation's clock: whatever time the loop last set (``now_s``)."""
+
     def __init__(self) -> None:
         self.now_s = 0.0
 
@@ -86,7 +88,7 @@ def simulate(
         daemon=dataclasses.replace(config.daemon, rate_hz=1.0 / dt_s, busy_wait_s=0.0),
         run=run,
     )
-    clock = _VirtualTime()
+    clock = VirtualTime()
     start = x0 if x0 is not None else Pose2D(*config.plant.start_pose)
     plant = DiffDrivePlant(params, pose=start)
     base = PlantBase(plant, clock)
