@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import sys
 from pathlib import Path
 from typing import Any
@@ -15,6 +16,7 @@ from typing import Any
 from drivers import cliargs
 from qbotd import tableload
 from qbotd.config import Config, load_config
+from qbotd.helpfmt import ExampleHelpFormatter
 from qbotd.plantflags import add_plant_flags, plant_from_args, world_arguments
 from qbotd.simulate import MAX_DT_S, MIN_DT_S
 from qbotd.tables import builtin_names
@@ -50,6 +52,8 @@ def _config(args: argparse.Namespace) -> Config:
     config = config.replace(plant=plant_from_args(config.plant, args))
     if args.v_correction is not None:
         config = config.replace(run__v_correction=args.v_correction)
+    if getattr(args, "view", False):
+        config = config.replace(recording__view=True)
     return config
 
 
@@ -77,6 +81,11 @@ def cmd_sim(args: argparse.Namespace) -> int:
     from qbotd.simtruth import TickLog, run_window, sim_truth
     from qbotd.truth import NO_TRUTH
 
+    if args.view and args.no_record:
+        print("qbotd sim: --view streams the recording; drop --no-record", file=sys.stderr)
+        return 2
+    if args.view:  # the address a viewer connects to, on stderr even with --json
+        logging.getLogger("qbotd.recording.live").setLevel(logging.INFO)
     base = _config(args)
     table = tableload.open_gains(args.table, base, ".")
     world_args = world_arguments(base.plant, x0=args.x0) + ["--version", args.natnet_version]
@@ -154,6 +163,10 @@ def _add_sim(sub: Any) -> None:
         "r = 0.5 m, T = 9 s, 3 laps from (0.4, 0, pi/2), and print the run summary with the "
         "same figures on the world's true pose (truth_*) and its effective actuation latency. "
         "The --config's [plant] section shapes the simulated robot where no flag says otherwise.",
+        epilog="example, watching the run live in a second terminal:\n"
+        "  qbotd sim --view\n"
+        "  rerun rerun+http://127.0.0.1:9877/proxy    # the address qbotd sim printed",
+        formatter_class=ExampleHelpFormatter,
     )
     sim.add_argument(
         "--table",
@@ -174,6 +187,13 @@ def _add_sim(sub: Any) -> None:
         "--record", type=Path, help="recording file (default: runs/qbotd-<id>-<time>.rrd)"
     )
     sim.add_argument("--no-record", action="store_true", help="do not write a recording")
+    sim.add_argument(
+        "--view",
+        action="store_true",
+        help="also serve the run live to Rerun viewers while it is written (the address, "
+        "on stderr, is the config's [recording] view_host and view_port, default "
+        "127.0.0.1:9877; connect with: rerun ADDRESS)",
+    )
     sim.add_argument(
         "--zenoh-listen",
         type=listen_endpoint,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ipaddress
 from dataclasses import dataclass
 
 from qbotd.config_errors import ConfigError
@@ -73,6 +74,9 @@ class RecordingSection:
     several periods of ticks (the default, 16384, is 32 periods at 100 Hz and 0.5 s).
     compact: rewrite each completed recording with one chunk per entity (rerun rrd optimize,
     in a child process when the run ends), which more than halves the file.
+    view: also serve every run live to Rerun viewers (qbotd.recording.live) on
+    view_host:view_port (loopback by default; port 0: a free port, logged at start), keeping
+    at most view_buffer_mb MiB for viewers that connect late (the oldest dropped past it).
     """
 
     enabled: bool = True
@@ -81,6 +85,10 @@ class RecordingSection:
     flush_period_s: float = 0.5
     buffer_records: int = 16384
     compact: bool = True
+    view: bool = False
+    view_host: str = "127.0.0.1"
+    view_port: int = 9877
+    view_buffer_mb: int = 64
 
     def check(self, key: str) -> None:
         """Validate the values."""
@@ -93,3 +101,9 @@ class RecordingSection:
             f"{key}.buffer_records",
             "must be in [256, 1048576]",
         )
+        _require(0 <= self.view_port <= 65535, f"{key}.view_port", "must be in [0, 65535]")
+        _require(1 <= self.view_buffer_mb <= 4096, f"{key}.view_buffer_mb", "must be in [1, 4096]")
+        try:
+            ipaddress.ip_address(self.view_host)
+        except ValueError:
+            raise ConfigError(f"{key}.view_host: must be an IP address") from None

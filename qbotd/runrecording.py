@@ -33,6 +33,7 @@ import numpy as np
 from qbotd.config_outputs import RecordingSection
 from qbotd.modes import Mode
 from qbotd.recording import Recorder, RecordingError, compact_rrd, default_recording_path
+from qbotd.recording.live import LiveServer
 from qbotd.recording.outcome import RecordingState, RunRecording, free_space
 from qbotd.recording.paths import pending_path, stale_pending
 from qbotd.recording.startup import RepairOnStart
@@ -52,7 +53,9 @@ class RunRecordings:
     run (``qbotd sim --record``); nominal_path: the reference path (N x 2) of the current
     table; viewer_url: also stream to a live viewer; robot_id: for file names; report: called
     (on the manager thread) with a ``recording_failed`` event when a run is not recorded;
-    settings: the [recording] section (flush period, buffer bound, compaction)."""
+    settings: the [recording] section (flush period, buffer bound, compaction, and the live
+    view: with ``view`` on, ``live`` is a qbotd.recording.live.LiveServer serving every run
+    to viewers as long as this lives; RecordingError if it cannot bind)."""
 
     def __init__(
         self,
@@ -66,6 +69,11 @@ class RunRecordings:
         settings: RecordingSection | None = None,
     ) -> None:
         self._settings = settings or RecordingSection()
+        s = self._settings
+        # the live view's server: first (a taken port ends the start-up here), closed last
+        self.live: LiveServer | None = None
+        if s.view:
+            self.live = LiveServer(s.view_host, s.view_port, buffer_mb=s.view_buffer_mb)
         self._directory = directory
         self._fixed_path = path
         self._nominal_path = nominal_path
@@ -125,6 +133,8 @@ class RunRecordings:
         self._wake.set()
         self._thread.join(timeout=15.0)
         self._repair.close()
+        if self.live is not None:
+            self.live.close()
 
     def _pending_dir(self) -> Path:
         return self._fixed_path.parent if self._fixed_path is not None else self._directory
@@ -189,8 +199,10 @@ class RunRecordings:
 
     def _new_recorder(self, path: Path) -> Recorder:
         s = self._settings
-        return Recorder(path, viewer_url=self._viewer_url, recording_name=path.stem,
-                        queue_size=1, flush_period_s=s.flush_period_s)  # fmt: skip
+        live_url = self.live.url if self.live is not None else None
+        return Recorder(path, viewer_url=self._viewer_url, live_url=live_url,
+                        recording_name=path.stem, queue_size=1,
+                        flush_period_s=s.flush_period_s)  # fmt: skip
 
     def _open_recorder(self) -> None:
         path = self._fixed_path or default_recording_path(self._directory, robot_id=self._robot_id)

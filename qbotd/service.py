@@ -31,6 +31,7 @@ from qbotd.loopstats import LoopStats, LoopStatsSnapshot
 from qbotd.modes import ACTIVE_MODES, Mode
 from qbotd.notify import Notifier
 from qbotd.posewait import FirstPoseWait
+from qbotd.recording.errors import RecordingError
 from qbotd.records import Event
 from qbotd.rt import apply_realtime, prepare_gc
 from qbotd.runrecording import RunRecordings
@@ -137,15 +138,18 @@ class Service:
             self.daemon = daemon
             daemon.on_run_end = self._on_run_end
             if cfg.recording.enabled:
-                recordings = RunRecordings(
-                    directory=cfg.resolve(cfg.recording.directory),
-                    nominal_path=lambda: nominal_path(daemon.table),
-                    path=self.record_path,
-                    viewer_url=cfg.recording.connect_viewer or None,
-                    robot_id=cfg.daemon.robot_id,
-                    report=lambda ev: forward_event(ev, outputs),
-                    settings=cfg.recording,
-                )
+                try:
+                    recordings = RunRecordings(
+                        directory=cfg.resolve(cfg.recording.directory),
+                        nominal_path=lambda: nominal_path(daemon.table),
+                        path=self.record_path,
+                        viewer_url=cfg.recording.connect_viewer or None,
+                        robot_id=cfg.daemon.robot_id,
+                        report=lambda ev: forward_event(ev, outputs),
+                        settings=cfg.recording,
+                    )
+                except RecordingError as exc:  # the live view's port taken
+                    raise StartupError(str(exc)) from None
                 outputs.append(recordings)
             self.board = StatusBoard(daemon, self.stats, self.drivers, recordings=recordings)
             if cfg.telemetry.enabled:

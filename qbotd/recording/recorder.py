@@ -63,7 +63,8 @@ class Recorder:
     """Writes one run to ``path`` (.rrd) and optionally streams it to a live viewer.
 
     path: the .rrd file (overwritten; None: no file, viewer only). viewer_url: a Rerun gRPC
-    url such as ``rerun+http://127.0.0.1:9876/proxy`` (None: no viewer). recording_name:
+    url such as ``rerun+http://127.0.0.1:9876/proxy`` (None: no viewer). live_url: the
+    daemon's own live-view server (qbotd.recording.live), a second gRPC sink. recording_name:
     shown in the viewer. queue_size: bound of the record buffer. flush_period_s: the longest
     time data waits before it reaches the file (the crash loss bound).
     """
@@ -73,6 +74,7 @@ class Recorder:
         path: Path | None,
         *,
         viewer_url: str | None = None,
+        live_url: str | None = None,
         recording_name: str | None = None,
         application_id: str = "qbotd",
         queue_size: int = DEFAULT_QUEUE,
@@ -87,6 +89,7 @@ class Recorder:
             raise RecordingError("queue_size must be at least 1")
         self.path = path
         self._viewer_url = viewer_url
+        self._live_url = live_url if live_url != viewer_url else None
         self._name = recording_name
         self._app_id = application_id
         self.flush_period_s = flush_period_s
@@ -119,6 +122,8 @@ class Recorder:
                 sinks.append(rr.FileSink(self.path))
             if self._viewer_url is not None:
                 sinks.append(rr.GrpcSink(self._viewer_url))
+            if self._live_url is not None:
+                sinks.append(rr.GrpcSink(self._live_url))
             stream.set_sinks(*sinks, default_blueprint=make_blueprint())
             stream.flush(timeout_sec=5.0)
         except (RuntimeError, OSError) as exc:  # e.g. no space left for the header
