@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 from gains.reference import DEFAULT_LIMITS, Reference, WheelLimits
@@ -24,8 +25,11 @@ def build_table(
     rtol: float = DEFAULT_RTOL,
     atol: float = DEFAULT_ATOL,
     command: str = "",
+    progress: Callable[[float], None] | None = None,
 ) -> GainTable:
     """Check the reference is drivable over the horizon, solve the Riccati ODE, wrap the result.
+
+    progress: called with the Riccati integration's time (s) as it goes from the horizon to 0.
 
     The metadata is held to the bounds every load checks (``gains.tablecheck``) before the
     solve, so a table that could not be loaded is never built.
@@ -45,8 +49,9 @@ def build_table(
     meta["duration_s"] = float(grid(duration_s, dt_s)[-1])
     reference.check_drivable(duration_s, limits)
     sol = solve_riccati(
-        reference, weights, duration_s=duration_s, dt_s=dt_s, method=method, rtol=rtol, atol=atol
-    )
+        reference, weights, duration_s=duration_s, dt_s=dt_s, method=method, rtol=rtol,
+        atol=atol, progress=progress,
+    )  # fmt: skip
     meta |= {
         "solver": {
             "method": sol.method,

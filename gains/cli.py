@@ -20,6 +20,7 @@ from gains import bench, cli_nn
 from gains.build import build_table
 from gains.controllability import controllability_gramian
 from gains.errors import GainsError
+from gains.progress import PROGRESS_EVERY_S, IntegrationProgress
 from gains.reference import Reference, WheelLimits
 from gains.tablefile import save_table
 from gains.trajectories import Circle, FigureEight, Line, load_waypoints
@@ -133,6 +134,7 @@ def cmd_build(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         dt_s=args.dt,
         limits=WheelLimits(max_wheel_speed_mps=args.max_wheel_speed),
         command=shlex.join(["python", "-m", "gains", *args.argv]),
+        progress=None if args.quiet else IntegrationProgress(args.duration),
     )
     save_table(table, args.out)
     summary = {"out": str(args.out), **table.summary()}
@@ -188,7 +190,8 @@ def make_parser() -> argparse.ArgumentParser:
         "build",
         help="integrate the Riccati equation and write a gain table",
         description="Build a gain table: check the reference is drivable, integrate the "
-        "Riccati ODE backwards from P(T) = F, write a self-describing .npz (gains/README.md).",
+        "Riccati ODE backwards from P(T) = F, write a self-describing .npz (gains/README.md). "
+        "A long build shows its progress on stderr.",
     )
     add_reference_arguments(build)
     build.add_argument("--duration", type=positive, required=True, help="horizon, s")
@@ -203,6 +206,11 @@ def make_parser() -> argparse.ArgumentParser:
     )
     build.add_argument("--out", type=Path, required=True, help="table file to write (.npz)")
     build.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    build.add_argument(
+        "--quiet",
+        action="store_true",
+        help=f"no progress on stderr (else a line every {PROGRESS_EVERY_S:g} s of a long build)",
+    )
     build.set_defaults(func=cmd_build, parser=build)
 
     check = sub.add_parser(

@@ -22,7 +22,7 @@ import numpy as np
 from gains.compare import TABLE_GOAL, Comparison, compare
 from gains.errors import GainsError
 from gains.nn import ACCEPT_FRACTION, ENTRY_NAMES, load_network, save_network
-from gains.nnoptions import AUTO_SAMPLES, METHODS, FitOptions, FitProgress
+from gains.nnoptions import AUTO_SAMPLES, METHODS, FitOptions, FitProgress, ProgressCallback
 from gains.nnpool import default_jobs, fit_networks_parallel
 from gains.tablefile import load_table
 
@@ -64,15 +64,30 @@ def _command_line(args: argparse.Namespace) -> str:
     return shlex.join(["python", "-m", "gains", *argv])
 
 
-def _print_progress(p: FitProgress) -> None:
-    verdict = "done" if p.done else "restarting"
+def _progress_printer(options: FitOptions, jobs: int) -> ProgressCallback:
+    """Prints what the fit is about to do, then each restart's line (an entry's all at once,
+    when that entry is done), the done ones counting the entries, on stderr."""
     print(
-        f"fit-nn: {p.entry} restart {p.restart}: max error {100 * p.max_fraction:.4f} % of "
-        f"range (best {100 * p.best_max_fraction:.4f} %), {p.epochs} epochs, "
-        f"{p.elapsed_s:.1f} s, {verdict}",
+        f"fit-nn: fitting 6 entries in {jobs} worker process{'es' if jobs > 1 else ''}, "
+        f"each up to {options.max_restarts} restarts of {options.epochs} epochs",
         file=sys.stderr,
         flush=True,
     )
+    finished = 0
+
+    def show(p: FitProgress) -> None:
+        nonlocal finished
+        finished += p.done
+        verdict = f"done ({finished} of 6 entries)" if p.done else "restarting"
+        print(
+            f"fit-nn: {p.entry} restart {p.restart}: max error {100 * p.max_fraction:.4f} % of "
+            f"range (best {100 * p.best_max_fraction:.4f} %), {p.epochs} epochs, "
+            f"{p.elapsed_s:.1f} s, {verdict}",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    return show
 
 
 def cmd_fit_nn(args: argparse.Namespace) -> int:
@@ -98,7 +113,7 @@ def cmd_fit_nn(args: argparse.Namespace) -> int:
     network = fit_networks_parallel(
         table,
         options,
-        progress=None if args.quiet else _print_progress,
+        progress=None if args.quiet else _progress_printer(options, min(6, args.jobs)),
         jobs=args.jobs,
         command=_command_line(args),
     )

@@ -96,8 +96,10 @@ def _integrate_backwards(
     atol: float,
     t_eval: FloatArray | None = None,
     dense_output: bool = False,
+    progress: Callable[[float], None] | None = None,
 ) -> tuple[Any, int]:
-    """solve_ivp of the Riccati ODE from P(duration) = F to 0; the result and the RHS count."""
+    """solve_ivp of the Riccati ODE from P(duration) = F to 0; the result and the RHS count.
+    progress: called with the time (s) of each right-hand-side evaluation, going to 0."""
     r_inv: FloatArray = np.asarray(np.linalg.inv(weights.r), dtype=np.float64)
     q = np.asarray(weights.q)
     evaluations = 0
@@ -105,6 +107,8 @@ def _integrate_backwards(
     def rhs(t_s: float, y: FloatArray) -> FloatArray:
         nonlocal evaluations
         evaluations += 1
+        if progress is not None:
+            progress(t_s)
         theta, v = reference.heading_speed(t_s)
         return _riccati_rhs(y.reshape(3, 3), theta, v, r_inv, q).ravel()
 
@@ -147,13 +151,16 @@ def solve_riccati(
     method: str = DEFAULT_METHOD,
     rtol: float = DEFAULT_RTOL,
     atol: float = DEFAULT_ATOL,
+    progress: Callable[[float], None] | None = None,
 ) -> RiccatiSolution:
-    """Integrate the Riccati ODE from P(duration) = F back to 0 and sample it on the grid."""
+    """Integrate the Riccati ODE from P(duration) = F back to 0 and sample it on the grid
+    (progress: called with the integration's time, s, as it goes back to 0)."""
     times = grid(duration_s, dt_s)
     duration_s = float(times[-1])
     sol, evaluations = _integrate_backwards(
-        reference, weights, duration_s, method=method, rtol=rtol, atol=atol, t_eval=times[::-1]
-    )
+        reference, weights, duration_s, method=method, rtol=rtol, atol=atol,
+        t_eval=times[::-1], progress=progress,
+    )  # fmt: skip
     if sol.y.shape[1] != len(times):
         raise SolverError(f"Riccati integration failed: {sol.message}")
     p = sol.y.T[::-1].reshape(-1, 3, 3)

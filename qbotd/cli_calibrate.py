@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from drivers import cliargs
+from qbotd.helpfmt import ExampleHelpFormatter
 
 __all__ = ["add_parser", "cmd_calibrate"]
 
@@ -66,6 +67,12 @@ def add_parser(sub: Any) -> None:
         "them and the config fragment that corrects them ([run] v_correction = "
         "1/speed_scale, omega_correction = 1/omega_scale, [control] actuation_latency_s), "
         "which every --config accepts. See deploy/CALIBRATION.md.",
+        epilog="example: a simulated robot that drives 20 % faster than commanded, then the\n"
+        "run corrected with the fragment:\n"
+        "  qbotd sim --speed-scale 1.2 --record run.rrd\n"
+        "  qbotd calibrate run.rrd --out robot.toml\n"
+        "  qbotd sim --speed-scale 1.2 --config robot.toml",
+        formatter_class=ExampleHelpFormatter,
     )
     parser.add_argument("recording", type=Path, help="a .rrd recording written by qbotd")
     parser.add_argument("--out", type=Path, help="write the TOML fragment here")

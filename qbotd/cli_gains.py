@@ -19,6 +19,7 @@ from typing import Any
 from drivers import cliargs
 from gains.nntable import NetworkGainTable, measure_tick_cost
 from qbotd.config import Config, GainsSection, load_config
+from qbotd.helpfmt import ExampleHelpFormatter
 from qbotd.simulate import MAX_DT_S, MIN_DT_S, SimulationResult, simulate
 from qbotd.tableload import network_path, open_gains
 from qbotd.tables import BUILTIN_PREFIX
@@ -125,6 +126,14 @@ def add_parser(sub: Any) -> None:
         "time, RMS error after settling, max and final error, path length, and the cost of "
         "one gains_at call of each, measured in the same run. Exit 0 if both runs finished, "
         "1 if not, 2 on bad input (a missing network, one fitted to another table).",
+        epilog="examples: the shipped table against its shipped networks, then a table of\n"
+        "your own against the networks fitted to it (found beside it by name):\n"
+        "  qbotd compare-gains --table builtin:circle_r0.5_T9\n"
+        "  python -m gains build --trajectory circle --radius 0.5 --period 9 \\\n"
+        "      --duration 27 --dt 0.01 --out circle.npz\n"
+        "  python -m gains fit-nn circle.npz --out circle.nn.npz\n"
+        "  qbotd compare-gains --table circle.npz --x0=-0.5,0,-1.5708",
+        formatter_class=ExampleHelpFormatter,
     )
     parser.add_argument("--table", required=True, help="gain table path or builtin:NAME")
     parser.add_argument(

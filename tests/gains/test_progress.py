@@ -1,0 +1,64 @@
+"""Long work shows progress on stderr, never in the --json summary on stdout: the table build
+(a line every PROGRESS_EVERY_S of wall time) and the network fit (its plan, then each
+entry's restarts counting the entries done); --quiet silences both."""
+
+from __future__ import annotations
+
+import io
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+from gains.progress import IntegrationProgress
+
+TABLES = Path(__file__).resolve().parents[2] / "gains" / "tables"
+
+# 1500 s at dt 0.01: about 2.5 s of integration alone, 6 s in all (measured unloaded), so
+# at least one progress line whatever the machine
+LONG_BUILD = ["build", "--trajectory", "circle", "--radius", "0.5", "--period", "9",
+              "--duration", "1500", "--dt", "0.01", "--json"]  # fmt: skip
+
+
+def run(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "gains", *args], capture_output=True, text=True, timeout=300
+    )
+
+
+def test_a_long_build_shows_progress_on_stderr_not_in_json(tmp_path: Path) -> None:
+    proc = run(*LONG_BUILD, "--out", str(tmp_path / "long.npz"))
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["samples"] == 150_001  # stdout: the summary alone
+    lines = proc.stderr.splitlines()
+    assert lines and all(
+        line.startswith("build: Riccati integrated from 1500 s back to ") for line in lines
+    ), proc.stderr
+    quiet = run(*LONG_BUILD, "--out", str(tmp_path / "quiet.npz"), "--quiet")
+    assert quiet.returncode == 0 and quiet.stderr == ""
+    assert json.loads(quiet.stdout)["samples"] == 150_001
+
+
+def test_the_build_progress_prints_once_a_period() -> None:
+    now = [0.0]
+    out = io.StringIO()
+    progress = IntegrationProgress(100.0, every_s=2.0, stream=out, clock=lambda: now[0])
+    for step in range(100):  # the integration from 100 s to 1 s, 0.1 s of wall time a step
+        now[0] = 0.1 * (step + 1)
+        progress(100.0 - step)
+    assert progress.lines == 5  # at 2, 4, 6, 8 and 10 s of wall time
+    first = out.getvalue().splitlines()[0]
+    assert first == "build: Riccati integrated from 100 s back to 81.0 s (19 %), 2.0 s"
+
+
+def test_fit_nn_progress_goes_to_stderr_beside_json(tmp_path: Path) -> None:
+    fit = ["fit-nn", str(TABLES / "circle_r0.5_T9.npz"), "--out", str(tmp_path / "n.nn.npz"),
+           "--epochs", "5", "--restarts", "1", "--stride", "20", "--jobs", "2", "--json"]  # fmt: skip
+    proc = run(*fit)
+    assert proc.returncode in (0, 1), proc.stderr
+    assert json.loads(proc.stdout)["out"] == str(tmp_path / "n.nn.npz")
+    lines = proc.stderr.splitlines()
+    plan = "fit-nn: fitting 6 entries in 2 worker processes, each up to 1 restarts of 5 epochs"
+    assert lines[0] == plan
+    done = [line.rsplit("done ", 1)[1] for line in lines if "done (" in line]
+    assert done == [f"({n} of 6 entries)" for n in range(1, 7)]
