@@ -93,14 +93,16 @@ def test_a_viewer_that_never_comes_or_goes_away_costs_the_file_nothing(tmp_path:
         try:
             write_ticks(watched, 0, 1000)
             assert viewer.wait_for(1000, 30.0)
+            os.kill(viewer.proc.pid, signal.SIGSTOP)  # connected, but reads nothing more
+            write_ticks(watched, 1000, 5000)  # about 4 MB it does not take
             os.kill(viewer.proc.pid, signal.SIGKILL)  # gone mid-run, without a goodbye
             viewer.proc.wait(timeout=10.0)
-            write_ticks(watched, 1000, 2000)
+            write_ticks(watched, 6000, 2000)
         finally:
             viewer.kill()
         watched.close()
-    assert watched.failure is None and watched.counters().written_ticks == 3000
-    assert sorted(read_ticks(tmp_path / "watched.rrd")) == list(range(3000))
+    assert watched.failure is None and watched.counters().written_ticks == 8000
+    assert sorted(read_ticks(tmp_path / "watched.rrd")) == list(range(8000))
 
 
 @pytest.mark.parametrize("buffer_mb", [1, 64])
@@ -182,3 +184,12 @@ def test_view_without_a_recording_is_refused() -> None:
         capture_output=True, text=True, timeout=60,
     )  # fmt: skip
     assert done.returncode == 2 and "drop --no-record" in done.stderr
+
+
+def test_the_live_view_benchmark_runs_the_three_ways() -> None:
+    from qbotd.recording.livebench import live_view_cost
+
+    result = live_view_cost(300).to_dict()
+    assert result["ticks"] == 300
+    assert all(v > 0.0 for k, v in result.items() if k != "ticks")
+    assert all(v < 5.0 for k, v in result.items() if k.endswith("worst_write_s"))  # sanity
