@@ -49,16 +49,7 @@ def test_the_sim_run_reaches_a_viewer_while_it_runs(tmp_path: Path) -> None:
     )  # fmt: skip
     viewer = None
     try:
-        assert sim.stderr is not None
-        url, deadline, seen = None, time.monotonic() + 60.0, []
-        while url is None and time.monotonic() < deadline and sim.poll() is None:
-            if select.select([sim.stderr], [], [], 0.5)[0]:
-                line = sim.stderr.readline()
-                seen.append(line)
-                found = URL.search(line) if "live view" in line else None
-                url = found.group(0) if found else None
-        assert url is not None, "".join(seen)
-        viewer = Viewer(url, tmp_path / "viewer.rrd")
+        viewer = Viewer(read_url(sim, 60.0), tmp_path / "viewer.rrd")
         # the series arrive while the run goes on: 100 ticks (1 s) of a 6 s run
         assert viewer.wait_for(100, 30.0)
         assert sim.poll() is None, "the run ended before the viewer saw it"
@@ -74,6 +65,49 @@ def test_the_sim_run_reaches_a_viewer_while_it_runs(tmp_path: Path) -> None:
         if sim.poll() is None:
             sim.kill()
         sim.communicate(timeout=30.0)
+        if viewer is not None:
+            viewer.kill()
+
+
+def read_url(proc: subprocess.Popen[str], timeout_s: float) -> str:
+    """The live view's address from the daemon's log on stderr."""
+    assert proc.stderr is not None
+    deadline, seen = time.monotonic() + timeout_s, []
+    while time.monotonic() < deadline and proc.poll() is None:
+        if select.select([proc.stderr], [], [], 0.5)[0]:
+            line = proc.stderr.readline()
+            seen.append(line)
+            found = URL.search(line) if "live view" in line else None
+            if found:
+                return found.group(0)
+    raise AssertionError("no live view address logged: " + "".join(seen))
+
+
+def test_qbotd_run_logs_the_address_and_serves_its_run(tmp_path: Path) -> None:
+    config = tmp_path / "robot.toml"
+    config.write_text(
+        'pose_source = "plant"\ndrive_sink = "plant"\n[run]\nautostart = true\n'
+        "[telemetry]\nenabled = false\n"
+        f'[recording]\ndirectory = "{tmp_path / "runs"}"\nview = true\nview_port = 0\n'
+    )
+    daemon = subprocess.Popen(
+        [sys.executable, "-m", "qbotd", "run", "--config", str(config)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    viewer = None
+    try:
+        viewer = Viewer(read_url(daemon, 60.0), tmp_path / "viewer.rrd")
+        assert viewer.wait_for(100, 30.0)  # the autostarted run, as it goes
+        assert daemon.poll() is None
+        daemon.send_signal(signal.SIGTERM)
+        assert daemon.wait(timeout=30.0) == 0
+        assert viewer.wait_exit() == 0
+        (recorded,) = (tmp_path / "runs").glob("*.rrd")
+        assert set(read_ticks(recorded)) == set(viewer.ticks())
+    finally:
+        if daemon.poll() is None:
+            daemon.kill()
+        daemon.communicate(timeout=30.0)
         if viewer is not None:
             viewer.kill()
 
