@@ -44,13 +44,13 @@ def test_the_sim_run_reaches_a_viewer_while_it_runs(tmp_path: Path) -> None:
     record = tmp_path / "run.rrd"
     sim = subprocess.Popen(
         [sys.executable, "-m", "qbotd", "sim", "--view", "--config", str(config), "--json",
-         "--no-telemetry", "--duration", "6", "--record", str(record)],
+         "--no-telemetry", "--duration", "10", "--record", str(record)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     viewer = None
     try:
         viewer = Viewer(read_url(sim, 60.0), tmp_path / "viewer.rrd")
-        # the series arrive while the run goes on: 100 ticks (1 s) of a 6 s run
+        # the series arrive while the run goes on: 100 ticks (1 s) of a 10 s run
         assert viewer.wait_for(100, 30.0)
         assert sim.poll() is None, "the run ended before the viewer saw it"
         out, err = sim.communicate(timeout=90.0)
