@@ -11,9 +11,7 @@ from conftest import Daemon
 from qbotd.records import Event
 from qbotd.telemetry import QbotClient, Telemetry, ZenohSettings
 from qbotd.telemetry.demo import make_tick
-
-STATE_FIELDS = {"seq", "t", "stamp", "pose", "nominal", "error", "u", "mode", "gains",
-                "pose_age", "lateness", "compute"}  # fmt: skip
+from tests.telemetry.test_telemetry_schema import STATE_FIELDS
 
 
 def wait_for(predicate: object, timeout_s: float = 5.0) -> bool:
