@@ -18,7 +18,7 @@ from pathlib import Path
 
 from drivers import cliargs
 from gains import GainsError
-from qbotd import benchreport, cli_calibrate, cli_gains, cli_sim, tableload
+from qbotd import benchreport, cli_calibrate, cli_compare, cli_export, cli_gains, cli_sim, tableload
 from qbotd.config import ConfigError, load_config
 from qbotd.factory import StartupError
 
@@ -76,6 +76,8 @@ def make_parser() -> argparse.ArgumentParser:
     benchreport.add_parser(sub)
     cli_gains.add_parser(sub)
     cli_calibrate.add_parser(sub)
+    cli_export.add_parser(sub)
+    cli_compare.add_parser(sub)
     return parser
 
 

@@ -26,7 +26,7 @@ import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Final
+from typing import Any, Final
 
 import numpy as np
 
@@ -52,7 +52,8 @@ class RunRecordings:
     run (``qbotd sim --record``); nominal_path: the reference path (N x 2) of the current
     table; viewer_url: also stream to a live viewer; robot_id: for file names; report: called
     (on the manager thread) with a ``recording_failed`` event when a run is not recorded;
-    settings: the [recording] section (flush period, buffer bound, compaction)."""
+    settings: the [recording] section (flush period, buffer bound, compaction); metadata:
+    what the run uses (qbotd.recording.runmeta), asked for at each run's start."""
 
     def __init__(
         self,
@@ -64,11 +65,13 @@ class RunRecordings:
         robot_id: str = "qbot",
         report: Callable[[Event], None] | None = None,
         settings: RecordingSection | None = None,
+        metadata: Callable[[], dict[str, Any]] | None = None,
     ) -> None:
         self._settings = settings or RecordingSection()
         self._directory = directory
         self._fixed_path = path
         self._nominal_path = nominal_path
+        self._metadata = metadata
         self._viewer_url = viewer_url
         self._robot_id = robot_id
         self._report = report
@@ -86,6 +89,7 @@ class RunRecordings:
         self._recorder: Recorder | None = None
         self._next: Recorder | None = None  # opened ahead, for the next run
         self._recorder_failed = False  # the current recorder's failure is already reported
+        self._ending = False  # the run has ended: its last tick comes, then the close
         self._runs = 0
         self._dropped_at_start = 0
         self._last_t_s = 0.0
@@ -153,7 +157,12 @@ class RunRecordings:
                 self._prepare()
 
     def _forward(self, items: list[TickRecord | Event]) -> None:
-        """Hand ``items`` to the run they belong to: one write (one flush) per run."""
+        """Hand ``items`` to the run they belong to: one write (one flush) per run. A run's
+        end event comes before the record of the tick that ended it (the daemon emits it
+        during the tick): the recording closes after that tick, which holds the run's last
+        sample (its summary's final error and path), or at the next drain if none came (a
+        stop at shutdown: no tick follows)."""
+        pending = self._ending  # the end came in the last drain, its tick not yet
         batch: list[TickRecord | Event] = []
         for item in items:
             self._last_t_s = item.t_s
@@ -166,9 +175,13 @@ class RunRecordings:
                 continue
             batch.append(item)
             if isinstance(item, Event) and item.kind in _END_KINDS:
+                self._ending = True
+            elif self._ending and isinstance(item, TickRecord):
                 self._write(batch)
                 self._close_recorder()
         self._write(batch)
+        if pending and self._ending:
+            self._close_recorder()
 
     def _write(self, batch: list[TickRecord | Event]) -> None:
         if batch and self._recorder is not None:
@@ -207,7 +220,8 @@ class RunRecordings:
                     recorder.discard()
                     recorder = None
             recorder = recorder or self._new_recorder(path)
-            recorder.start(self._nominal_path(), threaded=False)
+            meta = self._metadata() if self._metadata is not None else None
+            recorder.start(self._nominal_path(), threaded=False, metadata=meta)
         except (RecordingError, OSError, RuntimeError) as exc:
             reason = (
                 str(exc) if isinstance(exc, RecordingError) else f"cannot record to {path}: {exc}"
@@ -251,6 +265,7 @@ class RunRecordings:
 
     def _close_recorder(self) -> None:
         recorder = self._recorder
+        self._ending = False
         if recorder is None:
             return
         self._recorder = None

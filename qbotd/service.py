@@ -31,6 +31,7 @@ from qbotd.loopstats import LoopStats, LoopStatsSnapshot
 from qbotd.modes import ACTIVE_MODES, Mode
 from qbotd.notify import Notifier
 from qbotd.posewait import FirstPoseWait
+from qbotd.recording.runmeta import run_metadata
 from qbotd.records import Event
 from qbotd.rt import apply_realtime, prepare_gc
 from qbotd.runrecording import RunRecordings
@@ -145,6 +146,9 @@ class Service:
                     robot_id=cfg.daemon.robot_id,
                     report=lambda ev: forward_event(ev, outputs),
                     settings=cfg.recording,
+                    # read on the manager thread at a run's start; the loop thread writes
+                    # table_name only on a load, which is refused while a run is active
+                    metadata=lambda: run_metadata(cfg, daemon.table_name),
                 )
                 outputs.append(recordings)
             self.board = StatusBoard(daemon, self.stats, self.drivers, recordings=recordings)

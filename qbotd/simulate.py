@@ -19,7 +19,9 @@ command is no longer the continuous-time law the table was solved for.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -30,6 +32,7 @@ from qbotd.config import Config, ConfigError
 from qbotd.daemon import Daemon, Request
 from qbotd.hal import PlantBase
 from qbotd.modes import ACTIVE_MODES, Mode
+from qbotd.posedelay import DelayedPoseSource
 from qbotd.simplant import plant_from_config, plant_pose_source
 from qbotd.summary import RunSummary
 from qbotd.truth import TruthSummary, truth_summary
@@ -68,12 +71,16 @@ def simulate(
     config: Config | None = None,
     check_gate: bool = True,
     plant_params: PlantParams | None = None,
+    outputs: Sequence[Any] = (),
+    pose_latency_s: float = 0.0,
 ) -> SimulationResult:
     """Run one whole trajectory from ``x0`` (default ``plant.start_pose``); return its summary.
 
-    plant_params overrides the plant ``config.plant`` describes. Trajectory time starts on
-    the start command when the plant moves as soon as it is commanded (no start delay, no
-    latency: motion and command coincide), else as ``run.start_on`` says.
+    plant_params overrides the plant ``config.plant`` describes; outputs get every tick and
+    event as the service's do (qbotd compare keeps the simulated track); pose_latency_s:
+    each pose reaches the daemon that late (qbotd.posedelay). Trajectory time
+    starts on the start command when the plant moves as soon as it is commanded (no start
+    delay, no latency: motion and command coincide), else as ``run.start_on`` says.
     """
     if not MIN_DT_S <= dt_s <= MAX_DT_S:
         raise ConfigError(f"dt: must be in [{MIN_DT_S:g}, {MAX_DT_S:g}] s, got {dt_s:g}")
@@ -90,8 +97,11 @@ def simulate(
     start = x0 if x0 is not None else Pose2D(*config.plant.start_pose)
     plant = DiffDrivePlant(params, pose=start)
     base = PlantBase(plant, clock)
-    source = plant_pose_source(plant, config.plant, clock)
+    source: Any = plant_pose_source(plant, config.plant, clock)
+    if pose_latency_s > 0.0:
+        source = DelayedPoseSource(source, pose_latency_s, clock)
     daemon = Daemon(config, table, base, source)
+    daemon.outputs = list(outputs)
     refused = daemon.apply_now(Request("start", check_gate=check_gate), clock.now_s)
     if refused is not None:
         return SimulationResult(daemon.mode.value, refused, None, refused)

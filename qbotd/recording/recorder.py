@@ -21,10 +21,10 @@ import collections
 import datetime
 import logging
 import threading
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Final
+from typing import Any, Final
 
 import numpy as np
 import rerun as rr
@@ -32,6 +32,7 @@ import rerun as rr
 from qbotd.recording.blueprint import make_blueprint
 from qbotd.recording.columns import log_event, log_static, send_ticks
 from qbotd.recording.errors import RecordingError
+from qbotd.recording.runmeta import log_metadata, log_state_names, send_state
 from qbotd.recording.sinks import DISCONNECT_TIMEOUT_S, FAILED_DISCONNECT_S, disconnect
 from qbotd.records import Event, TickRecord
 
@@ -139,11 +140,13 @@ class Recorder:
         self._name = recording_name or self._name
 
     def start(self, nominal_path_xy: Sequence[tuple[float, float]] | np.ndarray, *,
-              threaded: bool = True) -> None:  # fmt: skip
+              threaded: bool = True,
+              metadata: Mapping[str, Any] | None = None) -> None:  # fmt: skip
         """Open the sinks unless open(), send the static reference path, and (threaded) start
         the recorder thread; else the caller sends batches with write().
 
-        nominal_path_xy: the whole reference path (N x 2, metres, world frame).
+        nominal_path_xy: the whole reference path (N x 2, metres, world frame). metadata:
+        what the run used (qbotd.recording.runmeta.run_metadata), stored as ``run/meta``.
         """
         if self._started:
             raise RecordingError("recorder already started")
@@ -157,6 +160,9 @@ class Recorder:
             if self._name:
                 stream.send_recording_name(self._name)
             log_static(stream, reference)
+            log_state_names(stream)
+            if metadata is not None:
+                log_metadata(stream, metadata)
         except (RuntimeError, OSError) as exc:
             self._release(stream)
             raise RecordingError(f"cannot start recording to {self._where()}: {exc}") from exc
@@ -290,6 +296,7 @@ class Recorder:
         ticks = [item for item in batch if isinstance(item, TickRecord)]
         if ticks:
             send_ticks(stream, ticks)
+            send_state(stream, ticks)
             self._written_ticks += len(ticks)
         for item in batch:
             if isinstance(item, Event):
