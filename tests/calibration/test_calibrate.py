@@ -136,7 +136,7 @@ def test_unusable_recordings_are_refused_in_one_line(tmp_path: Path) -> None:
         text: "not a Rerun recording",
         empty: "not a Rerun recording",
         other: "holds no ticks",
-        short: "the run lasted 1.99 s; at least 3 s",  # the last tick follows the end event
+        short: "the run lasted 2.00 s; at least 3 s",  # the recording keeps the last tick
         still_recording(tmp_path / "still.rrd", 5.0, 0.3): "the robot moved 0.00 m",
     }
     for path, message in cases.items():

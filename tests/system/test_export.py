@@ -62,7 +62,6 @@ TOLERANCE = {"t_s": 1e-9, **{f"nominal_{a}": 1e-12 for a in AXES}}
 @pytest.fixture(scope="module")
 def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[int, dict[str, Any]]]:
     """One 3 s ``qbotd sim`` run, recorded and watched over zenoh: (recording, states by seq)."""
-
     tmp = tmp_path_factory.mktemp("export")
     port = free_port()
     rrd = tmp / "run.rrd"
