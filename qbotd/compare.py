@@ -2,7 +2,8 @@
 
 The experiment: the recording's ticks of the run (the ones the daemon's summary is built
 on: starting and running, and the tick that finished it), summarised as the daemon does
-(qbotd.summary.summarise), so its figures are the run's own summary. The simulation:
+(qbotd.summary.summarise, the lateness as qbotd.runtiming), so its figures are the
+run's own summary. The simulation:
 qbotd.simulate on the same table, from the pose the run measured at its trajectory time
 0, with the run's controller on the robot qbotd.compare_model picks, at the run's rate,
 its pose reaching the controller as late as the run's did (the median pose age of its
@@ -17,6 +18,7 @@ between the simulation's ticks) minus the measured one.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 from dataclasses import dataclass
@@ -30,6 +32,7 @@ from gains import GainTable
 from qbotd.compare_model import SimModel, run_config, sim_model
 from qbotd.config import Config, ConfigError
 from qbotd.export import tick_table
+from qbotd.loopstats import quantile
 from qbotd.recording.reader import ReadError, read_tables
 from qbotd.records import Event, TickRecord
 from qbotd.summary import RunSummary, summarise
@@ -157,8 +160,10 @@ def compare_recording(path: Path | str, *, given: Config | None = None,
     table = tableload.open_gains(name, run_config(rec.meta), ".")
     model = sim_model(rec.meta, table, name, given)
     floor = model.config.run.path_floor_m
-    exp_summary = summarise(exp.t_s, exp.pose[:, :2], exp.error, finished=finished,
-                            path_floor_m=floor)  # fmt: skip
+    exp_summary = _with_lateness(
+        summarise(exp.t_s, exp.pose[:, :2], exp.error, finished=finished, path_floor_m=floor),
+        ticks,
+    )
     start = _start_pose(exp)
     config = model.config
     if not finished and exp.t_s[-1] > 0.0:  # stopped or faulted: compare as long a run
@@ -177,6 +182,21 @@ def compare_recording(path: Path | str, *, given: Config | None = None,
         table=table, table_name=name,
         start=start,
     )  # fmt: skip
+
+
+def _with_lateness(summary: RunSummary, table: Any) -> RunSummary:
+    """The run's wake-up lateness figures, as qbotd.runtiming gives them: over the ticks in
+    mode starting or running (None in recordings without modes)."""
+    if "mode" not in table.column_names:
+        return summary
+    mode = np.asarray(table.column("mode").to_pylist(), dtype=object)
+    late = np.asarray(table.column("lateness_s").to_numpy(zero_copy_only=False), dtype=float)
+    late = late[np.isin(mode, _ACTIVE)]
+    if not len(late):
+        return summary
+    return dataclasses.replace(summary, lateness_p50_s=quantile(late, 50.0),
+                               lateness_p99_s=quantile(late, 99.0),
+                               lateness_max_s=float(late.max()))  # fmt: skip
 
 
 def _pose_latency_s(table: Any) -> float:

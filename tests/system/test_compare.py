@@ -58,7 +58,8 @@ def compare(rrd: Path, *args: str) -> dict[str, Any]:
 def test_the_experiment_is_the_runs_own_summary(perfect: tuple[Path, dict[str, Any]]) -> None:
     rrd, run = perfect
     experiment = compare(rrd)["experiment"]
-    for key in ("max_position_error_m", "path_length_m", "rms_position_error_m"):
+    for key in ("max_position_error_m", "path_length_m", "rms_position_error_m",
+                "lateness_p50_s", "lateness_p99_s", "lateness_max_s"):  # fmt: skip
         assert experiment[key] == pytest.approx(run[key], abs=1e-12), key
     for key in ("settle_time_s", "duration_s"):  # the timeline holds whole nanoseconds
         assert experiment[key] == pytest.approx(run[key], abs=1e-9), key
@@ -68,10 +69,11 @@ def test_the_experiment_is_the_runs_own_summary(perfect: tuple[Path, dict[str, A
 @pytest.mark.timing  # a stall of the shared machine holds the measured pose back for 100 ms
 def test_settle_times_agree_on_a_perfect_robot(perfect: tuple[Path, dict[str, Any]],
                                                tmp_path: Path) -> None:  # fmt: skip
-    # A stall late in a run (pose age > 0.1 s, seen 1 run in 3 at load 2.5) makes the
-    # measured error exceed 1 cm and delays the experiment's settle by seconds; unloaded,
-    # 4 runs settled 3.57 to 3.70 s beside 3.55 to 3.60 s simulated. Up to 3 runs: one
-    # within 0.2 s passes.
+    # Measured (5 runs beside the other helpers' tests, load 2 to 4): the simulation settles
+    # at 3.57 to 3.59 s; the experiment at 3.590 s in the quietest run, and at 4.41, 6.21,
+    # 7.01 and 8.89 s in runs where a stall held the mocap pose back for up to 0.12 s (the
+    # measured error jumps over 1 cm, the mean errors of both stay within 1 mm of each
+    # other). Up to 3 runs, one within 0.2 s passes: to be run on its own, as timing is.
     seen = []
     rrd = perfect[0]
     for attempt in range(ATTEMPTS):
