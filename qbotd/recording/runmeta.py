@@ -55,7 +55,7 @@ def run_metadata(config: Any, table_name: str) -> dict[str, Any]:
             sections[f.name] = dataclasses.asdict(value)
         elif isinstance(value, tuple) and all(dataclasses.is_dataclass(v) for v in value):
             sections[f.name] = [dataclasses.asdict(v) for v in value]
-    return {
+    meta = {
         "format": FORMAT,
         "modes": list(MODES),
         "table": table_name,
@@ -63,6 +63,9 @@ def run_metadata(config: Any, table_name: str) -> dict[str, Any]:
         "pose_source": config.pose_source,
         "config": sections,
     }
+    # as it reads back: JSON's lists for tuples
+    out: dict[str, Any] = json.loads(json.dumps(meta))
+    return out
 
 
 def log_metadata(stream: rr.RecordingStream, meta: Mapping[str, Any]) -> None:
