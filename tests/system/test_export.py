@@ -52,6 +52,9 @@ def expected(state: dict[str, Any]) -> dict[str, Any]:
     for key in ("pose", "nominal", "error"):
         row.update({f"{key}_{a}": v for a, v in zip(AXES, state[key], strict=True)})
     row.update(dict(zip(GAINS, state["gains"], strict=True)))
+    if "pose_measured" in state:  # since issue 11's filter: the raw mocap pose beside it
+        raw = state["pose_measured"] or [None] * 3
+        row.update({f"pose_measured_{a}": v for a, v in zip(AXES, raw, strict=True)})
     return row
 
 
