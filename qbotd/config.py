@@ -23,6 +23,7 @@ from qbotd.config_drivers import KobukiSection, NatNetSection, PlantSection
 from qbotd.config_errors import ConfigError
 from qbotd.config_errors import require as _require
 from qbotd.config_estimation import ControlSection
+from qbotd.config_filter import FilterSection
 from qbotd.config_gains import GainsSection
 from qbotd.config_outputs import RecordingSection, TelemetrySection
 
@@ -33,6 +34,7 @@ __all__ = [
     "CorrectionEntry",
     "DaemonSection",
     "GainsSection",
+    "FilterSection",
     "KobukiSection",
     "NatNetSection",
     "OnlineCalibrationSection",
@@ -61,6 +63,7 @@ class Config:
     gains: GainsSection = field(default_factory=GainsSection)
     corrections: tuple[CorrectionEntry, ...] = ()  # per table; [run] is the fallback
     online_calibration: OnlineCalibrationSection = field(default_factory=OnlineCalibrationSection)
+    filter: FilterSection = field(default_factory=FilterSection)
     natnet: NatNetSection = field(default_factory=NatNetSection)
     kobuki: KobukiSection = field(default_factory=KobukiSection)
     plant: PlantSection = field(default_factory=PlantSection)
@@ -156,6 +159,10 @@ def parse_config(data: dict[str, Any], *, base_dir: Path | str = ".") -> Config:
     """Build and validate a Config from already-parsed TOML data."""
     config: Config = _build("", Config, data)
     config = dataclasses.replace(config, base_dir=str(base_dir))
+    if config.start_gate.region:  # the measured start region, relative to the config file
+        region = str(config.resolve(config.start_gate.region))
+        gate = dataclasses.replace(config.start_gate, region=region)
+        config = dataclasses.replace(config, start_gate=gate)
     config.check()
     return config
 
