@@ -51,7 +51,7 @@ def add_parser(sub: Any) -> None:
         "export",
         help="a recorded run as a Parquet or CSV table",
         description="Write every per-tick series of a qbotd recording as one row per tick: "
-        "t_s (trajectory time) first, then tick, stamp_s, pose_x_m, pose_y_m, pose_theta_rad, "
+        "t_s (trajectory time) first, then tick, pose_x_m, pose_y_m, pose_theta_rad, "
         "nominal_*, error_*, u_v_mps, u_omega_radps, mode, k_11..k_23 (the LQR gain, "
         "row-major), pose_age_s, lateness_s, compute_s, and every other recorded series. "
         "The file's suffix picks the format: .parquet (pyarrow) or .csv.",

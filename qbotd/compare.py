@@ -115,7 +115,7 @@ def experiment_track(table: Any) -> tuple[Track, bool]:
             if len(after) and mode[after[0]] == "finished":
                 keep[after[0]] = True  # the tick that ended the run is in its summary
                 finished = True
-    else:  # before run/state: the ticks from t_s = 0 while the trajectory time grows
+    else:  # before the recorded modes: the ticks from t_s = 0 while the trajectory time grows
         grows = np.flatnonzero(np.diff(t) > 0.0)
         keep = np.zeros(len(t), dtype=bool)
         if len(grows):

@@ -1,15 +1,17 @@
 """A recorded run as a table with units in its column names (``qbotd export``).
 
 One row per tick, in tick order; ``t_s`` (trajectory time) first, then ``tick``,
-``stamp_s`` (the daemon's monotonic clock), ``pose_{x_m,y_m,theta_rad}``,
+``pose_{x_m,y_m,theta_rad}``,
 ``nominal_*`` (pose - error), ``error_*``, ``u_v_mps``, ``u_omega_radps``, ``mode``,
 ``k_11`` .. ``k_23`` (the LQR gain row-major: row 1 gives v, row 2 omega; columns x, y,
 theta), ``pose_age_s``, ``lateness_s``, ``compute_s``, ``pose_measured_*``, then every
 other recorded series under its entity path (``/`` as ``_``), so a series added to the
-recorder is exported without a change here. Recordings older than ``run/state``
-(qbotd.recording.runmeta) have no ``stamp_s`` and no ``mode`` and their pose is the
-plotted float32 one (heading unwrapped from its arrow). The values are the telemetry's:
-the same float64 numbers, except ``t_s`` in such old recordings (whole nanoseconds).
+recorder is exported without a change here. The values are the telemetry's, the same
+float64 numbers, except ``t_s`` (the recording's timeline holds whole nanoseconds) and
+``nominal_*`` (pose - error, one rounding); the telemetry's ``stamp`` (the daemon's
+monotonic clock) is not recorded. Recordings older than the exact values
+(qbotd.recording.runmeta) have no ``mode`` and their pose is the plotted float32 one
+(heading unwrapped from its arrow).
 
     from qbotd.export import run_table, events_table
     table = run_table("runs/qbot-....rrd")      # a pyarrow.Table
@@ -26,7 +28,7 @@ import numpy as np
 import pyarrow as pa  # type: ignore[import-untyped]
 
 from qbotd.recording.reader import ReadError, RecordingTables, read_tables
-from qbotd.recording.runmeta import MODES
+from qbotd.recording.runmeta import MODE_COMPONENT, MODES, STATE_COMPONENT, STATE_NAMES
 
 __all__ = [
     "FORMATS", "ExportError", "ReadError", "check_output", "events_table", "run_table",
@@ -45,11 +47,14 @@ _RENAMED: Final = {
     "timing/compute_s": "compute_s",
     **{f"pose_measured/{a}": f"pose_measured_{u}" for a, u in _AXES},
 }  # fmt: skip
+# qbotd.recording.runmeta's exact values, as the reader names them
+_STATE: Final = tuple(f"xy/actual/{STATE_COMPONENT}/{i}" for i in range(len(STATE_NAMES)))
+_EXACT: Final = dict(zip(STATE_NAMES, _STATE, strict=True))
+_MODE: Final = f"xy/actual/{MODE_COMPONENT}"
 # the plotting copies of the pose, and what the export builds itself
 _CONSUMED: Final = frozenset({
     "tick", "trajectory_time_s", "xy/actual/x", "xy/actual/y", "xy/robot/x0", "xy/robot/y0",
-    "xy/robot/dx", "xy/robot/dy", "run/state/mode", "run/state/stamp_s",
-    *(f"run/state/pose_{u}" for _, u in _AXES),
+    "xy/robot/dx", "xy/robot/dy", _MODE, *_STATE,
 })  # fmt: skip
 
 
@@ -80,8 +85,6 @@ def tick_table(rec: RecordingTables) -> pa.Table:
     out: dict[str, Any] = {}
     out["t_s"] = _t_s(raw)
     out["tick"] = raw.column("tick")
-    if "run/state/stamp_s" in have:
-        out["stamp_s"] = col("run/state/stamp_s")
     pose = _pose(raw, have, col)
     for i, (_, unit) in enumerate(_AXES):
         out[f"pose_{unit}"] = pose[:, i]
@@ -92,8 +95,8 @@ def tick_table(rec: RecordingTables) -> pa.Table:
     for name, renamed in _RENAMED.items():
         if name in have:
             out[renamed] = raw.column(name)
-        if renamed == "u_omega_radps" and "run/state/mode" in have:
-            out["mode"] = _modes(raw.column("run/state/mode"), rec.meta)
+        if renamed == "u_omega_radps" and _MODE in have:
+            out["mode"] = _modes(raw.column(_MODE), rec.meta)
     for name in raw.column_names:
         if name not in _RENAMED and name not in _CONSUMED:
             out[name.replace("/", "_")] = raw.column(name)
@@ -106,7 +109,7 @@ def _t_s(raw: pa.Table) -> np.ndarray:
 
 
 def _pose(raw: pa.Table, have: set[str], col: Any) -> np.ndarray:
-    exact = [f"run/state/pose_{u}" for _, u in _AXES]
+    exact = [_EXACT[f"pose_{u}"] for _, u in _AXES]
     if all(e in have for e in exact):
         return np.column_stack([col(e) for e in exact])
     n = raw.num_rows

@@ -14,6 +14,7 @@ import numpy as np
 import rerun as rr
 
 from qbotd.recording.blueprint import TIMELINE
+from qbotd.recording.runmeta import state_columns
 from qbotd.records import Event, TickRecord
 
 __all__ = ["GAIN_NAMES", "log_event", "log_static", "send_ticks", "tick_rows"]
@@ -68,7 +69,11 @@ def send_ticks(stream: rr.RecordingStream, ticks: list[TickRecord]) -> None:
         rr.TimeColumn("tick", sequence=np.array([r.seq for r in ticks], dtype=np.int64)),
     ]
     xy = rows[:, 2:4]
-    stream.send_columns("xy/actual", indexes=indexes, columns=rr.Points2D.columns(positions=xy))
+    # the exact stamp, pose and mode ride in the same chunk (qbotd.recording.runmeta)
+    state = state_columns(ticks)
+    stream.send_columns(
+        "xy/actual", indexes=indexes, columns=[*rr.Points2D.columns(positions=xy), *state]
+    )
     heading = 0.08 * np.column_stack((np.cos(rows[:, 4]), np.sin(rows[:, 4])))
     stream.send_columns(
         "xy/robot", indexes=indexes, columns=rr.Arrows2D.columns(origins=xy, vectors=heading)

@@ -6,7 +6,8 @@ timelines becomes columns, one row per tick (the union of the ticks of all entit
 tick order; a value an entity lacks at a tick is null). A column is named after its entity
 and component: ``error/ex`` (one scalar a row), ``pose_measured/x`` (several scalars, named
 by the entity's static ``SeriesLines`` names, else ``/0``, ``/1``...), ``xy/actual/x``
-(positions), ``xy/robot/dx`` (vectors), ``run/state/mode`` (named values as they are). A
+(positions), ``xy/robot/dx`` (vectors), ``xy/actual/run_mode`` (named values as they are,
+``xy/actual/run_state/0`` .. ``/3`` when a row holds several). A
 series added to the recorder appears here without a change.
 
     ReadError (ValueError): the file is missing, cut short, not a Rerun recording, not a

@@ -32,7 +32,7 @@ import rerun as rr
 from qbotd.recording.blueprint import make_blueprint
 from qbotd.recording.columns import log_event, log_static, send_ticks
 from qbotd.recording.errors import RecordingError
-from qbotd.recording.runmeta import log_metadata, log_state_names, send_state
+from qbotd.recording.runmeta import log_metadata
 from qbotd.recording.sinks import DISCONNECT_TIMEOUT_S, FAILED_DISCONNECT_S, disconnect
 from qbotd.records import Event, TickRecord
 
@@ -160,7 +160,6 @@ class Recorder:
             if self._name:
                 stream.send_recording_name(self._name)
             log_static(stream, reference)
-            log_state_names(stream)
             if metadata is not None:
                 log_metadata(stream, metadata)
         except (RuntimeError, OSError) as exc:
@@ -296,7 +295,6 @@ class Recorder:
         ticks = [item for item in batch if isinstance(item, TickRecord)]
         if ticks:
             send_ticks(stream, ticks)
-            send_state(stream, ticks)
             self._written_ticks += len(ticks)
         for item in batch:
             if isinstance(item, Event):

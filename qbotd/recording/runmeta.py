@@ -5,10 +5,12 @@
 config sections that shape a run (daemon, run, control, corrections, plant, safety, ...;
 not the machine's links, telemetry or recording), as TOML would hold them.
 
-``run/state`` (per tick): four float64 scalars, ``STATE_NAMES`` (the tick's monotonic
-stamp and its pose: the plotted ``xy/actual``/``xy/robot`` are float32 and lose the
-heading's turns), and ``mode``, the run mode as its index in ``MODES`` (``meta["modes"]``
-too), so an export equals the telemetry.
+Per tick, beside the ``xy/actual`` positions (same chunk, same rows): ``run_state``, three
+float64 values a row, ``STATE_NAMES`` (the pose: the plotted positions and heading arrows
+are float32 and lose the heading's turns), and ``run_mode``, the run mode as its index in
+``MODES`` (``meta["modes"]`` too), so an export equals the telemetry. 40 bytes a tick with
+the tick's monotonic stamp too (the state's ``stamp``) would take a recording over its 600
+bytes a tick (qbotd.recording.bench): the stamp is not recorded, 32 are (561 -> 593).
 
 Recordings written before this module have neither (qbotd.recording.reader says what it
 does then).
@@ -22,22 +24,24 @@ from collections.abc import Mapping, Sequence
 from typing import Any, Final
 
 import numpy as np
+import pyarrow as pa  # type: ignore[import-untyped]
 import rerun as rr
 
 from qbotd.modes import Mode
-from qbotd.recording.blueprint import TIMELINE
 from qbotd.records import TickRecord
 
 __all__ = [
-    "FORMAT", "META_ENTITY", "MODES", "STATE_ENTITY", "STATE_NAMES", "log_metadata",
-    "log_state_names", "run_metadata", "send_state",
+    "FORMAT", "META_ENTITY", "MODES", "MODE_COMPONENT", "STATE_COMPONENT", "STATE_NAMES",
+    "log_metadata",
+    "run_metadata", "state_columns",
 ]  # fmt: skip
 
 FORMAT: Final = 1
 META_ENTITY: Final = "run/meta"
-STATE_ENTITY: Final = "run/state"
+STATE_COMPONENT: Final = "run_state"
+MODE_COMPONENT: Final = "run_mode"
 # sections of the machine, not of the run (and where secrets or paths of keys may live)
-STATE_NAMES: Final = ("stamp_s", "pose_x_m", "pose_y_m", "pose_theta_rad")
+STATE_NAMES: Final = ("pose_x_m", "pose_y_m", "pose_theta_rad")
 MODES: Final = tuple(m.value for m in Mode)
 UNKNOWN_MODE: Final = 255
 _CODES: Final = {name: i for i, name in enumerate(MODES)}
@@ -73,20 +77,11 @@ def log_metadata(stream: rr.RecordingStream, meta: Mapping[str, Any]) -> None:
     stream.log(META_ENTITY, rr.TextDocument(json.dumps(meta, allow_nan=True)), static=True)
 
 
-def log_state_names(stream: rr.RecordingStream) -> None:
-    """The names of ``run/state``'s scalars (static, at the run's start)."""
-    stream.log(STATE_ENTITY, rr.SeriesLines(names=list(STATE_NAMES)), static=True)
-
-
-def send_state(stream: rr.RecordingStream, ticks: Sequence[TickRecord]) -> None:
-    """The batch's stamps, float64 poses and mode codes as one ``run/state`` chunk, on the
-    timelines of qbotd.recording.columns.send_ticks (one entity: each costs 32 bytes of
-    row id and timelines a tick)."""
-    values = np.array([(r.t_s, r.stamp_s, *r.pose) for r in ticks], dtype=np.float64)
+def state_columns(ticks: Sequence[TickRecord]) -> list[Any]:
+    """The batch's float64 poses and mode codes as components to send with the
+    ``xy/actual`` positions (qbotd.recording.columns.send_ticks): in that chunk they share
+    its row ids and timelines (an entity of their own would add 32 bytes a tick)."""
+    values = np.array([r.pose for r in ticks], dtype=np.float64)
     codes = np.array([_CODES.get(r.mode, UNKNOWN_MODE) for r in ticks], dtype=np.uint8)
-    indexes = [
-        rr.TimeColumn(TIMELINE, duration=values[:, 0]),
-        rr.TimeColumn("tick", sequence=np.array([r.seq for r in ticks], dtype=np.int64)),
-    ]
-    columns = [*rr.Scalars.columns(scalars=values[:, 1:]), *rr.AnyValues.columns(mode=codes)]
-    stream.send_columns(STATE_ENTITY, indexes=indexes, columns=columns)
+    state = pa.FixedSizeListArray.from_arrays(pa.array(values.ravel()), len(STATE_NAMES))
+    return [*rr.AnyValues.columns(**{STATE_COMPONENT: state, MODE_COMPONENT: codes})]

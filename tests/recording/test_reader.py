@@ -1,5 +1,5 @@
 """The general recording reader and the export's table, on real .rrd files: the recorder's own,
-one with a series the reader has never heard of, one from before ``run/state``, foreign ones."""
+one with a series the reader has never heard of, one from before the exact values, foreign ones."""
 
 from __future__ import annotations
 
@@ -13,10 +13,10 @@ import rerun as rr
 from qbotd.config import Config
 from qbotd.export import run_table
 from qbotd.recording import Recorder
-from qbotd.recording.bench import bench_ticks
+from qbotd.recording.bench import _old_send_ticks, bench_ticks
 from qbotd.recording.columns import log_event, log_static, send_ticks
 from qbotd.recording.reader import ReadError, read_tables
-from qbotd.recording.runmeta import log_state_names, run_metadata, send_state
+from qbotd.recording.runmeta import run_metadata
 from qbotd.records import Event, TickRecord
 from tests.recording.support import circle
 
@@ -40,7 +40,7 @@ def test_the_recorders_file_reads_back_every_field_exactly(tmp_path: Path) -> No
     assert table.num_rows == len(TICKS)
     rows = table.to_pylist()
     for row, rec in zip(rows, TICKS, strict=True):
-        assert row["tick"] == rec.seq and row["stamp_s"] == rec.stamp_s
+        assert row["tick"] == rec.seq
         assert row["t_s"] == pytest.approx(rec.t_s, abs=1e-9)  # whole nanoseconds
         assert (row["pose_x_m"], row["pose_y_m"], row["pose_theta_rad"]) == rec.pose
         assert (row["error_x_m"], row["error_y_m"], row["error_theta_rad"]) == rec.error
@@ -62,15 +62,12 @@ def test_the_recorders_file_reads_back_every_field_exactly(tmp_path: Path) -> No
 
 
 def raw_recording(path: Path, ticks: list[TickRecord], *, state: bool, extra: bool) -> Path:
-    """A recording written with the recorder's own column functions, optionally without
-    ``run/state`` (as before it) and with a series no reader knows."""
+    """A recording written with the recorder's own column functions (``state``), or as
+    3be07c8 wrote it (before the exact values), optionally with a series no reader knows."""
     stream = rr.RecordingStream("qbotd")
     stream.save(path)
     log_static(stream, circle())
-    send_ticks(stream, ticks)
-    if state:
-        log_state_names(stream)
-        send_state(stream, ticks)
+    (send_ticks if state else _old_send_ticks)(stream, ticks)
     if extra:
         seq = np.array([r.seq for r in ticks], dtype=np.int64)
         indexes = [rr.TimeColumn("trajectory_time", duration=[r.t_s for r in ticks]),
@@ -93,9 +90,9 @@ def test_a_series_the_reader_does_not_know_becomes_columns(tmp_path: Path) -> No
     assert table.column("battery_amps").to_pylist() == [-float(r.seq) for r in TICKS[:200]]
 
 
-def test_recordings_before_run_state_export_the_plotted_pose(tmp_path: Path) -> None:
+def test_recordings_before_the_exact_values_export_the_plotted_pose(tmp_path: Path) -> None:
     table = run_table(raw_recording(tmp_path / "old.rrd", TICKS, state=False, extra=False))
-    assert "mode" not in table.column_names and "stamp_s" not in table.column_names
+    assert "mode" not in table.column_names
     assert table.num_rows == len(TICKS)
     for i, axis in enumerate(("x_m", "y_m", "theta_rad")):
         got = np.asarray(table.column(f"pose_{axis}").to_numpy(zero_copy_only=False))

@@ -25,7 +25,7 @@ DURATION_S = 3.0
 AXES = ("x_m", "y_m", "theta_rad")
 GAINS = [f"k_{i}{j}" for i in (1, 2) for j in (1, 2, 3)]
 COLUMNS = [
-    "t_s", "tick", "stamp_s", *(f"pose_{a}" for a in AXES), *(f"nominal_{a}" for a in AXES),
+    "t_s", "tick", *(f"pose_{a}" for a in AXES), *(f"nominal_{a}" for a in AXES),
     *(f"error_{a}" for a in AXES), "u_v_mps", "u_omega_radps", "mode", *GAINS,
     "pose_age_s", "lateness_s", "compute_s",
 ]  # fmt: skip
@@ -45,7 +45,7 @@ def same(a: Any, b: Any, tol: float = 0.0) -> bool:
 
 def expected(state: dict[str, Any]) -> dict[str, Any]:
     """The export's row for a state sample (SCHEMA.md's field names to the export's)."""
-    row: dict[str, Any] = {"t_s": state["t"], "tick": state["seq"], "stamp_s": state["stamp"],
+    row: dict[str, Any] = {"t_s": state["t"], "tick": state["seq"],
                            "mode": state["mode"], "pose_age_s": state["pose_age"],
                            "lateness_s": state["lateness"], "compute_s": state["compute"],
                            "u_v_mps": state["u"][0], "u_omega_radps": state["u"][1]}  # fmt: skip
