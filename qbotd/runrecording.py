@@ -33,6 +33,7 @@ import numpy as np
 from qbotd.config_outputs import RecordingSection
 from qbotd.modes import Mode
 from qbotd.recording import Recorder, RecordingError, compact_rrd, default_recording_path
+from qbotd.recording.live import LiveServer
 from qbotd.recording.outcome import RecordingState, RunRecording, free_space
 from qbotd.recording.paths import pending_path, stale_pending
 from qbotd.recording.startup import RepairOnStart
@@ -52,8 +53,10 @@ class RunRecordings:
     run (``qbotd sim --record``); nominal_path: the reference path (N x 2) of the current
     table; viewer_url: also stream to a live viewer; robot_id: for file names; report: called
     (on the manager thread) with a ``recording_failed`` event when a run is not recorded;
-    settings: the [recording] section (flush period, buffer bound, compaction); metadata:
-    what the run uses (qbotd.recording.runmeta), asked for at each run's start."""
+    settings: the [recording] section (flush period, buffer bound, compaction, and the live
+    view: with ``view`` on, ``live`` is a qbotd.recording.live.LiveServer serving every run
+    to viewers as long as this lives; RecordingError if it cannot bind); metadata: what the
+    run uses (qbotd.recording.runmeta), asked for at each run's start."""
 
     def __init__(
         self,
@@ -68,6 +71,11 @@ class RunRecordings:
         metadata: Callable[[], dict[str, Any]] | None = None,
     ) -> None:
         self._settings = settings or RecordingSection()
+        s = self._settings
+        # the live view's server: first (a taken port ends the start-up here), closed last
+        self.live: LiveServer | None = None
+        if s.view:
+            self.live = LiveServer(s.view_host, s.view_port, buffer_mb=s.view_buffer_mb)
         self._directory = directory
         self._fixed_path = path
         self._nominal_path = nominal_path
@@ -129,6 +137,8 @@ class RunRecordings:
         self._wake.set()
         self._thread.join(timeout=15.0)
         self._repair.close()
+        if self.live is not None:
+            self.live.close()
 
     def _pending_dir(self) -> Path:
         return self._fixed_path.parent if self._fixed_path is not None else self._directory
@@ -157,11 +167,9 @@ class RunRecordings:
                 self._prepare()
 
     def _forward(self, items: list[TickRecord | Event]) -> None:
-        """Hand ``items`` to the run they belong to: one write (one flush) per run. A run's
-        end event comes before the record of the tick that ended it (the daemon emits it
-        during the tick): the recording closes after that tick, which holds the run's last
-        sample (its summary's final error and path), or at the next drain if none came (a
-        stop at shutdown: no tick follows)."""
+        """Hand ``items`` to the run they belong to: one write (one flush) per run. A run
+        ends after the tick that ended it (its event comes first: that tick holds the run's
+        last sample), or at the next drain if none comes (a stop at shutdown)."""
         pending = self._ending  # the end came in the last drain, its tick not yet
         batch: list[TickRecord | Event] = []
         for item in items:
@@ -202,8 +210,10 @@ class RunRecordings:
 
     def _new_recorder(self, path: Path) -> Recorder:
         s = self._settings
-        return Recorder(path, viewer_url=self._viewer_url, recording_name=path.stem,
-                        queue_size=1, flush_period_s=s.flush_period_s)  # fmt: skip
+        live_url = self.live.url if self.live is not None else None
+        return Recorder(path, viewer_url=self._viewer_url, live_url=live_url,
+                        recording_name=path.stem, queue_size=1,
+                        flush_period_s=s.flush_period_s)  # fmt: skip
 
     def _open_recorder(self) -> None:
         path = self._fixed_path or default_recording_path(self._directory, robot_id=self._robot_id)
@@ -220,8 +230,8 @@ class RunRecordings:
                     recorder.discard()
                     recorder = None
             recorder = recorder or self._new_recorder(path)
-            meta = self._metadata() if self._metadata is not None else None
-            recorder.start(self._nominal_path(), threaded=False, metadata=meta)
+            recorder.start(self._nominal_path(), threaded=False,
+                           metadata=self._metadata() if self._metadata else None)  # fmt: skip
         except (RecordingError, OSError, RuntimeError) as exc:
             reason = (
                 str(exc) if isinstance(exc, RecordingError) else f"cannot record to {path}: {exc}"
@@ -264,8 +274,7 @@ class RunRecordings:
                 logger.debug("closing a failed recorder: %s", exc)
 
     def _close_recorder(self) -> None:
-        recorder = self._recorder
-        self._ending = False
+        recorder, self._ending = self._recorder, False
         if recorder is None:
             return
         self._recorder = None
