@@ -69,11 +69,12 @@ def test_the_experiment_is_the_runs_own_summary(perfect: tuple[Path, dict[str, A
 @pytest.mark.timing  # a stall of the shared machine holds the measured pose back for 100 ms
 def test_settle_times_agree_on_a_perfect_robot(perfect: tuple[Path, dict[str, Any]],
                                                tmp_path: Path) -> None:  # fmt: skip
-    # Measured (5 runs beside the other helpers' tests, load 2 to 4): the simulation settles
-    # at 3.57 to 3.59 s; the experiment at 3.590 s in the quietest run, and at 4.41, 6.21,
-    # 7.01 and 8.89 s in runs where a stall held the mocap pose back for up to 0.12 s (the
-    # measured error jumps over 1 cm, the mean errors of both stay within 1 mm of each
-    # other). Up to 3 runs, one within 0.2 s passes: to be run on its own, as timing is.
+    # Measured with issue 11's filter and prediction, 4 runs at load 1.2 to 1.8: experiment
+    # 3.550, 3.550, 3.571, 3.560 s beside 3.60 s simulated (0.03 to 0.05 s apart). Before
+    # them, at load 2 to 4, a stall that held the mocap pose back for up to 0.12 s put the
+    # measured error over 1 cm late in the run and the experiment's settle at 4.4 to 8.9 s
+    # in 4 runs of 5 (the mean errors of both stayed within 1 mm of each other). Up to 3
+    # runs, one within 0.2 s passes: to be run on its own, as timing is.
     seen = []
     rrd = perfect[0]
     for attempt in range(ATTEMPTS):
