@@ -96,8 +96,8 @@ class KobukiBase:
             ),
             max_events=max_events,
         )
-        # Load may hide a silence for one more limit, never longer (drivers.kobuki.silence).
-        self._clock = ListeningClock(stall_s=min(2.0 * stream_timeout_s, self._reopen_silence_s))
+        # Load may hide a silence until the reopen limit, never longer (drivers.kobuki.silence).
+        self._clock = ListeningClock(stall_s=self._reopen_silence_s)
         self._read_timeout_s = 0.0  # reception thread only; set on every open
         self._standstill = Standstill()
         self._schedule = CommandScheduler(

@@ -21,7 +21,8 @@ The reader waits in each read until the silence would pass the next limit
 (read_timeout_s), so a streaming base wakes it once a packet and a quiet one is seen past
 each limit at once. Whatever the credit, a base unheard for ``stall_s`` by the wall clock
 is silent (a dead or wedged reader, or load that hides a dead base, ends in a fault): the
-driver sets it to twice the silence limit, so load can delay a fault by one limit at most.
+driver sets it to its reopen limit (1 s by default), so a reader starved of the GIL for
+half a second is still not a silent base, and load delays a fault by that much at most.
 """
 
 from __future__ import annotations

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 import rerun.chunk
 
+from qbotd.export import run_table
 from qbotd.recording import has_footer, verify_rrd
 from tests.system.conftest import (
     Spawn,
@@ -131,7 +132,12 @@ def test_lateness_is_one_figure_in_summary_recording_and_telemetry(
     # every tick of the run, none missing (a loaded machine skips deadlines, not ticks:
     # 289 ticks for the 3 s run were seen at load 7)
     assert len(recorded) >= 200 and max(recorded) - min(recorded) + 1 == len(recorded)
-    values = np.array(list(recorded.values()))
+    # The recording also holds the tick that ended the run (mode "finished"); the run's
+    # figures are over its ticks in mode starting or running.
+    table = run_table(path)
+    modes = dict(zip(table.column("tick").to_pylist(), table.column("mode").to_pylist(), strict=True))
+    values = np.array([v for seq, v in recorded.items() if modes[seq] in ("starting", "running")])
+    assert len(values) == len(recorded) - 1
     # the summary's p99 is the nearest-rank p99 of the recording's per-tick lateness
     assert summary["lateness_p99_s"] == float(np.percentile(values, 99, method="inverted_cdf"))
     assert summary["lateness_p50_s"] == float(np.percentile(values, 50, method="inverted_cdf"))
