@@ -1,7 +1,7 @@
 """Reference trajectories by differential flatness: from a planar path p(t) to x*(t), u*(t).
 
 A reference gives the path position p(t) = (x*, y*) and its first two time derivatives;
-everything else follows (DESIGN section 1):
+everything else follows (gains/README.md, References):
 
     theta* = atan2(y*', x*')            (continuous: unwrapped along the path)
     v*     = |(x*', y*')|

@@ -1,6 +1,6 @@
 """Finite-horizon LQR along a reference: the matrix Riccati ODE integrated backwards.
 
-Linearised error dynamics about the nominal (DESIGN section 1; errata 2: A keeps v*):
+Linearised error dynamics about the nominal (gains/README.md, The math; errata 2: A keeps v*):
 
     A(t) = [[0, 0, -v* sin theta*], [0, 0, v* cos theta*], [0, 0, 0]]
     B(t) = [[cos theta*, 0], [sin theta*, 0], [0, 1]]

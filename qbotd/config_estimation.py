@@ -1,7 +1,7 @@
 """[control]: how the law treats time: latency compensation and the actuation latency.
 
-The law acts on the state predicted to the moment its command takes effect (DESIGN 3.5,
-issue 11): from the pose's own stamp forward by its age plus ``actuation_latency_s``, by
+The law acts on the state predicted to the moment its command takes effect (issue 11;
+ARCHITECTURE.md, data flow): from the pose's own stamp forward by its age plus ``actuation_latency_s``, by
 the unicycle driven by the commands already sent, with u*, x* and K taken at trajectory
 time t + ``actuation_latency_s`` (qbotd.estimate). Off, the law acts on the (filtered)
 pose at its stamp and at t, as before issue 11. ``actuation_latency_s`` is also the pose

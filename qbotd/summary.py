@@ -33,7 +33,7 @@ DEFAULT_PATH_FLOOR_M = 0.1  # the default of [run] path_floor_m
 
 @dataclass(frozen=True)
 class RunSummary:
-    """What a run achieved (DESIGN section 3.4).
+    """What a run achieved (the summary ``qbotd sim`` prints; README.md).
 
     settle_time_s: earliest trajectory time after which the position error stays below
     1 cm and the heading error below 0.02 rad to the end of the run (None if never, and

@@ -25,7 +25,7 @@ __all__ = ["NO_TRUTH", "TruthSummary", "truth_summary", "wrap_angle"]
 
 @dataclass(frozen=True)
 class TruthSummary:
-    """The truth figures of one run (DESIGN section 3.5), None where they do not exist.
+    """The truth figures of one run (deploy/SIMULATION.md), None where they do not exist.
 
     truth_settle_time_s: None if the truth never settles or the run did not finish.
     truth_rms_from_s: the trajectory time the RMS figures start at.

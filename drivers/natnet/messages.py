@@ -74,7 +74,7 @@ class ServerInfo:
 
 
 class ConnectForm(Enum):
-    """The five NAT_CONNECT payload shapes seen in the field (research 1.3)."""
+    """The five NAT_CONNECT payload shapes seen in the field (deploy/MOTIVE.md, section 10)."""
 
     EMPTY = "empty"  # PacketClient <= 3.1: no payload
     PING = "ping"  # Python samples <= 4.0: "Ping\0"

@@ -49,7 +49,8 @@ class MessageId(IntEnum):
 
 
 class FrameParams(IntFlag):
-    """Bits of the frame-level params field (only the first two are reliable, research 2.5)."""
+    """Bits of the frame-level params field (only the first two are reliable: deploy/MOTIVE.md,
+    section 10)."""
 
     RECORDING = 0x01
     MODELS_CHANGED = 0x02

@@ -1,5 +1,5 @@
 """The run summary against the in-process plant: the path length does not add up pose noise,
-and a run that did not finish reports no settle time (DESIGN 3.5)."""
+and a run that did not finish reports no settle time."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The mock firmware and probe CLIs, as processes (DESIGN section 3.2)."""
+"""The mock firmware and probe CLIs, as processes (deploy/KOBUKI.md)."""
 
 from __future__ import annotations
 

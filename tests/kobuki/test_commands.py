@@ -1,4 +1,5 @@
-"""Command sub-payloads: the canonical bytes of research section 2.2, byte for byte."""
+"""Command sub-payloads: the canonical bytes of the protocol rules
+(deploy/KOBUKI.md, section 5), byte for byte."""
 
 from __future__ import annotations
 

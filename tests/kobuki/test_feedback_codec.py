@@ -1,4 +1,5 @@
-"""Feedback sub-payloads: every id of research section 3, legacy forms, odd lengths."""
+"""Feedback sub-payloads: every id of deploy/KOBUKI.md section 5, legacy forms,
+odd lengths."""
 
 from __future__ import annotations
 

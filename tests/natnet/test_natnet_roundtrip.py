@@ -155,8 +155,9 @@ def test_unknown_description_before_4_1_keeps_what_came_before() -> None:
 
 @pytest.mark.parametrize("version", [NatNetVersion(4, 1), NatNetVersion(4, 2)], ids=str)
 def test_precision_timestamp_does_not_swallow_frame_params(version: NatNetVersion) -> None:
-    """Research section 7: the official 4.3 sample and PyPI natnet read the params from the
-    precision seconds; ours must not."""
+    """From NatNet 4.1 a precision timestamp precedes the params (deploy/MOTIVE.md, section 10):
+    the official 4.3 sample and PyPI natnet read the params from the precision seconds; ours
+    must not."""
     body = RigidBody(1, (f32(0.5), 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), 0.0, 1)
     frame = FrameOfData(
         77,

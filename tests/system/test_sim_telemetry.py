@@ -29,7 +29,7 @@ LATENESS_FLOOR_S = 1.0e-3
 
 
 def check_fields(state: dict[str, Any]) -> None:
-    """The fields of DESIGN 3.4 with their types; pose and error are NaN only without a pose."""
+    """The state fields of qbotd/telemetry/SCHEMA.md with their types; pose and error are NaN only without a pose."""
     assert isinstance(state["seq"], int) and state["seq"] >= 0
     assert isinstance(state["t"], float) and isinstance(state["stamp"], float)
     for key in ("pose", "nominal", "error"):
