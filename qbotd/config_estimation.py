@@ -1,11 +1,12 @@
 """[control]: how the law treats time: latency compensation and the actuation latency.
 
 The law acts on the state predicted to the moment its command takes effect (issue 11;
-ARCHITECTURE.md, data flow): from the pose's own stamp forward by its age plus ``actuation_latency_s``, by
-the unicycle driven by the commands already sent, with u*, x* and K taken at trajectory
-time t + ``actuation_latency_s`` (qbotd.estimate). Off, the law acts on the (filtered)
-pose at its stamp and at t, as before issue 11. ``actuation_latency_s`` is also the pose
-filter's belief of when a command acts (qbotd.posefilter), whichever the switch.
+ARCHITECTURE.md, section 3): from the pose's own stamp forward by its age plus
+``actuation_latency_s``, by the unicycle driven by the commands already sent, with u*, x*
+and K taken at trajectory time t + ``actuation_latency_s`` (qbotd.estimate). Off, the law
+acts on the (filtered) pose at its stamp and at t, as before issue 11.
+``actuation_latency_s`` is also the pose filter's belief of when a command acts
+(qbotd.posefilter), whichever the switch.
 ``qbotd calibrate`` measures ``actuation_latency_s`` and writes it here.
 """
 

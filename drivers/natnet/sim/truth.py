@@ -33,7 +33,8 @@ TruthSource = Callable[[], Pose2D] | DiffDrivePlant | TimedTruth
 
 @dataclass(frozen=True, slots=True)
 class CircleTruth:
-    """The thesis's nominal circle (gains/README.md, References): counter-clockwise, from (r, 0) at t = 0.
+    """The thesis's nominal circle (gains/README.md, References): counter-clockwise, from
+    (r, 0) at t = 0.
 
     theta = pi/2 + omega t, unbounded (the wire carries it wrapped in the quaternion).
     """
