@@ -17,12 +17,10 @@ from tests.calibration.link import link_delays_s, link_latency_s
 
 pytestmark = [pytest.mark.system, pytest.mark.timing]  # real-time runs on the world simulator
 
-# qbotd sim's --help lists the world helper's flags once they exist (issue 11)
-_HELP = subprocess.run([sys.executable, "-m", "qbotd", "sim", "--help"], capture_output=True,
-                       text=True, timeout=60, check=False).stdout  # fmt: skip
-IMPERFECT = ["--speed-scale", "1.2", "--kobuki-latency", "0.1", "--pose-noise", "0.001"]
-IMPERFECT += ["--angle-noise", "0.0087"] if "--angle-noise" in _HELP else []
-IMPERFECT += ["--drop", "0.02"] if "--drop" in _HELP else []
+# Issue 11's acceptance case; 12 s of it (a lap and a third) keeps CI's timing part short:
+# the whole 27 s run calibrates and settles the same (the lead's acceptance runs).
+IMPERFECT = ["--speed-scale", "1.2", "--kobuki-latency", "0.1", "--pose-noise", "0.001",
+             "--angle-noise", "0.0087", "--drop", "0.02", "--duration", "12"]  # fmt: skip
 # What the test checks does not depend on it, but a shared two-core machine can starve the
 # simulator for over the default 100 ms of base silence (tests/system/conftest.py).
 LENIENT = "[safety]\nfeedback_timeout_s = 0.5\n"
