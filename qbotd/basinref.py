@@ -13,7 +13,6 @@ what ``qbotd bench``-style timings put beside it.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 from drivers.hal import Pose2D
@@ -25,8 +24,8 @@ from qbotd.daemon import Daemon, Request
 from qbotd.hal import PlantBase
 from qbotd.modes import ACTIVE_MODES, Mode
 from qbotd.records import Event, TickRecord
-from qbotd.simplant import plant_from_config, plant_pose_source
-from qbotd.simulate import VirtualTime
+from qbotd.simplant import plant_pose_source
+from qbotd.simulate import VirtualTime, simulation_setup
 from qbotd.summary import RunSummary
 
 __all__ = ["StartOutcome", "simulate_one"]
@@ -70,15 +69,7 @@ def simulate_one(
     plant_params: PlantParams | None = None,
 ) -> StartOutcome:
     """Run one start through the daemon (no start gate) and count its figures."""
-    config = config or Config()
-    params = plant_params or plant_from_config(config)
-    prompt = params.start_delay_s == 0.0 and params.actuation_latency_s == 0.0
-    run = dataclasses.replace(config.run, start_on="command" if prompt else config.run.start_on)
-    config = dataclasses.replace(
-        config,
-        daemon=dataclasses.replace(config.daemon, rate_hz=1.0 / dt_s, busy_wait_s=0.0),
-        run=run,
-    )
+    config, params = simulation_setup(config or Config(), plant_params, dt_s)
     clock = VirtualTime()
     plant = DiffDrivePlant(params, pose=x0)
     source = plant_pose_source(plant, config.plant, clock)

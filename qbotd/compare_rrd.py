@@ -18,7 +18,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from qbotd.compare import Comparison, Track
-from qbotd.recording.blueprint import TIMELINE
+from qbotd.recording.blueprint import TIMELINE, whole_run
 
 __all__ = ["make_compare_blueprint", "write_comparison"]
 
@@ -28,16 +28,12 @@ _SIM: Final = (230, 120, 30)
 
 def make_compare_blueprint() -> rrb.Blueprint:
     """The xy view beside the difference and the two errors, the summary below."""
-    whole_run = rrb.VisibleTimeRange(
-        TIMELINE,
-        start=rrb.TimeRangeBoundary.infinite(),
-        end=rrb.TimeRangeBoundary.cursor_relative(),
-    )
+    span = whole_run()
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
                 rrb.Spatial2DView(origin="/xy", name="experiment (blue) and simulation "
-                                  "(orange), m", time_ranges=whole_run),  # fmt: skip
+                                  "(orange), m", time_ranges=span),  # fmt: skip
                 rrb.TextDocumentView(origin="/summary", name="summaries"),
                 row_shares=[3, 1],
             ),

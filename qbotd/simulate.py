@@ -37,7 +37,10 @@ from qbotd.simplant import plant_from_config, plant_pose_source
 from qbotd.summary import RunSummary
 from qbotd.truth import TruthSummary, truth_summary
 
-__all__ = ["MAX_DT_S", "MIN_DT_S", "SimulationResult", "plant_from_config", "simulate"]
+__all__ = [
+    "MAX_DT_S", "MIN_DT_S", "SimulationResult", "plant_from_config", "simulate",
+    "simulation_setup",
+]  # fmt: skip
 
 MIN_DT_S = 1e-3
 MAX_DT_S = 0.1
@@ -65,6 +68,23 @@ class VirtualTime:
         return self.now_s
 
 
+def simulation_setup(
+    config: Config, plant_params: PlantParams | None, dt_s: float
+) -> tuple[Config, PlantParams]:
+    """The config a simulated run ticks with (the loop at ``dt_s``, no busy-wait; trajectory
+    time from the start command when the plant obeys at once, else from motion) and the
+    plant's parameters (``plant_params``, else the config's ``[plant]``)."""
+    params = plant_params or plant_from_config(config)
+    prompt = params.start_delay_s == 0.0 and params.actuation_latency_s == 0.0
+    run = dataclasses.replace(config.run, start_on="command" if prompt else config.run.start_on)
+    config = dataclasses.replace(
+        config,
+        daemon=dataclasses.replace(config.daemon, rate_hz=1.0 / dt_s, busy_wait_s=0.0),
+        run=run,
+    )
+    return config, params
+
+
 def simulate(
     table: GainTable,
     x0: Pose2D | None = None,
@@ -86,15 +106,7 @@ def simulate(
     """
     if not MIN_DT_S <= dt_s <= MAX_DT_S:
         raise ConfigError(f"dt: must be in [{MIN_DT_S:g}, {MAX_DT_S:g}] s, got {dt_s:g}")
-    config = config or Config()
-    params = plant_params or plant_from_config(config)
-    prompt = params.start_delay_s == 0.0 and params.actuation_latency_s == 0.0
-    run = dataclasses.replace(config.run, start_on="command" if prompt else config.run.start_on)
-    config = dataclasses.replace(
-        config,
-        daemon=dataclasses.replace(config.daemon, rate_hz=1.0 / dt_s, busy_wait_s=0.0),
-        run=run,
-    )
+    config, params = simulation_setup(config or Config(), plant_params, dt_s)
     clock = VirtualTime()
     start = x0 if x0 is not None else Pose2D(*config.plant.start_pose)
     plant = DiffDrivePlant(params, pose=start)

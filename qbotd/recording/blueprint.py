@@ -6,22 +6,27 @@ from typing import Final
 
 import rerun.blueprint as rrb
 
-__all__ = ["TIMELINE", "make_blueprint"]
+__all__ = ["TIMELINE", "make_blueprint", "whole_run"]
 
 TIMELINE: Final = "trajectory_time"
 
 
-def make_blueprint() -> rrb.Blueprint:
-    """Spatial 2D view (reference, actual path, robot) plus four time-series views and the log."""
-    whole_run = rrb.VisibleTimeRange(
+def whole_run() -> rrb.VisibleTimeRange:
+    """A view's time range: the run from its start up to the time cursor."""
+    return rrb.VisibleTimeRange(
         TIMELINE,
         start=rrb.TimeRangeBoundary.infinite(),
         end=rrb.TimeRangeBoundary.cursor_relative(),
     )
+
+
+def make_blueprint() -> rrb.Blueprint:
+    """Spatial 2D view (reference, actual path, robot) plus four time-series views and the log."""
+    span = whole_run()
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
-                rrb.Spatial2DView(origin="/xy", name="xy (world frame, m)", time_ranges=whole_run),
+                rrb.Spatial2DView(origin="/xy", name="xy (world frame, m)", time_ranges=span),
                 rrb.TextLogView(origin="/events", name="events"),
                 row_shares=[3, 1],
             ),
