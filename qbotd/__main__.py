@@ -4,6 +4,6 @@ from __future__ import annotations
 
 import sys
 
-from qbotd.cli import main
+from qbotd.cli.main import main
 
 sys.exit(main())

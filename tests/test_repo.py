@@ -55,3 +55,61 @@ def test_layering() -> None:
         for path in (ROOT / package).rglob("*.py"):
             bad = imports_of(path) & banned
             assert not bad, f"{path.relative_to(ROOT)} imports {sorted(bad)}"
+
+
+def qbotd_subpackages_imported_by(path: Path) -> set[str]:
+    """The qbotd subpackages a module imports (``qbotd.control.safety`` -> ``control``)."""
+    tree = ast.parse(path.read_text())
+    names: set[str] = set()
+    for node in ast.walk(tree):
+        modules: list[str] = []
+        if isinstance(node, ast.Import):
+            modules = [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            modules = [node.module]
+        names.update(m.split(".")[1] for m in modules if m.startswith("qbotd.") and "." in m)
+    return names
+
+
+# Inside qbotd/, lower layers never import higher ones (ARCHITECTURE.md section 1):
+# the law and the config know nothing of the running daemon; the runtime knows nothing of
+# the programs that drive it; nothing but the command-line programs imports them.
+_PROGRAMS = {"cli", "bench"}
+_JOBS = {"sim", "analysis", "basin"}
+_OUTPUTS = {"recording", "telemetry"}
+QBOTD_FORBIDDEN = {
+    "control": _PROGRAMS | _JOBS | _OUTPUTS | {"runtime", "calibration"},
+    "config": _PROGRAMS | _JOBS | {"runtime", "recording", "calibration"},
+    "calibration": _PROGRAMS | _JOBS | _OUTPUTS,
+    "runtime": _PROGRAMS | _JOBS,
+    "recording": _PROGRAMS | _JOBS,
+    "telemetry": _PROGRAMS | _JOBS | {"recording"},
+    "sim": _PROGRAMS | {"basin"},
+    "analysis": _PROGRAMS | {"basin"},
+    "basin": _PROGRAMS,
+    "bench": {"cli"},
+}
+# Imports the hardware-abstraction rework removes (issue 13): the base's value types move to
+# drivers/, and the in-process plant becomes a driver the registry builds.
+_KNOWN = {
+    ("control", "runtime"),
+    ("runtime", "sim"),
+}
+
+
+def test_qbotd_subpackages_are_layered() -> None:
+    assert set(QBOTD_FORBIDDEN) | _PROGRAMS >= {
+        p.name for p in (ROOT / "qbotd").iterdir() if (p / "__init__.py").exists()
+    }, "a new qbotd subpackage needs its place in QBOTD_FORBIDDEN"
+    bad = []
+    for package, banned in QBOTD_FORBIDDEN.items():
+        for path in (ROOT / "qbotd" / package).rglob("*.py"):
+            for name in sorted(qbotd_subpackages_imported_by(path) & banned):
+                if (package, name) not in _KNOWN:
+                    bad.append(f"{path.relative_to(ROOT)} imports qbotd.{name}")
+    assert not bad, "\n".join(bad)
+
+
+def test_qbotd_top_level_holds_only_the_package_entry() -> None:
+    flat = sorted(p.name for p in (ROOT / "qbotd").glob("*.py"))
+    assert flat == ["__init__.py", "__main__.py"], flat

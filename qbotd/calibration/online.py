@@ -21,9 +21,9 @@ import dataclasses
 import math
 
 from qbotd.config import Config
-from qbotd.config_corrections import OnlineCalibrationSection
-from qbotd.controller import ControlParams
-from qbotd.records import TickRecord
+from qbotd.config.corrections import OnlineCalibrationSection
+from qbotd.control.controller import ControlParams
+from qbotd.runtime.records import TickRecord
 
 __all__ = ["OnlineSpeedEstimator", "online_estimator"]
 

@@ -38,7 +38,7 @@ from qbotd.recording.blueprint import TIMELINE, make_blueprint
 from qbotd.recording.columns import GAIN_NAMES, log_static
 from qbotd.recording.compact import compact_rrd
 from qbotd.recording.recorder import DEFAULT_FLUSH_PERIOD_S, Recorder
-from qbotd.records import TickRecord
+from qbotd.runtime.records import TickRecord
 
 __all__ = ["RecordingBench", "bench_ticks", "main", "recording_bytes"]
 

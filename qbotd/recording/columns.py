@@ -15,7 +15,7 @@ import rerun as rr
 
 from qbotd.recording.blueprint import TIMELINE
 from qbotd.recording.runmeta import state_columns
-from qbotd.records import Event, TickRecord
+from qbotd.runtime.records import Event, TickRecord
 
 __all__ = ["GAIN_NAMES", "log_event", "log_static", "send_ticks", "tick_rows"]
 

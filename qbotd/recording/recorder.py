@@ -34,7 +34,7 @@ from qbotd.recording.columns import log_event, log_static, send_ticks
 from qbotd.recording.errors import RecordingError
 from qbotd.recording.runmeta import log_metadata
 from qbotd.recording.sinks import DISCONNECT_TIMEOUT_S, FAILED_DISCONNECT_S, disconnect
-from qbotd.records import Event, TickRecord
+from qbotd.runtime.records import Event, TickRecord
 
 __all__ = ["Recorder", "RecorderCounters"]
 

@@ -27,8 +27,8 @@ import numpy as np
 import pyarrow as pa  # type: ignore[import-untyped]
 import rerun as rr
 
-from qbotd.modes import Mode
-from qbotd.records import TickRecord
+from qbotd.control.modes import Mode
+from qbotd.runtime.records import TickRecord
 
 __all__ = [
     "FORMAT", "META_ENTITY", "MODES", "MODE_COMPONENT", "STATE_COMPONENT", "STATE_NAMES",

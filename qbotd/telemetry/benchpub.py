@@ -18,7 +18,7 @@ from collections.abc import Sequence
 
 import zenoh
 
-from qbotd.records import TickRecord
+from qbotd.runtime.records import TickRecord
 from qbotd.telemetry.schema import encode_tick
 
 __all__ = ["main", "sample_tick"]

@@ -11,7 +11,7 @@ import math
 import time
 from pathlib import Path
 
-from qbotd.records import Event
+from qbotd.runtime.records import Event
 from qbotd.telemetry.config import DEFAULT_ENDPOINT, ZenohSettings
 from qbotd.telemetry.demo import ToyRobot, make_tick
 from qbotd.telemetry.publisher import Telemetry

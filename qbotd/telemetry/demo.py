@@ -13,7 +13,7 @@ import threading
 import time
 from pathlib import Path
 
-from qbotd.records import TickRecord
+from qbotd.runtime.records import TickRecord
 from qbotd.telemetry.commands import (
     Command,
     CommandReply,

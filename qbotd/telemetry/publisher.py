@@ -17,7 +17,7 @@ from typing import Any, Final
 
 import zenoh
 
-from qbotd.records import Event, TickRecord
+from qbotd.runtime.records import Event, TickRecord
 from qbotd.telemetry.commands import (
     AsyncCommandHandler,
     CommandHandler,

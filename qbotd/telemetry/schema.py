@@ -9,7 +9,7 @@ from typing import Any, Final
 
 import msgpack
 
-from qbotd.records import Event, TickRecord
+from qbotd.runtime.records import Event, TickRecord
 from qbotd.telemetry.errors import TelemetryError
 
 __all__ = [

@@ -17,7 +17,7 @@ from typing import Final
 
 import msgpack
 
-from qbotd.records import TickRecord
+from qbotd.runtime.records import TickRecord
 
 __all__ = ["encode_state"]
 

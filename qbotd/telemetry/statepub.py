@@ -26,7 +26,7 @@ from typing import Any, Final, Protocol
 
 import zenoh
 
-from qbotd.records import Event, TickRecord
+from qbotd.runtime.records import Event, TickRecord
 from qbotd.telemetry.schema import encode_event
 from qbotd.telemetry.stateenc import encode_state
 

@@ -11,13 +11,13 @@ from pathlib import Path
 from drivers.hal import Pose2D
 from drivers.plant import DiffDrivePlant
 from qbotd.config import Config
-from qbotd.daemon import Daemon, Request
-from qbotd.hal import PlantBase, PlantPoseSource
-from qbotd.modes import ACTIVE_MODES
-from qbotd.runrecording import RunRecordings
-from qbotd.service import nominal_path
-from qbotd.simulate import plant_from_config
-from qbotd.tables import open_table
+from qbotd.control.modes import ACTIVE_MODES
+from qbotd.control.table_source import open_table
+from qbotd.recording.run import RunRecordings
+from qbotd.runtime.daemon import Daemon, Request
+from qbotd.runtime.hal import PlantBase, PlantPoseSource
+from qbotd.runtime.service import nominal_path
+from qbotd.sim.inprocess import plant_from_config
 
 TABLE = "builtin:circle_r0.5_T9"
 

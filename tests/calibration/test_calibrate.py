@@ -19,7 +19,7 @@ import pytest
 from qbotd.calibration import CalibrationError, calibrate_run, read_recording
 from qbotd.config import load_config, parse_config
 from qbotd.recording import Recorder
-from qbotd.records import TickRecord
+from qbotd.runtime.records import TickRecord
 from tests.calibration.support import record_run
 from tests.recording.support import circle
 
@@ -247,8 +247,8 @@ def test_help_and_the_latency_search_bound(tmp_path: Path) -> None:
 
 
 def test_a_fragment_for_one_table(tmp_path: Path) -> None:
-    from qbotd.config_corrections import correction_for
-    from qbotd.tables import open_table
+    from qbotd.config.corrections import correction_for
+    from qbotd.control.table_source import open_table
 
     path = tmp_path / "unicycle.rrd"
     unicycle_recording(path, 1.2, 0.05, 0.0)

@@ -17,11 +17,11 @@ import rerun.chunk
 from drivers.hal import Pose2D
 from drivers.plant import DiffDrivePlant
 from qbotd.config import Config, ConfigError, CorrectionEntry, load_config, parse_config
-from qbotd.config_corrections import correction_for
-from qbotd.daemon import Daemon, Request
-from qbotd.hal import PlantBase, PlantPoseSource
+from qbotd.config.corrections import correction_for
+from qbotd.control.table_source import builtin_names, open_table
 from qbotd.recording import has_footer
-from qbotd.tables import builtin_names, open_table
+from qbotd.runtime.daemon import Daemon, Request
+from qbotd.runtime.hal import PlantBase, PlantPoseSource
 from tests.recording.support import wait_until
 from tests.system.conftest import (
     Spawn,
@@ -142,7 +142,7 @@ def test_qbotctl_start_with_a_table_picks_its_correction(spawn: Spawn, tmp_path:
     config.write_text(text)
     assert load_config(config).corrections == load_config(DEPLOY / "qbotd.toml").corrections
     robot = spawn("run", "--config", str(config), name="robot")
-    qbotctl = [sys.executable, "-m", "qbotd.cli_ctl", "--connect", endpoint_of(port)]
+    qbotctl = [sys.executable, "-m", "qbotd.cli.qbotctl", "--connect", endpoint_of(port)]
     with client_when_up(port) as c:
         wait_status(c, lambda s: s.get("mode") == "idle", 30.0)
     assert robot.proc.poll() is None, robot.stderr()

@@ -68,7 +68,7 @@ def test_run_takes_it_and_applies_it(fragment: Path, spawn: Spawn, tmp_path: Pat
         if "address" in robot.stderr().lower() and "use" in robot.stderr().lower():
             pytest.skip("tcp/127.0.0.1:7447 is taken by another process")
         raise
-    qbotctl = [sys.executable, "-m", "qbotd.cli_ctl", "--connect", "tcp/127.0.0.1:7447"]
+    qbotctl = [sys.executable, "-m", "qbotd.cli.qbotctl", "--connect", "tcp/127.0.0.1:7447"]
     with c:
         wait_status(c, lambda s: s.get("mode") == "idle", 30.0)
         started = subprocess.run([*qbotctl, "start"], capture_output=True, text=True,

@@ -10,7 +10,7 @@ import pytest
 
 from drivers.hal import Pose2D
 from qbotd.config import Config, ConfigError, parse_config
-from qbotd.daemon import Daemon
+from qbotd.runtime.daemon import Daemon
 from tests.calibration.support import record_run
 
 FAST = {"forward_speed_scale": 1.2, "pose_noise_m": 0.001, "seed": 2}

@@ -11,10 +11,10 @@ from drivers.hal import Pose2D
 from drivers.plant import DiffDrivePlant, PlantParams
 from gains import GainTable
 from qbotd.config import Config
-from qbotd.daemon import Daemon, Request
-from qbotd.hal import PlantBase, PlantPoseSource
-from qbotd.records import Event, TickRecord
-from qbotd.tables import open_table
+from qbotd.control.table_source import open_table
+from qbotd.runtime.daemon import Daemon, Request
+from qbotd.runtime.hal import PlantBase, PlantPoseSource
+from qbotd.runtime.records import Event, TickRecord
 
 X0 = Pose2D(0.4, 0.0, math.pi / 2)
 

@@ -21,12 +21,12 @@ import pytest
 
 from drivers.hal import Pose2D
 from gains import GainTable
-from qbotd.basingrid import make_grid, sweep_setup
-from qbotd.basinref import simulate_one
-from qbotd.basinrun import sweep
-from qbotd.basinsim import run_starts
+from qbotd.basin.batch import run_starts
+from qbotd.basin.grid import make_grid, sweep_setup
+from qbotd.basin.one_at_a_time import simulate_one
+from qbotd.basin.sweep import sweep
 from qbotd.config import Config, ConfigError, parse_config
-from qbotd.simulate import simulate
+from qbotd.sim.inprocess import simulate
 
 TABLE = "builtin:circle_r0.5_T9"
 
@@ -137,7 +137,7 @@ def test_unmodelled_imperfections_are_refused_by_key(table: GainTable, plant: di
 
 def test_the_acceptance_sweep_and_its_figures(table: GainTable, tmp_path: Path) -> None:
     """The issue's sweep in two spawned workers: the figures deploy/BASIN.md reports."""
-    from qbotd.basinreport import basin_report
+    from qbotd.basin.report import basin_report
 
     report = basin_report(
         table, Config(), table_name=TABLE, ranges=((-1.0, 1.0), (-1.0, 1.0), (-math.pi, math.pi)),
@@ -156,7 +156,7 @@ def test_the_acceptance_sweep_and_its_figures(table: GainTable, tmp_path: Path) 
 @pytest.mark.parametrize("latency_s", [0.0, 0.2])
 def test_near_the_start_every_start_converges(name: str, x_range: tuple[float, float], latency_s: float) -> None:
     """The issue's finding on this grid: +-0.3 m around x*(0), every heading at pi/8."""
-    from qbotd.tables import open_table
+    from qbotd.control.table_source import open_table
 
     table = open_table(name)
     grid = make_grid(x_range, (-0.3, 0.3), (-math.pi, math.pi), 0.1, math.pi / 8)

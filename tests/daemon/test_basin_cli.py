@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from qbotd.basinfile import load_region
-from qbotd.basinpng import CATEGORIES, CELL_PX, picture_size
-from qbotd.cli import main
-from qbotd.cli_basin import angle, span
+from qbotd.basin.picture import CATEGORIES, CELL_PX, picture_size
+from qbotd.cli.basin import angle, span
+from qbotd.cli.main import main
+from qbotd.control.start_region import load_region
 
 
 def _png_chunks(data: bytes) -> list[tuple[bytes, bytes]]:
@@ -59,8 +59,8 @@ def test_basin_cli_writes_a_valid_png_and_a_region(tmp_path: Path, capsys: pytes
     assert int(region.results["converged"].sum()) == report["converged"]
     # the first heading panel's cell (0, 0) has the colour of its outcome
     image = Image.open(tmp_path / "small.png").convert("RGB")
-    from qbotd.basinpng import _panel_origin, categories
-    from qbotd.basinreport import criterion_of
+    from qbotd.basin.picture import _panel_origin, categories
+    from qbotd.basin.report import criterion_of
     from qbotd.config import Config
 
     x0, y0 = _panel_origin(1, (4, 3, 4))

@@ -16,11 +16,11 @@ import pytest
 
 from drivers.hal import Pose2D
 from gains import GainTable
-from qbotd.basinfile import load_region
-from qbotd.basinreport import basin_report
+from qbotd.basin.report import basin_report
 from qbotd.config import Config, ConfigError, load_config
-from qbotd.simulate import simulate
-from qbotd.tables import open_table
+from qbotd.control.start_region import load_region
+from qbotd.control.table_source import open_table
+from qbotd.sim.inprocess import simulate
 from tests.daemon.conftest import Rig
 
 TABLE = "builtin:circle_r0.5_T9"

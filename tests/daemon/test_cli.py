@@ -142,7 +142,7 @@ def test_qbotctl_start_takes_a_negative_pose_in_both_forms(form: list[str]) -> N
         sock.bind(("127.0.0.1", 0))
         endpoint = f"tcp/127.0.0.1:{sock.getsockname()[1]}"
     proc = subprocess.run(
-        [sys.executable, "-m", "qbotd.cli_ctl", "--connect", endpoint, "--timeout", "0.3", "start", *form],
+        [sys.executable, "-m", "qbotd.cli.qbotctl", "--connect", endpoint, "--timeout", "0.3", "start", *form],
         capture_output=True, text=True, timeout=60,
     )
     assert "expected one argument" not in proc.stderr and "usage:" not in proc.stderr, proc.stderr

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from gains import GainTable
-from qbotd.controller import ControlParams, control, limit_wheels
+from qbotd.control.controller import ControlParams, control, limit_wheels
 
 
 def test_on_the_reference_the_command_is_the_nominal_input(table: GainTable) -> None:

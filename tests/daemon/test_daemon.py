@@ -9,8 +9,8 @@ import pytest
 from drivers.hal import Pose2D
 from drivers.plant import PlantParams
 from gains import GainTable
-from qbotd.daemon import Request
-from qbotd.modes import Mode
+from qbotd.control.modes import Mode
+from qbotd.runtime.daemon import Request
 from tests.daemon.conftest import Rig
 
 

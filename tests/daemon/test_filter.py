@@ -11,12 +11,12 @@ import pytest
 
 from drivers.hal import Pose2D, PoseSample
 from gains import GainTable
-from qbotd.cmdhistory import CommandHistory
+from qbotd.bench.filter import filter_figures
 from qbotd.config import Config, ConfigError, FilterSection, parse_config
-from qbotd.estimate import PoseEstimator
-from qbotd.filterbench import filter_figures
-from qbotd.hal import PlantPoseSource
-from qbotd.posefilter import PoseFilter
+from qbotd.control.command_history import CommandHistory
+from qbotd.control.estimate import PoseEstimator
+from qbotd.control.pose_filter import PoseFilter
+from qbotd.runtime.hal import PlantPoseSource
 from tests.daemon.conftest import Rig
 
 

@@ -15,10 +15,10 @@ import pytest
 from gains import GainTable
 from gains.nntable import NetworkGainTable
 from qbotd.config import Config, ConfigError
-from qbotd.tableload import open_gains
-from qbotd.tables import open_table
+from qbotd.control.table_load import open_gains
+from qbotd.control.table_source import open_table
 from qbotd.telemetry import LoadCommand
-from qbotd.telemetryglue import CommandBridge
+from qbotd.telemetry.glue import CommandBridge
 from tests.telemetry.test_command_limits import Replies
 from tests.telemetry.test_stale_commands import make_daemon
 

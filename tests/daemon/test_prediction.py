@@ -11,11 +11,11 @@ import pytest
 from drivers.hal import Pose2D
 from drivers.plant import DiffDrivePlant, PlantParams
 from gains import GainTable
-from qbotd.cmdhistory import CommandHistory, arc
+from qbotd.bench.filter import tracking_figures
 from qbotd.config import ConfigError, parse_config
-from qbotd.filterbench import tracking_figures
-from qbotd.modes import Mode
-from qbotd.tables import builtin_names, open_table
+from qbotd.control.command_history import CommandHistory, arc
+from qbotd.control.modes import Mode
+from qbotd.control.table_source import builtin_names, open_table
 from tests.daemon.conftest import Rig
 
 
@@ -146,9 +146,9 @@ def test_the_figure_eight_is_a_builtin() -> None:
 
 
 def test_the_tick_cost_figure_is_measured_for_each_switch() -> None:
-    # speed is not asserted (qbotd.filterbench prints it); only that each setting runs
+    # speed is not asserted (qbotd.bench.filter prints it); only that each setting runs
+    from qbotd.bench.filter import tick_cost_us
     from qbotd.config import Config
-    from qbotd.filterbench import tick_cost_us
 
     for config in (Config(), Config().replace(control__latency_compensation=False, filter__enabled=False)):
         assert 0.0 < tick_cost_us(config, ticks=300) < 10_000.0

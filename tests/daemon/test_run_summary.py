@@ -15,11 +15,11 @@ import pytest
 from drivers.hal import Pose2D
 from drivers.plant import DiffDrivePlant, PlantParams
 from qbotd.config import Config, ConfigError, parse_config
-from qbotd.daemon import Daemon, Request
-from qbotd.hal import PlantBase, PlantPoseSource
-from qbotd.modes import ACTIVE_MODES, Mode
-from qbotd.summary import RunSummary, path_length_m
-from qbotd.tables import open_table
+from qbotd.control.modes import ACTIVE_MODES, Mode
+from qbotd.control.table_source import open_table
+from qbotd.runtime.daemon import Daemon, Request
+from qbotd.runtime.hal import PlantBase, PlantPoseSource
+from qbotd.runtime.summary import RunSummary, path_length_m
 
 DT_S = 0.01
 X0 = Pose2D(0.4, 0.0, math.pi / 2)  # the thesis's default start

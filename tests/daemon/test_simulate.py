@@ -21,8 +21,8 @@ from drivers.hal import Pose2D
 from gains import Circle, GainTable, build_table
 from gains.riccati import dense_gain
 from qbotd.config import ConfigError, parse_config
-from qbotd.simulate import MAX_DT_S, MIN_DT_S, simulate
-from qbotd.tables import open_table
+from qbotd.control.table_source import open_table
+from qbotd.sim.inprocess import MAX_DT_S, MIN_DT_S, simulate
 
 CASES = [
     ("circle_r0.5_T9", 0.5, 9.0, 0.4),

@@ -17,8 +17,8 @@ import pytest
 from drivers.hal import Pose2D
 from drivers.sim.world import WorldParams, WorldSim
 from qbotd.config import Config
-from qbotd.service import Service, ServiceResult
-from qbotd.tables import open_table
+from qbotd.control.table_source import open_table
+from qbotd.runtime.service import Service, ServiceResult
 from tests.daemon.conftest import Capture
 
 

@@ -12,8 +12,8 @@ import pytest
 
 from drivers.kobuki.commands import BaseControl
 from drivers.sim.world import WorldParams, WorldSim
-from qbotd.service import Service, ServiceResult
-from qbotd.tables import open_table
+from qbotd.control.table_source import open_table
+from qbotd.runtime.service import Service, ServiceResult
 from tests.daemon.conftest import Capture
 from tests.hil.conftest import hil_config
 
@@ -100,8 +100,8 @@ def test_after_a_fault_zero_is_commanded_until_the_feedback_shows_the_base_at_re
     from drivers.kobuki.protocol import Bumper
     from drivers.plant import DiffDrivePlant, PlantParams
     from qbotd.config import Config
-    from qbotd.daemon import Daemon, Request
-    from qbotd.hal import PlantPoseSource
+    from qbotd.runtime.daemon import Daemon, Request
+    from qbotd.runtime.hal import PlantPoseSource
 
     plant = DiffDrivePlant(PlantParams(), pose=Pose2D(0.4, 0.0, 1.5707963267948966))
     config = Config().replace(

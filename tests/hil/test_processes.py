@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from qbotd.simjob import WorldProcess, world_process
+from qbotd.sim.world_job import WorldProcess, world_process
 
 # Real processes in real time: convergence, exit within 1 s, watchdog pings.
 pytestmark = [pytest.mark.system, pytest.mark.timing]

@@ -1,4 +1,4 @@
-"""qbotd.bench as a command: a very short run, JSON shape, and argument errors (exit 2)."""
+"""qbotd.bench.loop as a command: a very short run, JSON shape, and argument errors (exit 2)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import pytest
 
 def bench(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, "-m", "qbotd.bench", *args],
+        [sys.executable, "-m", "qbotd.bench.loop", *args],
         capture_output=True,
         text=True,
         timeout=60,

@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 
 from qbotd.config import Config, load_config
-from qbotd.loop import FixedRateLoop, MonotonicClock, TickTiming
-from qbotd.loopstats import LoopStats
+from qbotd.runtime.loop import FixedRateLoop, MonotonicClock, TickTiming
+from qbotd.runtime.loop_stats import LoopStats
 
 pytestmark = pytest.mark.timing
 

@@ -8,8 +8,8 @@ import threading
 import numpy as np
 import pytest
 
-from qbotd.loop import FixedRateLoop, LoopError, TickTiming, VirtualClock
-from qbotd.loopstats import LoopStats
+from qbotd.runtime.loop import FixedRateLoop, LoopError, TickTiming, VirtualClock
+from qbotd.runtime.loop_stats import LoopStats
 
 
 class PreemptedClock(VirtualClock):

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from qbotd.loopstats import LoopStats
+from qbotd.runtime.loop_stats import LoopStats
 
 
 def nearest_rank(samples: np.ndarray, percent: float) -> float:

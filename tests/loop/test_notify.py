@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from qbotd.notify import Notifier
+from qbotd.runtime.notify import Notifier
 
 
 @pytest.fixture
@@ -102,7 +102,7 @@ def test_missing_socket_counts_errors_and_logs_once(
     tmp_path: Path, caplog: pytest.LogCaptureFixture
 ) -> None:
     notifier = Notifier.from_env({"NOTIFY_SOCKET": str(tmp_path / "nobody-listens")})
-    with caplog.at_level(logging.WARNING, logger="qbotd.notify"):
+    with caplog.at_level(logging.WARNING, logger="qbotd.runtime.notify"):
         results = [notifier.watchdog() for _ in range(50)]
     assert not any(results) and notifier.errors == 50
     assert len([r for r in caplog.records if r.levelno == logging.WARNING]) == 1

@@ -1,4 +1,4 @@
-"""qbotd.proccpu: per-process and per-thread CPU of a real child process, by thread name."""
+"""qbotd.bench.proccpu: per-process and per-thread CPU of a real child process, by thread name."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from qbotd import proccpu
+from qbotd.bench import proccpu
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/proc is Linux")
 

@@ -1,4 +1,4 @@
-"""qbotd.rt in a child process: each step applies or degrades to a warning, never raises.
+"""qbotd.runtime.rt in a child process: each step applies or degrades to a warning, never raises.
 
 The steps change the whole process (FIFO priority, locked memory), so they run in a fresh
 interpreter, never in the test worker.
@@ -20,7 +20,7 @@ CHILD = textwrap.dedent(
     """
     import gc, json, logging, os, sys
     logging.basicConfig(level=logging.WARNING)
-    from qbotd import rt
+    from qbotd.runtime import rt
     report = rt.apply_realtime(
         fifo_priority=10, cpus=[0], lock_all_memory=True, timer_slack_ns=1
     )
@@ -106,7 +106,7 @@ def test_without_privileges_degrades_to_warnings() -> None:
 
 
 def test_bad_requests_are_warnings_in_process() -> None:
-    from qbotd import rt
+    from qbotd.runtime import rt
 
     warnings: list[str] = []
     assert rt.set_fifo_priority(1000, warnings) is None
@@ -118,7 +118,7 @@ def test_bad_requests_are_warnings_in_process() -> None:
 def test_timer_slack_round_trips_in_a_thread() -> None:
     import threading
 
-    from qbotd import rt
+    from qbotd.runtime import rt
 
     seen: list[int | None] = []
 
@@ -134,7 +134,7 @@ def test_timer_slack_round_trips_in_a_thread() -> None:
 GC_CHILD = textwrap.dedent(
     """
     import gc, json
-    from qbotd import rt
+    from qbotd.runtime import rt
     generations = []
     gc.callbacks.append(
         lambda phase, info: generations.append(info["generation"]) if phase == "start" else None

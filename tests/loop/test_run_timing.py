@@ -8,11 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from qbotd.loop import FixedRateLoop, TickTiming, VirtualClock
-from qbotd.loopstats import LoopStats, quantile
-from qbotd.records import Event, TickRecord
-from qbotd.runtiming import RunTiming, tick_lateness_s
-from qbotd.summary import RunSummary
+from qbotd.runtime.loop import FixedRateLoop, TickTiming, VirtualClock
+from qbotd.runtime.loop_stats import LoopStats, quantile
+from qbotd.runtime.records import Event, TickRecord
+from qbotd.runtime.run_timing import RunTiming, tick_lateness_s
+from qbotd.runtime.summary import RunSummary
 
 
 def test_per_tick_lateness_equals_the_loop_statistics_through_stalls() -> None:

@@ -26,9 +26,9 @@ from drivers.plant import DiffDrivePlant
 from drivers.pose.source import MocapPoseSource
 from drivers.sim.world import WorldParams, WorldSim
 from qbotd.config import Config
-from qbotd.daemon import Daemon, Request
-from qbotd.hal import PlantBase
-from qbotd.tables import open_table
+from qbotd.control.table_source import open_table
+from qbotd.runtime.daemon import Daemon, Request
+from qbotd.runtime.hal import PlantBase
 from tests.natnet.conftest import wait_until
 
 STREAMED, WANTED = 5, 7
@@ -242,7 +242,7 @@ class Untracked:
 
 
 def test_first_pose_wait_reports_on_change_at_most_once_a_second_then_fails() -> None:
-    from qbotd.posewait import POSE_WAIT_STATUS_PERIOD_S, FirstPoseWait
+    from qbotd.runtime.pose_wait import POSE_WAIT_STATUS_PERIOD_S, FirstPoseWait
 
     sink, source = StatusLines(), Untracked()
     wait = FirstPoseWait(sink, limit_s=5.0)

@@ -203,12 +203,12 @@ def test_the_daemon_status_shows_the_foreign_datagrams_and_the_config_reaches_th
     the status a `qbotctl status` shows."""
     from drivers.plant import DiffDrivePlant
     from qbotd.config import Config
-    from qbotd.daemon import Daemon
-    from qbotd.factory import Drivers, _natnet
-    from qbotd.hal import PlantBase
-    from qbotd.loopstats import LoopStats
-    from qbotd.status import StatusBoard
-    from qbotd.tables import open_table
+    from qbotd.control.table_source import open_table
+    from qbotd.runtime.daemon import Daemon
+    from qbotd.runtime.driver_factory import Drivers, _natnet
+    from qbotd.runtime.hal import PlantBase
+    from qbotd.runtime.loop_stats import LoopStats
+    from qbotd.runtime.status import StatusBoard
 
     caplog.set_level(logging.WARNING, logger="drivers.natnet.client")
     server = MotiveServer(lambda: TRUE_POSE, command_port=0, data_port=0)

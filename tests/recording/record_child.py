@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from qbotd.config_outputs import RecordingSection
-from qbotd.records import Event
-from qbotd.runrecording import RunRecordings
+from qbotd.config.outputs import RecordingSection
+from qbotd.recording.run import RunRecordings
+from qbotd.runtime.records import Event
 from qbotd.telemetry.demo import make_tick
 
 

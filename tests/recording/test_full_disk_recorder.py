@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 
 from qbotd.recording import Recorder, RecordingError, has_footer, repair_rrd, verify_rrd
-from qbotd.records import Event
-from qbotd.runrecording import RunRecordings
+from qbotd.recording.run import RunRecordings
+from qbotd.runtime.records import Event
 from qbotd.telemetry.demo import make_tick
 from tests.recording.support import circle, wait_until
 from tests.system.smalldisk import TmpfsDisk, open_disk

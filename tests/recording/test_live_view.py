@@ -18,11 +18,11 @@ import pytest
 import rerun.chunk
 
 from qbotd.config import load_config
-from qbotd.config_errors import ConfigError
-from qbotd.config_outputs import RecordingSection
+from qbotd.config.errors import ConfigError
+from qbotd.config.outputs import RecordingSection
 from qbotd.recording import Recorder, RecordingError
 from qbotd.recording.live import LiveServer
-from qbotd.runrecording import RunRecordings
+from qbotd.recording.run import RunRecordings
 from qbotd.telemetry.demo import make_tick
 from tests.recording.support import circle, wait_until
 from tests.recording.viewer import Viewer, entities, read_ticks

@@ -10,14 +10,14 @@ import numpy as np
 import pytest
 import rerun as rr
 
+from qbotd.analysis.export import run_table
 from qbotd.config import Config
-from qbotd.export import run_table
 from qbotd.recording import Recorder
 from qbotd.recording.bench import _old_send_ticks, bench_ticks
 from qbotd.recording.columns import log_event, log_static, send_ticks
 from qbotd.recording.reader import ReadError, read_tables
 from qbotd.recording.runmeta import run_metadata
-from qbotd.records import Event, TickRecord
+from qbotd.runtime.records import Event, TickRecord
 from tests.recording.support import circle
 
 # one lap of the 9 s circle: the heading runs from pi/2 past pi to 5 pi / 2

@@ -15,7 +15,7 @@ import pytest
 import rerun.chunk
 
 from qbotd.recording import Recorder, RecordingError, has_footer, repair_rrd, verify_rrd
-from qbotd.records import Event
+from qbotd.runtime.records import Event
 from qbotd.telemetry.demo import make_tick
 from tests.recording.support import circle
 

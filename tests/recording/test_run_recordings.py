@@ -14,13 +14,13 @@ import pytest
 import rerun.chunk
 
 from qbotd.config import parse_config
-from qbotd.config_errors import ConfigError
-from qbotd.config_outputs import RecordingSection
+from qbotd.config.errors import ConfigError
+from qbotd.config.outputs import RecordingSection
 from qbotd.recording import has_footer, verify_rrd
 from qbotd.recording.bench import bench_ticks, recording_bytes
 from qbotd.recording.paths import PENDING_SUFFIX
-from qbotd.records import Event, TickRecord
-from qbotd.runrecording import RunRecordings
+from qbotd.recording.run import RunRecordings
+from qbotd.runtime.records import Event, TickRecord
 from tests.recording.support import circle, wait_until
 
 

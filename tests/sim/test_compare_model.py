@@ -7,10 +7,10 @@ from pathlib import Path
 
 import pytest
 
-from qbotd import tableload
-from qbotd.compare import compare_recording
-from qbotd.compare_model import run_config, sim_model
+from qbotd.analysis.compare import compare_recording
+from qbotd.analysis.compare_model import run_config, sim_model
 from qbotd.config import Config, ConfigError, load_config
+from qbotd.control import table_load as tableload
 from qbotd.recording.bench import bench_ticks
 from qbotd.recording.runmeta import run_metadata
 from tests.recording.test_reader import raw_recording

@@ -15,9 +15,9 @@ import pytest
 from drivers.hal import Pose2D
 from gains import GainTable
 from qbotd.config import ConfigError, PlantSection, parse_config
-from qbotd.plantflags import PLANT_FLAGS, plant_from_args, world_arguments
-from qbotd.simulate import simulate
-from qbotd.tables import open_table
+from qbotd.control.table_source import open_table
+from qbotd.sim.inprocess import simulate
+from qbotd.sim.plant_flags import PLANT_FLAGS, plant_from_args, world_arguments
 
 CHANGED = {"forward_speed_scale": 1.2, "omega_scale": 0.9, "actuation_latency_s": 0.1,
            "pose_noise_m": 0.001, "angle_noise_rad": 0.0087, "drop_fraction": 0.02,

@@ -10,8 +10,9 @@ import pytest
 
 from drivers.hal import Pose2D
 from drivers.sim.tracklog import TrackLog, write_floats
-from qbotd.records import Event
-from qbotd.simtruth import (
+from qbotd.control.table_source import open_table
+from qbotd.runtime.records import Event
+from qbotd.sim.world_truth import (
     RunWindow,
     TickLog,
     kobuki_commands,
@@ -20,7 +21,6 @@ from qbotd.simtruth import (
     run_window,
     sim_truth,
 )
-from qbotd.tables import open_table
 
 
 def test_the_run_window_is_the_last_run_from_running_to_its_end() -> None:

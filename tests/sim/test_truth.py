@@ -1,4 +1,4 @@
-"""The truth figures on synthetic tracks with known answers (qbotd.truth)."""
+"""The truth figures on synthetic tracks with known answers (qbotd.sim.truth)."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from qbotd.summary import settle_index, summarise
-from qbotd.truth import truth_summary
+from qbotd.runtime.summary import settle_index, summarise
+from qbotd.sim.truth import truth_summary
 
 RADIUS_M, PERIOD_S = 0.5, 9.0
 OMEGA = 2.0 * math.pi / PERIOD_S

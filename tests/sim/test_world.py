@@ -16,8 +16,8 @@ from drivers.hal import Pose2D
 from drivers.kobuki.commands import BaseControl, encode_packet
 from drivers.sim.__main__ import parse_args
 from drivers.sim.world import WorldParams, WorldSim
-from qbotd.plantflags import PLANT_FLAGS
-from qbotd.simtruth import read_floats
+from qbotd.sim.plant_flags import PLANT_FLAGS
+from qbotd.sim.world_truth import read_floats
 
 START = Pose2D(0.4, 0.0, math.pi / 2)
 

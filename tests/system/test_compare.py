@@ -14,7 +14,7 @@ from typing import Any
 
 import pytest
 
-from qbotd.cli import make_parser
+from qbotd.cli.main import make_parser
 from tests.system.conftest import QbotdProcess, python_m, sim_args
 
 pytestmark = [pytest.mark.system]

@@ -15,7 +15,7 @@ from tests.system.conftest import Spawn, StateLog, endpoint_of, free_port, sim_a
 pytestmark = pytest.mark.system
 
 _SCRIPT = Path(sys.executable).with_name("qbotctl")
-QBOTCTL = [str(_SCRIPT)] if _SCRIPT.is_file() else [sys.executable, "-m", "qbotd.cli_ctl"]
+QBOTCTL = [str(_SCRIPT)] if _SCRIPT.is_file() else [sys.executable, "-m", "qbotd.cli.qbotctl"]
 
 
 def qbotctl(port: int, *args: str, timeout_s: float = 30.0) -> subprocess.CompletedProcess[str]:

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import rerun.chunk
 
-from qbotd.export import run_table
+from qbotd.analysis.export import run_table
 from qbotd.recording import has_footer, verify_rrd
 from tests.system.conftest import (
     Spawn,

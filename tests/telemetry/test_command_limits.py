@@ -11,15 +11,15 @@ from pathlib import Path
 import pytest
 
 from gains import GainTable
-from qbotd.commandqueue import TIMED_OUT
 from qbotd.config import Config, ConfigError, parse_config
-from qbotd.daemon import Daemon
-from qbotd.modes import Mode
-from qbotd.tableload import TableLoader, TableLoadError
-from qbotd.tables import open_table
+from qbotd.control.modes import Mode
+from qbotd.control.table_load import TableLoader, TableLoadError
+from qbotd.control.table_source import open_table
+from qbotd.runtime.command_queue import TIMED_OUT
+from qbotd.runtime.daemon import Daemon
 from qbotd.telemetry import CommandReply, StartCommand, StopCommand, TelemetryConfigError
 from qbotd.telemetry.endpoints import check_endpoint
-from qbotd.telemetryglue import CommandBridge
+from qbotd.telemetry.glue import CommandBridge
 from tests.telemetry.test_stale_commands import Ticker, make_daemon
 
 

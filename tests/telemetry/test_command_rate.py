@@ -12,14 +12,14 @@ from conftest import free_port
 
 from gains import GainTable
 from qbotd.config import ConfigError, parse_config
-from qbotd.daemon import Request
-from qbotd.modes import Mode
-from qbotd.tables import open_table
+from qbotd.control.modes import Mode
+from qbotd.control.table_source import open_table
+from qbotd.runtime.daemon import Request
 from qbotd.telemetry import QbotClient, Status, StopCommand, Telemetry, ZenohSettings
 from qbotd.telemetry.commands import decode_reply
 from qbotd.telemetry.demo import ToyRobot
+from qbotd.telemetry.glue import CommandBridge, start_telemetry
 from qbotd.telemetry.ratelimit import TokenBucket
-from qbotd.telemetryglue import CommandBridge, start_telemetry
 from tests.telemetry.test_command_limits import Replies
 from tests.telemetry.test_stale_commands import Ticker, make_daemon
 

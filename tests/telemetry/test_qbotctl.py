@@ -15,7 +15,7 @@ from qbotd.telemetry.demo import make_tick
 
 def qbotctl(*args: str, timeout_s: float = 30) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, "-m", "qbotd.cli_ctl", *args],
+        [sys.executable, "-m", "qbotd.cli.qbotctl", *args],
         capture_output=True, text=True, timeout=timeout_s,
     )  # fmt: skip
 

@@ -18,15 +18,15 @@ import pytest
 from drivers.hal import Pose2D
 from drivers.plant import DiffDrivePlant
 from gains import GainTable
-from qbotd.commandqueue import CANCELLED_BY_STOP, TIMED_OUT, Request
 from qbotd.config import Config
-from qbotd.daemon import Daemon
-from qbotd.hal import PlantBase, PlantPoseSource
-from qbotd.modes import Mode
-from qbotd.records import Event, TickRecord
-from qbotd.tables import open_table
+from qbotd.control.modes import Mode
+from qbotd.control.table_source import open_table
+from qbotd.runtime.command_queue import CANCELLED_BY_STOP, TIMED_OUT, Request
+from qbotd.runtime.daemon import Daemon
+from qbotd.runtime.hal import PlantBase, PlantPoseSource
+from qbotd.runtime.records import Event, TickRecord
 from qbotd.telemetry import CommandReply, StartCommand, StopCommand
-from qbotd.telemetryglue import CommandBridge
+from qbotd.telemetry.glue import CommandBridge
 
 X0 = Pose2D(0.4, 0.0, math.pi / 2)
 

@@ -9,8 +9,8 @@ import struct
 import msgpack
 import numpy as np
 
-from qbotd.modes import Mode
-from qbotd.records import TickRecord
+from qbotd.control.modes import Mode
+from qbotd.runtime.records import TickRecord
 from qbotd.telemetry.schema import decode_state, encode_tick
 from qbotd.telemetry.stateenc import encode_state
 

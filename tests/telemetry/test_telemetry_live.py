@@ -8,7 +8,7 @@ import msgpack
 import pytest
 from conftest import Daemon
 
-from qbotd.records import Event
+from qbotd.runtime.records import Event
 from qbotd.telemetry import QbotClient, Telemetry, ZenohSettings
 from qbotd.telemetry.demo import make_tick
 from tests.telemetry.test_telemetry_schema import STATE_FIELDS

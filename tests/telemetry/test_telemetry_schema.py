@@ -7,7 +7,7 @@ import math
 import msgpack
 import pytest
 
-from qbotd.records import Event
+from qbotd.runtime.records import Event
 from qbotd.telemetry import RobotKeys, Status, TelemetryConfigError, TelemetryError, decode_state
 from qbotd.telemetry.demo import make_tick
 from qbotd.telemetry.schema import decode_map, encode_event, encode_status, encode_tick

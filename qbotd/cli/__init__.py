@@ -1,0 +1,1 @@
+"""The command-line programs: ``qbotd`` and its subcommands, and ``qbotctl``."""

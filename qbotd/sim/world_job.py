@@ -1,0 +1,163 @@
+"""``qbotd sim``: the main job. The world simulator in its own process (mock Kobuki on a pty,
+simulated Motive on loopback UDP), and the daemon against it through the real drivers.
+
+The world writes its true track and the firmware's command pickups into the job's
+temporary directory when it stops (:meth:`WorldProcess.stop`), for qbotd.sim.world_truth.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import os
+import selectors
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from qbotd.config import Config
+from qbotd.runtime.driver_factory import StartupError
+from qbotd.sim.world_truth import read_floats
+
+__all__ = ["WorldProcess", "sim_config", "world_process"]
+
+logger = logging.getLogger(__name__)
+
+READY_TIMEOUT_S = 15.0
+# The world joins its threads (2 s each at most) and writes its logs before it exits.
+STOP_TIMEOUT_S = 10.0
+
+
+@dataclass
+class WorldProcess:
+    """A running ``python -m drivers.sim``: its pty link, NatNet port, stdin for faults,
+    and where it writes its truth and pickup logs on exit."""
+
+    proc: subprocess.Popen[str]
+    link: Path
+    device: str
+    command_port: int
+    truth_path: Path | None = None
+    pickup_path: Path | None = None
+
+    def stop(self) -> None:
+        """End the simulator (SIGTERM: it writes its logs), waiting a bounded time."""
+        _terminate(self.proc, timeout_s=STOP_TIMEOUT_S)
+
+    def truth_track(self) -> np.ndarray:
+        """After :meth:`stop`: the true track, rows (stamp_s, x_m, y_m, theta_rad)."""
+        return read_floats(self.truth_path, 4) if self.truth_path else np.empty((0, 4))
+
+    def pickups(self) -> np.ndarray:
+        """After :meth:`stop`: the firmware's command pickups, rows (stamp_s, speed, radius)."""
+        return read_floats(self.pickup_path, 3) if self.pickup_path else np.empty((0, 3))
+
+    def send(self, line: str) -> None:
+        """Send one fault/command line to the simulator."""
+        if self.proc.stdin is not None and self.proc.poll() is None:
+            self.proc.stdin.write(line.rstrip("\n") + "\n")
+            self.proc.stdin.flush()
+
+
+@contextmanager
+def world_process(
+    args: Sequence[str] = (), *, directory: Path | None = None
+) -> Iterator[WorldProcess]:
+    """Start the world simulator, wait for READY, and stop it on exit."""
+    with tempfile.TemporaryDirectory(prefix="qbotd-sim-") as tmp:
+        link = Path(directory or tmp) / "kobuki"
+        truth, pickups = Path(tmp) / "truth.f64", Path(tmp) / "pickups.f64"
+        cmd = [
+            sys.executable,
+            "-m",
+            "drivers.sim",
+            "--link",
+            str(link),
+            "--command-port",
+            "0",
+            f"--truth-log={truth}",
+            f"--pickup-log={pickups}",
+            *args,
+        ]
+        proc = subprocess.Popen(
+            cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1
+        )
+        try:
+            device, port = _await_ready(proc)
+            yield WorldProcess(proc, link, device, port, truth, pickups)
+        finally:
+            _terminate(proc)
+
+
+def _await_ready(proc: subprocess.Popen[str]) -> tuple[str, int]:
+    if proc.stdout is None:
+        raise StartupError("world simulator has no stdout")
+    selector = selectors.DefaultSelector()
+    selector.register(proc.stdout, selectors.EVENT_READ)
+    deadline = time.monotonic() + READY_TIMEOUT_S
+    try:
+        while time.monotonic() < deadline:
+            if proc.poll() is not None:
+                raise StartupError(f"world simulator exited with status {proc.returncode}")
+            if not selector.select(timeout=0.2):
+                continue
+            line = proc.stdout.readline()
+            if line.startswith("READY "):
+                _, device, port = line.split()
+                return device, int(port)
+    finally:
+        selector.close()
+    raise StartupError(f"world simulator not ready within {READY_TIMEOUT_S:g} s")
+
+
+def _terminate(proc: subprocess.Popen[str], timeout_s: float = 3.0) -> None:
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=3.0)
+    for stream in (proc.stdin, proc.stdout):
+        if stream is not None:
+            try:
+                stream.close()
+            except OSError:
+                pass
+
+
+def sim_config(
+    world: WorldProcess,
+    *,
+    base: Config | None = None,
+    zenoh_listen: str | None = None,
+    telemetry: bool = True,
+    record: bool = True,
+    duration_s: float = 0.0,
+    recording_dir: str = "runs",
+) -> Config:
+    """The hardware-in-the-loop configuration for a running world simulator."""
+    base = base or Config()
+    listen = (zenoh_listen,) if zenoh_listen else base.telemetry.listen
+    config = dataclasses.replace(
+        base,
+        pose_source="natnet",
+        drive_sink="kobuki",
+        base_dir=os.getcwd(),
+        kobuki=dataclasses.replace(base.kobuki, port=str(world.link), connect_timeout_s=5.0),
+        natnet=dataclasses.replace(
+            base.natnet, server="127.0.0.1", command_port=world.command_port, data_port=0
+        ),
+        run=dataclasses.replace(base.run, autostart=True, max_duration_s=duration_s),
+        telemetry=dataclasses.replace(base.telemetry, enabled=telemetry, listen=listen),
+        recording=dataclasses.replace(base.recording, enabled=record, directory=recording_dir),
+    )
+    config.check()
+    return config
