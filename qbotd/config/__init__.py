@@ -2,47 +2,11 @@
 
     from qbotd.config import Config, ConfigError, load_config, parse_config
 
-The loader (``qbotd.config.loader``) assembles the sections defined beside it.
+The loader (``qbotd.config.loader``) assembles the sections defined beside it; this package
+exports exactly the loader's public names.
 """
 
-from qbotd.config.loader import (
-    Config,
-    ConfigError,
-    ControlSection,
-    CorrectionEntry,
-    DaemonSection,
-    FilterSection,
-    GainsSection,
-    KobukiSection,
-    NatNetSection,
-    OnlineCalibrationSection,
-    PlantSection,
-    RecordingSection,
-    RunSection,
-    SafetySection,
-    StartGateSection,
-    TelemetrySection,
-    load_config,
-    parse_config,
-)
+from qbotd.config import loader as _loader
+from qbotd.config.loader import *  # noqa: F403  (the loader's __all__, kept in one place)
 
-__all__ = [
-    "Config",
-    "ConfigError",
-    "ControlSection",
-    "CorrectionEntry",
-    "DaemonSection",
-    "FilterSection",
-    "GainsSection",
-    "KobukiSection",
-    "NatNetSection",
-    "OnlineCalibrationSection",
-    "PlantSection",
-    "RecordingSection",
-    "RunSection",
-    "SafetySection",
-    "StartGateSection",
-    "TelemetrySection",
-    "load_config",
-    "parse_config",
-]
+__all__ = _loader.__all__
