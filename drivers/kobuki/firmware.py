@@ -1,8 +1,8 @@
 """KobukiFirmware: a simulated Kobuki base on a pseudo-terminal, moving a DiffDrivePlant.
 
-It streams 50 Hz feedback in the real sub-payload order, executes base control with the
-firmware's semantics (outer wheel thresholded at 0.7 m/s, 0.230 m decode geometry),
-answers version, UDID and gain requests in the next packet, and takes injected faults.
+It streams 50 Hz feedback in the real sub-payload order, executes the host's commands
+(``drivers.kobuki.firmware_commands``: base control with the firmware's semantics, version,
+UDID and gain requests answered in the next packet) and takes injected faults.
 """
 
 from __future__ import annotations
@@ -12,34 +12,23 @@ import os
 import random
 import threading
 import time
-from collections import deque
-from dataclasses import dataclass, replace
-from typing import Final
+from dataclasses import replace
 
-from drivers.kobuki.commands import (
-    BaseControl,
-    Command,
-    GetControllerGain,
-    GpOutput,
-    RequestExtra,
-    SetControllerGain,
-    decode_commands,
-)
-from drivers.kobuki.convert import wheel_speeds_from_speed_radius
+from drivers.kobuki.commands import BaseControl, Command, decode_commands
 from drivers.kobuki.faults import WireFaults
-from drivers.kobuki.feedback import (
-    ControllerInfo,
-    Udid,
-    Version,
-    decode_feedback,
-    encode_feedback,
+from drivers.kobuki.feedback import Udid, Version, decode_feedback, encode_feedback
+from drivers.kobuki.firmware_commands import (
+    DEFAULT_FIRMWARE_VERSION,
+    DEFAULT_HARDWARE_VERSION,
+    DEFAULT_UDID,
+    HostCommands,
+    ReceivedCommand,
 )
 from drivers.kobuki.parser import PacketParser, ParserStats
 from drivers.kobuki.protocol import (
     FEEDBACK_PERIOD_S,
     FIRMWARE_WHEEL_BASE_M,
     MAX_WHEEL_SPEED_MPS,
-    ExtraFlag,
     KobukiFrameError,
     frame,
 )
@@ -52,20 +41,8 @@ __all__ = ["KobukiFirmware", "ReceivedCommand"]
 
 logger = logging.getLogger(__name__)
 
-# A typical base (the versions kobuki-version-info shows in the official docs).
-DEFAULT_HARDWARE_VERSION: Final = Version(1, 0, 4)
-DEFAULT_FIRMWARE_VERSION: Final = Version(1, 2, 0)
-DEFAULT_UDID: Final = Udid(97713968, 842422349, 1361404194)
 # Behind schedule by more than this, the firmware skips ahead instead of bursting.
 _MAX_LAG_S = 0.2
-
-
-@dataclass(frozen=True, slots=True)
-class ReceivedCommand:
-    """A command the firmware decoded, with the host monotonic time it was read."""
-
-    stamp_s: float
-    command: Command
 
 
 class KobukiFirmware:
@@ -104,13 +81,12 @@ class KobukiFirmware:
         self.plant = plant
         self._link = PtyLink(link_path)
         self._step_plant = step_plant
-        self._latency_s = command_latency_s
-        self._watchdog_s = firmware_watchdog_s
-        self._wheel_base_m = wheel_base_m
-        self._max_wheel_mps = max_wheel_speed_mps
         self._period_s = period_s
-        self._versions = (hardware_version, firmware_version, udid)
-        self._gain = ControllerInfo(0, 100000, 100, 2000)
+        self._host = HostCommands(
+            plant, latency_s=command_latency_s, watchdog_s=firmware_watchdog_s,
+            wheel_base_m=wheel_base_m, max_wheel_speed_mps=max_wheel_speed_mps,
+            versions=(hardware_version, firmware_version, udid), now_s=time.monotonic(),
+        )  # fmt: skip
         self._rng = random.Random(seed)
         self._synth = SensorSynth(
             plant.state(), seed=seed, plant_wheel_base_m=plant.params.wheel_base_m
@@ -120,13 +96,6 @@ class KobukiFirmware:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._parser = PacketParser()
-        self._received: deque[ReceivedCommand] = deque(maxlen=100_000)
-        self._pending: deque[tuple[float, BaseControl]] = deque()
-        self._active = BaseControl(0, 0)
-        self._last_base_s = time.monotonic()
-        self._reply_flags = 0  # ExtraFlag bits asked for since the last packet
-        self._reply_gain = False
-        self._gp_out = 0
         self._faults = WireFaults(self._rng)
         self._silent_until_s = 0.0
         self._deaf_until_s = 0.0
@@ -176,12 +145,12 @@ class KobukiFirmware:
 
     def received(self) -> list[ReceivedCommand]:
         with self._lock:
-            return list(self._received)
+            return list(self._host.received)
 
     def active_command(self) -> BaseControl:
         """The base control currently driving the wheels."""
         with self._lock:
-            return self._active
+            return self._host.active
 
     def parser_stats(self) -> ParserStats:
         with self._lock:
@@ -233,10 +202,7 @@ class KobukiFirmware:
         charger (bit fields as on the wire), battery_v, digital_in."""
         with self._lock:
             self._sensors = replace(self._sensors, **changes)  # type: ignore[arg-type]
-            if self._sensors.over_current:
-                self.plant.command_wheels(0.0, 0.0)
-            else:
-                self._drive(self._active)
+            self._host.cut_off(bool(self._sensors.over_current))
 
     def sensors(self) -> SensorState:
         with self._lock:
@@ -268,7 +234,7 @@ class KobukiFirmware:
             self._serve_host(now)
             state = self.plant.step(dt_ms / 1000.0) if self._step_plant else self.plant.state()
             payload = self._synth.payload(state, self._sensors, dt_ms)
-            replies = self._take_replies()
+            replies = self._host.take_replies()
             if replies:  # now and then: the full encoder puts them in the firmware's order
                 payload = encode_feedback(with_replies(decode_feedback(payload), **replies))
             if now < self._silent_until_s or not self._link.is_open:
@@ -284,20 +250,6 @@ class KobukiFirmware:
             with self._lock:
                 self._link.write(chunk)
 
-    def _take_replies(self) -> dict[str, object]:
-        """The replies the host asked for since the last packet (usually none)."""
-        flags, self._reply_flags = self._reply_flags, 0
-        gain, self._reply_gain = self._reply_gain, False
-        if not (flags or gain):
-            return {}
-        hardware, firmware, udid = self._versions
-        return {
-            "hardware_version": hardware if flags & ExtraFlag.HARDWARE_VERSION else None,
-            "firmware_version": firmware if flags & ExtraFlag.FIRMWARE_VERSION else None,
-            "udid": udid if flags & ExtraFlag.UDID else None,
-            "controller_info": self._gain if gain else None,
-        }
-
     def _serve_host(self, now: float) -> None:
         """Read and execute what the host sent; bad bytes are dropped by the parser."""
         try:
@@ -305,55 +257,10 @@ class KobukiFirmware:
         except OSError as exc:
             logger.debug("host read: %s", exc)
             data = b""
-        base: BaseControl | None = None
+        commands: list[Command] = []
         for payload in self._parser.feed(data) if data else ():
             try:
-                commands = decode_commands(payload)
+                commands += decode_commands(payload)
             except KobukiFrameError:
                 continue
-            for cmd in commands:
-                self._received.append(ReceivedCommand(now, cmd))
-                if isinstance(cmd, BaseControl):
-                    base = cmd  # read at the same instant: the last one wins at once
-                else:
-                    self._execute(cmd, now)
-        if base is not None:
-            self._execute(base, now)
-        while self._pending and self._pending[0][0] <= now:
-            self._drive(self._pending.popleft()[1])
-        expired = self._watchdog_s is not None and now - self._last_base_s > self._watchdog_s
-        if expired and self._active != BaseControl(0, 0) and not self._pending:
-            logger.info("firmware watchdog: no base control for %s s", self._watchdog_s)
-            self._drive(BaseControl(0, 0))
-
-    def _execute(self, cmd: Command, now: float) -> None:
-        match cmd:
-            case BaseControl():
-                self._last_base_s = now
-                if self._latency_s > 0.0:
-                    self._pending.append((now + self._latency_s, cmd))
-                else:
-                    self._drive(cmd)
-            case RequestExtra(flags):
-                self._reply_flags |= int(flags)
-            case GetControllerGain():
-                self._reply_gain = True
-            case SetControllerGain(gain_type, kp, ki, kd):
-                self._gain = ControllerInfo(gain_type, kp, ki, kd)
-                self._reply_gain = True
-            case GpOutput(bits):
-                self._gp_out = bits
-            case _:
-                logger.debug("firmware ignores %r", cmd)
-
-    def _drive(self, cmd: BaseControl) -> None:
-        self._active = cmd
-        if self._sensors.over_current:
-            return
-        left, right = wheel_speeds_from_speed_radius(
-            cmd.speed_mmps,
-            cmd.radius_mm,
-            wheel_base_m=self._wheel_base_m,
-            max_wheel_speed_mps=self._max_wheel_mps,
-        )
-        self.plant.command_wheels(left, right)
+        self._host.take(commands, now)
