@@ -24,7 +24,7 @@ from drivers.kobuki.commands import (
     SetControllerGain,
 )
 from drivers.kobuki.convert import wheel_speeds_from_speed_radius
-from drivers.kobuki.feedback import ControllerInfo, Udid, Version
+from drivers.kobuki.feedback_types import ControllerInfo, Udid, Version
 from drivers.kobuki.protocol import ExtraFlag
 from drivers.plant import DiffDrivePlant
 

@@ -2,7 +2,8 @@
 
 A single background thread owns both sockets: it (re)sends NAT_CONNECT until server info
 arrives, sends keep-alives in unicast, fetches model definitions, drains every datagram
-that is waiting and keeps only the newest frame per rigid body. Callers read snapshots
+that is waiting (``drivers.natnet.receive_loop``) and keeps only the newest frame per rigid
+body. Callers read snapshots
 (``latest_body``, ``stats``, ``diagnose``) and are never blocked on the network.
 
 Only the server's datagrams are used (``drivers.natnet.origin``): frames from the server's
@@ -15,7 +16,6 @@ the rigid body missing) the thread logs the diagnosis, rate-limited.
 from __future__ import annotations
 
 import logging
-import select
 import socket
 import threading
 import time
@@ -32,12 +32,12 @@ from drivers.natnet.origin import ServerOrigin
 from drivers.natnet.protocol import (
     DEFAULT_COMMAND_PORT,
     DEFAULT_DATA_PORT,
-    MAX_PACKET_BYTES,
     MessageId,
     NatNetVersion,
 )
+from drivers.natnet.receive_loop import POLL_S as POLL_S
+from drivers.natnet.receive_loop import ReceiveLoop
 from drivers.natnet.receiver import FrameCallback, Receiver
-from drivers.natnet.rigidbodies import BodyFrame
 from drivers.natnet.samples import ClientStats, LatencySource, RigidBodySample, estimate_latency
 from drivers.natnet.sequence import RESYNC_FRAMES, FrameSequence
 from drivers.natnet.sockets import open_command_socket, open_data_socket
@@ -48,13 +48,7 @@ __all__ = ["NatNetClient"]
 
 logger = logging.getLogger(__name__)
 
-POLL_S: Final = 0.02
-# Datagrams read per wake-up before the newest frame is published and the periodic work
-# runs: a flood (foreign or not) can delay the pose by one batch, never starve it.
-DRAIN_BATCH: Final = 64
 DIAGNOSIS_LOG_PERIOD_S: Final = 30.0
-_POLL_MS: Final = int(POLL_S * 1000)
-_READABLE: Final = select.POLLIN | select.POLLERR
 
 
 class NatNetClient:
@@ -109,7 +103,6 @@ class NatNetClient:
         self._rigid_body_id = rigid_body_id
         self._diagnosis_period_s = diagnosis_log_period_s
         self._next_diagnosis_s = 0.0
-        self._next_periodic_s = 0.0
         self._fixed_latency_s = fixed_latency_s
         self._network_latency_s = network_latency_s
         self._upkeep = Upkeep(
@@ -123,11 +116,11 @@ class NatNetClient:
             on_frame=on_frame,
         )  # fmt: skip
         self._clock = clock
+        self._loop = ReceiveLoop(self._rx, clock, self._periodic)
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._sockets: list[socket.socket] = []
         self._started_s: float | None = None
-        self.wakes = 0  # receive-thread wake-ups (written by it alone)
 
     # ---- lifecycle -------------------------------------------------------------------------
     def start(self) -> None:
@@ -203,6 +196,11 @@ class NatNetClient:
         """The bitstream version frames are decoded with."""
         return self._rx.version
 
+    @property
+    def wakes(self) -> int:
+        """Receive-thread wake-ups (written by that thread alone)."""
+        return self._loop.wakes
+
     def stats(self) -> ClientStats:
         """A snapshot of the counters."""
         now = self._clock()
@@ -250,23 +248,7 @@ class NatNetClient:
             logger.debug("send to %s failed: %s", self._server, exc)
 
     def _run(self) -> None:
-        # One wake per datagram (or per POLL_S without one); the periodic work at most every
-        # POLL_S, not on every frame.
-        poller = select.poll()
-        by_fd = {}
-        for sock in self._sockets:
-            poller.register(sock, _READABLE)
-            by_fd[sock.fileno()] = sock
-        buffer = bytearray(MAX_PACKET_BYTES)  # the receive thread's alone
-        while not self._stop.is_set():
-            ready = poller.poll(_POLL_MS)
-            self.wakes += 1
-            for fd, _ in ready:
-                self._drain(by_fd[fd], buffer)
-            now = self._clock()
-            if now >= self._next_periodic_s:
-                self._next_periodic_s = now + POLL_S
-                self._periodic(now)
+        self._loop.run(self._sockets, self._stop)
 
     def _periodic(self, now: float) -> None:
         for packet in self._upkeep.due(now, have_server_info=self._rx.info is not None):
@@ -280,22 +262,3 @@ class NatNetClient:
         if lines:
             host, port = self._server
             logger.warning("NatNet server %s:%d: %s", host, port, " ".join(lines))
-
-    def _drain(self, sock: socket.socket, buffer: bytearray) -> None:
-        newest: BodyFrame | None = None
-        newest_s = 0.0
-        rx, clock = self._rx, self._clock
-        for _ in range(DRAIN_BATCH):
-            try:
-                length, source = sock.recvfrom_into(buffer)
-            except (BlockingIOError, InterruptedError):
-                break
-            except OSError as exc:  # e.g. ICMP port unreachable surfaced as ECONNREFUSED
-                logger.debug("receive failed: %s", exc)
-                break
-            received_s = clock()
-            frame = rx.datagram(buffer, length, source, received_s)
-            if frame is not None:
-                newest, newest_s = frame, received_s
-        if newest is not None:
-            rx.publish(newest, newest_s)

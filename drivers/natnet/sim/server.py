@@ -1,12 +1,13 @@
 """MotiveServer: a simulated OptiTrack Motive that streams one rigid body over real UDP.
 
 One thread serves the command socket (connect, discovery, keep-alive, requests, model
-definitions, echo) and streams frame n, exposed at ``start + n / rate_hz``, ``latency_s``
-later to every registered unicast client or to the multicast group. It wakes once per
-frame, at its send time: the truth is read then and taken back to the exposure time
-(``drivers.natnet.sim.truth.TruthReader``), the packet is one precompiled pack
-(``drivers.natnet.sim.encoder``). Faults (noise, dropouts, drops, duplicates, reorders,
-silences, rigid-body removal) come from one seeded generator or from method calls.
+definitions, echo: ``drivers.natnet.sim.commands``) and streams frame n, exposed at
+``start + n / rate_hz``, ``latency_s`` later to every registered unicast client or to the
+multicast group. It wakes once per frame, at its send time: the truth is read then and
+taken back to the exposure time (``drivers.natnet.sim.truth.TruthReader``), the packet is
+one precompiled pack (``drivers.natnet.sim.encoder``). Faults (noise, dropouts, drops,
+duplicates, reorders, silences, rigid-body removal) come from one seeded generator or from
+method calls.
 """
 
 from __future__ import annotations
@@ -20,31 +21,14 @@ from collections.abc import Callable
 from typing import Final
 
 from drivers.hal import Pose2D
-from drivers.natnet.messages import (
-    ConnectRequest,
-    EchoRequest,
-    RawMessage,
-    Request,
-    ServerInfo,
-    decode_packet,
-    encode_echo_response,
-    encode_packet,
-    encode_server_info,
-)
+from drivers.natnet.messages import ServerInfo
 from drivers.natnet.models import ModelDefinitions
-from drivers.natnet.models_codec import write_model_definitions
-from drivers.natnet.protocol import (
-    DEFAULT_MULTICAST_GROUP,
-    SUPPORTED_VERSIONS,
-    MessageId,
-    NatNetDecodeError,
-    NatNetVersion,
-)
+from drivers.natnet.protocol import DEFAULT_MULTICAST_GROUP, SUPPORTED_VERSIONS, NatNetVersion
 from drivers.natnet.sim.clients import UnicastClients
+from drivers.natnet.sim.commands import CommandChannel
 from drivers.natnet.sim.encoder import FrameEncoder
 from drivers.natnet.sim.faults import Delivery, FaultOptions, Faults
 from drivers.natnet.sim.outbox import Outbox
-from drivers.natnet.sim.requests import answer_request
 from drivers.natnet.sim.scene import Scene
 from drivers.natnet.sim.truth import TruthReader, TruthSource
 from drivers.threads import NamedThread
@@ -116,7 +100,10 @@ class MotiveServer:
         self._multicast: tuple[tuple[str, int], ...] = ()
         self._outbox = Outbox()
         self._frame_number = 0
-        self._last_frame_packet: bytes | None = None
+        self._channel = CommandChannel(
+            self, self._clients, rate_hz=rate_hz, clock_hz=high_res_clock_hz,
+            may_switch=multicast_group is None,
+        )  # fmt: skip
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._command: socket.socket | None = None
@@ -124,7 +111,6 @@ class MotiveServer:
         self._start_s = 0.0
         self.frames_produced = 0
         self.frames_sent = 0
-        self.garbled_requests = 0
         self.wakes = 0  # the thread's wake-ups (one per frame when nothing else happens)
 
     # ---- lifecycle -------------------------------------------------------------------------
@@ -177,6 +163,11 @@ class MotiveServer:
         """The bitstream version being streamed."""
         return self._version
 
+    @property
+    def garbled_requests(self) -> int:
+        """Datagrams on the command socket that did not decode."""
+        return self._channel.garbled
+
     def clients(self) -> tuple[tuple[str, int], ...]:
         """Registered unicast clients."""
         return self._clients.addresses()
@@ -218,12 +209,18 @@ class MotiveServer:
         """The data descriptions of the current scene."""
         return self._scene.model_definitions()
 
+    def switch_version(self, version: NatNetVersion) -> None:
+        """Stream ``version`` from the next frame on (a "Bitstream,X.Y" request does this)."""
+        self._version = version
+        self._encoder = FrameEncoder(version)
+
     # ---- the thread ------------------------------------------------------------------------
     def _run(self) -> None:
-        if self._command is None:
+        command = self._command
+        if command is None:
             return
         poller = select.poll()
-        poller.register(self._command, select.POLLIN)
+        poller.register(command, select.POLLIN)
         period_s = 1.0 / self._rate_hz
         latency_s = self._latency_s
         while not self._stop.is_set():
@@ -231,7 +228,7 @@ class MotiveServer:
             wake_s = min(self._frame_number * period_s + latency_s, self._outbox.next_s)
             wait_s = min(max(0.0, wake_s - self.time_s()), MAX_WAIT_S)
             if poller.poll(1000.0 * wait_s):  # rounded up to the next ms: never early
-                self._serve_commands()
+                self._channel.serve(command)
             self.wakes += 1
             now = self.time_s()
             self._produce_frames(now, period_s)
@@ -253,7 +250,7 @@ class MotiveServer:
             packet = self._scene.packet(self._frame_number, t_s, truth, self._encoder)
             self._frame_number += 1
             self.frames_produced += 1
-            self._last_frame_packet = packet
+            self._channel.last_frame = packet
             if self.faults.silent(t_s):
                 continue
             fate, send_s = self.faults.delivery(), t_s + self._latency_s
@@ -280,59 +277,3 @@ class MotiveServer:
                 self.frames_sent += 1
             except OSError as exc:
                 logger.debug("send to %s failed: %s", target, exc)
-
-    def _serve_commands(self) -> None:
-        while self._command is not None:
-            try:
-                data, address = self._command.recvfrom(65536)
-            except (BlockingIOError, InterruptedError):
-                return
-            except OSError as exc:
-                logger.debug("command receive failed: %s", exc)
-                return
-            try:
-                self._answer(data, address)
-            except NatNetDecodeError as exc:
-                self.garbled_requests += 1
-                logger.debug("garbled request from %s: %s", address, exc)
-
-    def _reply(self, packet: bytes, address: tuple[str, int]) -> None:
-        if self._command is not None:
-            try:
-                self._command.sendto(packet, address)
-            except OSError as exc:
-                logger.debug("reply to %s failed: %s", address, exc)
-
-    def _answer(self, data: bytes, address: tuple[str, int]) -> None:
-        message = decode_packet(data, self._version)
-        now = self.time_s()
-        if isinstance(message, ConnectRequest):
-            if data[0] == MessageId.CONNECT:
-                self._clients.connect(address, now)
-            self._reply(encode_server_info(self.server_info()), address)
-        elif isinstance(message, Request):
-            self._reply(self._request(message.command), address)
-        elif isinstance(message, EchoRequest):
-            ticks = int((now + 1.0) * self._clock_hz)
-            self._reply(encode_echo_response(message.client_timestamp, ticks), address)
-        elif isinstance(message, RawMessage):
-            kind = message.message_id
-            if kind == MessageId.KEEP_ALIVE:
-                self._clients.heard(address, now)
-            elif kind == MessageId.DISCONNECT:
-                self._clients.disconnect(address)
-            elif kind == MessageId.REQUEST_MODEL_DEF:
-                payload = write_model_definitions(self.model_definitions(), self._version)
-                self._reply(encode_packet(MessageId.MODEL_DEF, payload), address)
-            elif kind == MessageId.REQUEST_FRAME_OF_DATA and self._last_frame_packet:
-                self._reply(self._last_frame_packet, address)
-
-    def _request(self, command: str) -> bytes:
-        reply, wanted = answer_request(
-            command, rate_hz=self._rate_hz, version=self._version,
-            may_switch=self._group is None,
-        )  # fmt: skip
-        if wanted is not None:
-            self._version = wanted
-            self._encoder = FrameEncoder(wanted)
-        return reply
