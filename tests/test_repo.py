@@ -55,3 +55,20 @@ def test_layering() -> None:
         for path in (ROOT / package).rglob("*.py"):
             bad = imports_of(path) & banned
             assert not bad, f"{path.relative_to(ROOT)} imports {sorted(bad)}"
+
+
+MAX_MODULE_LINES = 300
+# Modules other branches of issue 13 are splitting; the lead empties this after merging.
+BEING_SPLIT = frozenset({"drivers/kobuki/driver.py", "qbotd/recording/recorder.py"})
+
+
+def test_no_module_is_over_300_lines() -> None:
+    """Small modules with one idea each: a module past the limit is split instead."""
+    offenders = sorted(
+        f"{path.relative_to(ROOT).as_posix()} ({lines} lines)"
+        for package in ("qbotd", "drivers", "gains", "tests")
+        for path in (ROOT / package).rglob("*.py")
+        if (lines := len(path.read_text().splitlines())) > MAX_MODULE_LINES
+        and path.relative_to(ROOT).as_posix() not in BEING_SPLIT
+    )
+    assert not offenders, f"modules over {MAX_MODULE_LINES} lines: {', '.join(offenders)}"
