@@ -113,3 +113,20 @@ def test_qbotd_subpackages_are_layered() -> None:
 def test_qbotd_top_level_holds_only_the_package_entry() -> None:
     flat = sorted(p.name for p in (ROOT / "qbotd").glob("*.py"))
     assert flat == ["__init__.py", "__main__.py"], flat
+
+
+MAX_MODULE_LINES = 300
+# Modules other branches of issue 13 are splitting; the lead empties this after merging.
+BEING_SPLIT = frozenset({"drivers/kobuki/driver.py", "qbotd/recording/recorder.py"})
+
+
+def test_no_module_is_over_300_lines() -> None:
+    """Small modules with one idea each: a module past the limit is split instead."""
+    offenders = sorted(
+        f"{path.relative_to(ROOT).as_posix()} ({lines} lines)"
+        for package in ("qbotd", "drivers", "gains", "tests")
+        for path in (ROOT / package).rglob("*.py")
+        if (lines := len(path.read_text().splitlines())) > MAX_MODULE_LINES
+        and path.relative_to(ROOT).as_posix() not in BEING_SPLIT
+    )
+    assert not offenders, f"modules over {MAX_MODULE_LINES} lines: {', '.join(offenders)}"
