@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any, Final
 
 import numpy as np
-import pyarrow as pa  # type: ignore[import-untyped]
+import pyarrow as pa
 
 from qbotd.recording.reader import ReadError, RecordingTables, read_tables
 from qbotd.recording.runmeta import MODE_COMPONENT, MODES, STATE_COMPONENT, STATE_NAMES
@@ -139,7 +139,7 @@ def write_table(table: pa.Table, out: Path) -> None:
     suffix = out.suffix.lower()
     try:
         if suffix == ".parquet":
-            import pyarrow.parquet as pq  # type: ignore[import-untyped]
+            import pyarrow.parquet as pq
 
             pq.write_table(table, out)
         else:

@@ -101,7 +101,7 @@ _DATA = ("Scalars:scalars", "Points2D:positions", "Arrows2D:vectors")
 
 
 def _values(col: dict[str, Any], name: str, width: int) -> np.ndarray:
-    import pyarrow as pa  # type: ignore[import-untyped]
+    import pyarrow as pa
 
     arrays = col["data"].get(name)
     if not arrays:

@@ -203,13 +203,13 @@ def unicycle_recording(path: Path, scale: float, latency_s: float, age_s: float)
 
     measured, wrong = at(age_s), at(age_s + 0.3)
     raw = "pose_measured" in {f.name for f in dataclasses.fields(TickRecord)}  # issue 11 on
-    extra: list[dict[str, object]] = [
-        {"pose_measured": tuple(measured[i])} if raw else {} for i in range(n)
-    ]
     ticks = [TickRecord(seq=i, t_s=float(t[i]), stamp_s=float(t[i]), pose=tuple(wrong[i]),
                         nominal=(0.0, 0.0, 0.0), error=(0.0, 0.0, 0.0), u=tuple(u[i]),
                         mode="running", gains=(0.0,) * 6, pose_age_s=age_s, lateness_s=0.0,
-                        compute_s=0.0, **extra[i]) for i in range(n)]  # type: ignore[arg-type]  # fmt: skip
+                        compute_s=0.0) for i in range(n)]  # fmt: skip
+    if raw:
+        ticks = [dataclasses.replace(tick, pose_measured=tuple(measured[i]))
+                 for i, tick in enumerate(ticks)]  # fmt: skip
     stream = rr.RecordingStream("qbotd")
     stream.save(path)
     stream.log("xy/reference", rr.LineStrips2D([circle()]), static=True)

@@ -13,7 +13,7 @@ from qbotd.config import Config, ConfigError, parse_config
 from qbotd.daemon import Daemon
 from tests.calibration.support import record_run
 
-FAST = {"forward_speed_scale": 1.2, "pose_noise_m": 0.001, "seed": 2}
+FAST: dict[str, object] = {"forward_speed_scale": 1.2, "pose_noise_m": 0.001, "seed": 2}
 
 
 def cross_track_m(truth: list[Pose2D], after_s: float = 9.0) -> float:
@@ -22,7 +22,9 @@ def cross_track_m(truth: list[Pose2D], after_s: float = 9.0) -> float:
     return float(np.sqrt(np.mean((radius - 0.5) ** 2)))
 
 
-def run(online: dict[str, object] | None, plant: dict[str, object] = FAST):
+def run(
+    online: dict[str, object] | None, plant: dict[str, object] = FAST
+) -> tuple[float, np.ndarray, Daemon]:
     """One default-circle run; returns the truth cross-track and the v_correction per tick."""
     data: dict[str, object] = {"plant": plant}
     if online is not None:

@@ -13,6 +13,7 @@ from gains import GainTable
 from qbotd.config import Config
 from qbotd.daemon import Daemon, Request
 from qbotd.hal import PlantBase, PlantPoseSource
+from qbotd.modes import Mode
 from qbotd.records import Event, TickRecord
 from qbotd.tables import open_table
 
@@ -58,8 +59,21 @@ class Rig:
     def clock(self) -> float:
         return self.now_s
 
-    def start(self, **kwargs: object) -> str | None:
-        return self.daemon.apply_now(Request("start", **kwargs), self.now_s)  # type: ignore[arg-type]
+    def mode(self) -> Mode:
+        """The daemon's mode now. (A call: mypy would carry what one assertion proved about
+        ``daemon.mode`` past the steps that change it.)"""
+        return self.daemon.mode
+
+    def start(
+        self,
+        *,
+        table: GainTable | None = None,
+        check_gate: bool = True,
+        expected_x0: tuple[float, float, float] | None = None,
+    ) -> str | None:
+        """Apply a start now (Request's fields); the refusal, or None."""
+        request = Request("start", table=table, check_gate=check_gate, expected_x0=expected_x0)
+        return self.daemon.apply_now(request, self.now_s)
 
     def step(self, n: int = 1) -> None:
         for _ in range(n):

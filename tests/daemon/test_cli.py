@@ -154,7 +154,7 @@ def _ask_simulator(module_args: list[str], request: str) -> Any:
     JSON answer; the process is ended whatever happens."""
     cmd = [sys.executable, "-m", *module_args]
     with subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as proc:
-        assert proc.stdin is not None and proc.stdout is not None
+        assert proc.stdin is not None and proc.stdout is not None and proc.stderr is not None
         try:
             ready = proc.stdout.readline()  # bounded: the process exits (EOF) on a bad argument
             assert ready.startswith("READY "), (ready, proc.stderr.read() if proc.poll() is not None else "")

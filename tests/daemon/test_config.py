@@ -109,7 +109,7 @@ def test_fuzzed_configs_give_config_errors_only() -> None:
         section = rng.choice(list(data))
         if isinstance(data[section], dict) and data[section]:
             key = rng.choice(list(data[section]))
-            data[section][key] = rng.choice(values)  # type: ignore[index]
+            data[section][key] = rng.choice(values)
         else:
             data[section] = rng.choice(values)
         try:

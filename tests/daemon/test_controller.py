@@ -14,7 +14,7 @@ from qbotd.controller import ControlParams, control, limit_wheels
 def test_on_the_reference_the_command_is_the_nominal_input(table: GainTable) -> None:
     for t in (0.0, 3.3, 26.9):
         x_nom, u_nom = table.nominal_at(t)
-        out = control(tuple(x_nom), t, table, ControlParams())  # type: ignore[arg-type]
+        out = control(tuple(x_nom), t, table, ControlParams())
         assert (out.v_mps, out.omega_radps) == pytest.approx(tuple(u_nom), abs=1e-12)
         assert out.error == pytest.approx((0.0, 0.0, 0.0), abs=1e-12)
 
@@ -30,7 +30,7 @@ def test_law_is_u_star_minus_k_error(table: GainTable) -> None:
 
 def test_input_correction_scales_the_nominal_only(table: GainTable) -> None:
     x_nom, u_nom = table.nominal_at(1.0)
-    out = control(tuple(x_nom), 1.0, table, ControlParams(v_correction=0.83))  # type: ignore[arg-type]
+    out = control(tuple(x_nom), 1.0, table, ControlParams(v_correction=0.83))
     assert out.v_mps == pytest.approx(0.83 * u_nom[0]) and out.omega_radps == pytest.approx(u_nom[1])
 
 
@@ -45,7 +45,7 @@ def test_far_off_poses_stay_within_the_wheel_limit(table: GainTable) -> None:
     rng = np.random.default_rng(2)
     for _ in range(500):
         pose = tuple(rng.uniform(-5, 5, 3))
-        out = control(pose, float(rng.uniform(0, 27)), table, ControlParams())  # type: ignore[arg-type]
+        out = control(pose, float(rng.uniform(0, 27)), table, ControlParams())
         assert abs(out.v_mps) + 0.5 * 0.235 * abs(out.omega_radps) <= 0.7 + 1e-12
 
 

@@ -16,11 +16,11 @@ from tests.daemon.conftest import Rig
 
 def test_a_run_goes_idle_starting_running_finished(table: GainTable) -> None:
     rig = Rig(table)
-    assert rig.daemon.mode is Mode.IDLE
+    assert rig.mode() is Mode.IDLE
     assert rig.start() is None
-    assert rig.daemon.mode is Mode.STARTING
+    assert rig.mode() is Mode.STARTING
     rig.run_until_end()
-    assert rig.daemon.mode is Mode.FINISHED
+    assert rig.mode() is Mode.FINISHED
     assert rig.capture.kinds()[:3] == ["starting", "running", "finished"]
     summary = rig.daemon.summary
     assert summary is not None and summary.settle_time_s is not None
@@ -36,9 +36,9 @@ def test_late_start_trajectory_time_waits_for_motion(table: GainTable) -> None:
     rig = Rig(table, plant=PlantParams(start_delay_s=2.0))
     rig.start()
     rig.step(150)  # 1.5 s: the base has not moved yet
-    assert rig.daemon.mode is Mode.STARTING and rig.daemon.t_s == 0.0
+    assert rig.mode() is Mode.STARTING and rig.daemon.t_s == 0.0
     rig.step(60)
-    assert rig.daemon.mode is Mode.RUNNING
+    assert rig.mode() is Mode.RUNNING
     running = next(e for e in rig.capture.events if e.kind == "running")
     assert 2.0 <= running.stamp_s <= 2.1
     assert rig.daemon.t_s < 0.15  # the clock started when the wheels turned, not at the command
@@ -62,7 +62,7 @@ def test_motion_timeout_faults(table: GainTable) -> None:
     rig = Rig(table, plant=PlantParams(start_delay_s=100.0), run__motion_timeout_s=1.0)
     rig.start()
     rig.step(120)
-    assert rig.daemon.mode is Mode.FAULT
+    assert rig.mode() is Mode.FAULT
     assert "did not move" in rig.daemon.reason
 
 
@@ -91,7 +91,7 @@ def test_start_outside_the_gate_is_refused_with_the_reason(table: GainTable, x0:
     rig = Rig(table, x0=x0)
     refusal = rig.start()
     assert refusal is not None and reason in refusal
-    assert rig.daemon.mode is Mode.IDLE
+    assert rig.mode() is Mode.IDLE
     assert "start_refused" in rig.capture.kinds()
     rig.step(10)
     assert rig.plant.state().pose == x0  # nothing moved
@@ -108,7 +108,7 @@ def test_bumper_stops_at_once(table: GainTable) -> None:
     rig.step(200)
     rig.base.inject("bumper_pressed", "centre")
     rig.step(1)
-    assert rig.daemon.mode is Mode.FAULT and "bumper" in rig.daemon.reason
+    assert rig.mode() is Mode.FAULT and "bumper" in rig.daemon.reason
     assert rig.capture.ticks[-1].u == (0.0, 0.0)
     assert rig.plant.state().left_mps == rig.plant.state().right_mps == 0.0
     assert {"base_bumper_pressed", "fault"} <= set(rig.capture.kinds())
@@ -122,20 +122,20 @@ def test_mocap_loss_coasts_then_stops(table: GainTable, blind_s: float, survives
     rig.pose.blind_until_s = rig.now_s + blind_s
     rig.step(int(blind_s / rig.dt_s) + 20)
     if survives:
-        assert rig.daemon.mode is Mode.RUNNING
+        assert rig.mode() is Mode.RUNNING
         coasting = [t for t in rig.capture.ticks[-60:] if t.pose_age_s > 0.05]
         assert coasting and all(math.isfinite(t.pose[0]) for t in coasting)
         rig.run_until_end()
-        assert rig.daemon.mode is Mode.FINISHED
+        assert rig.mode() is Mode.FINISHED
     else:
-        assert rig.daemon.mode is Mode.FAULT and "mocap lost" in rig.daemon.reason
+        assert rig.mode() is Mode.FAULT and "mocap lost" in rig.daemon.reason
 
 
 def test_geofence_stops(table: GainTable) -> None:
     rig = Rig(table, safety__geofence_m=(-0.45, 2.0, -2.0, 2.0))
     rig.start()
     rig.run_until_end()
-    assert rig.daemon.mode is Mode.FAULT and "geofence" in rig.daemon.reason
+    assert rig.mode() is Mode.FAULT and "geofence" in rig.daemon.reason
 
 
 def test_stop_and_load_requests(table: GainTable) -> None:
@@ -145,7 +145,7 @@ def test_stop_and_load_requests(table: GainTable) -> None:
     assert "stop first" in (rig.daemon.apply_now(Request("load", table=table), rig.now_s) or "")
     assert "already" in (rig.start() or "")
     assert rig.daemon.apply_now(Request("stop"), rig.now_s) is None
-    assert rig.daemon.mode is Mode.STOPPED
+    assert rig.mode() is Mode.STOPPED
     assert rig.daemon.apply_now(Request("load", table=table, table_name="again"), rig.now_s) is None
     assert rig.daemon.table_name == "again"
     assert rig.start() is None  # a new run after a stop
@@ -157,7 +157,7 @@ def test_overrun_streak_faults(table: GainTable) -> None:
     rig.step(10)
     rig.daemon.overrun_streak(10)
     rig.step(1)
-    assert rig.daemon.mode is Mode.FAULT and "overran" in rig.daemon.reason
+    assert rig.mode() is Mode.FAULT and "overran" in rig.daemon.reason
 
 
 def test_idle_commands_zero_and_publishes_every_tick(table: GainTable) -> None:
@@ -172,7 +172,7 @@ def test_start_with_an_expected_pose_checks_it(table: GainTable) -> None:
     rig = Rig(table)
     refusal = rig.start(expected_x0=(0.5, 0.1, math.pi / 2))
     assert refusal is not None and "from the expected x0" in refusal
-    assert rig.daemon.mode is Mode.IDLE
+    assert rig.mode() is Mode.IDLE
     assert rig.start(expected_x0=(0.41, 0.0, math.pi / 2 + 0.1)) is None
 
 

@@ -87,11 +87,11 @@ def test_the_believed_latency_has_an_effect() -> None:
 
 def test_with_no_latency_the_compensation_changes_nothing(table: GainTable) -> None:
     runs = {}
-    for on in (True, False):
-        rig = Rig(table, control__latency_compensation=on)
+    for compensate in (True, False):
+        rig = Rig(table, control__latency_compensation=compensate)
         rig.start()
         rig.run_until_end()
-        runs[on] = rig
+        runs[compensate] = rig
     a, b = (runs[on].capture.ticks for on in (True, False))
     assert len(a) == len(b)
     for ra, rb in zip(a, b, strict=True):
@@ -108,7 +108,7 @@ def test_the_law_acts_on_the_predicted_pose_and_the_record_shows_now(table: Gain
     rig = Rig(table, plant=PlantParams(actuation_latency_s=0.1), control__actuation_latency_s=0.1)
     rig.start()
     rig.step(400)
-    assert rig.daemon.mode is Mode.RUNNING
+    assert rig.mode() is Mode.RUNNING
     rec = rig.capture.ticks[-1]
     # the record's pose is the estimate now: the plant's pose at the tick's time
     truth = rig.plant.state().pose  # the plant has stepped one tick since
@@ -128,13 +128,13 @@ def test_coasting_keeps_working_and_judges_the_measurements_age(table: GainTable
     rig.pose.blind_until_s = rig.now_s + 0.3
     rig.step(40)
     coasting = [t for t in rig.capture.ticks[-40:] if t.pose_age_s > 0.05]
-    assert coasting and rig.daemon.mode is Mode.RUNNING
+    assert coasting and rig.mode() is Mode.RUNNING
     # the age is the last measurement's, growing tick by tick; no raw pose while blind
     ages = [t.pose_age_s for t in coasting]
     assert ages == sorted(ages) and ages[-1] > 0.2
     assert all(math.isnan(t.pose_measured[0]) and math.isfinite(t.pose[0]) for t in coasting)
     rig.run_until_end()
-    assert rig.daemon.mode is Mode.FINISHED
+    assert rig.mode() is Mode.FINISHED
     assert rig.daemon.summary is not None and rig.daemon.summary.max_position_error_m < 0.11
 
 
@@ -187,7 +187,7 @@ def test_a_late_last_tick_is_judged_at_the_trajectorys_end(table: GainTable, com
     rig.now_s += 0.04
     rig.run_until_end()
     summary = rig.daemon.summary
-    assert summary is not None and rig.daemon.mode is Mode.FINISHED
+    assert summary is not None and rig.mode() is Mode.FINISHED
     final_m = math.hypot(*summary.final_error[:2])
     if compensation:  # the estimate carried back to the end: the run settled
         assert final_m < 0.002 and summary.settle_time_s is not None

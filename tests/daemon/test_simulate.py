@@ -55,7 +55,7 @@ def independent_settle_time(radius: float, period: float, x_start: float, durati
     gain = dense_gain(table.reference, table.weights, duration_s=duration)
     w = 2 * math.pi / period
     n = round(duration / dt)
-    times = np.arange(n + 1) * dt
+    times = np.arange(n + 1, dtype=np.float64) * dt
     gains = gain(times)
     state = np.array([x_start, 0.0, math.pi / 2])
     ok = np.zeros(n + 1, dtype=bool)

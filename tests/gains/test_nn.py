@@ -115,7 +115,7 @@ def test_fit_options_are_validated(default_table: GainTable) -> None:
         {"stride": -1},
     ):
         with pytest.raises(GainsError):
-            FitOptions(**bad)  # type: ignore[arg-type]
+            FitOptions(**bad)
     with pytest.raises(GainsError, match="0..5"):
         fit_entry(default_table, 6)
 

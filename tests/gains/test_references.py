@@ -14,7 +14,10 @@ from gains.reference import Reference
 
 def numeric_profile(ref: Reference, t: np.ndarray, h: float = 1e-5) -> tuple[np.ndarray, ...]:
     """Heading, speed and turn rate from finite differences of the position alone."""
-    pos = lambda s: ref.flat(np.asarray(s))[0]  # noqa: E731
+
+    def pos(s: np.ndarray) -> np.ndarray:
+        return ref.flat(np.asarray(s))[0]
+
     vel = (pos(t + h) - pos(t - h)) / (2 * h)
     acc = (pos(t + h) - 2 * pos(t) + pos(t - h)) / h**2
     speed = np.hypot(vel[:, 0], vel[:, 1])
@@ -71,7 +74,7 @@ def test_waypoints_pass_through_points(tmp_path: Path) -> None:
     path = tmp_path / "wp.csv"
     path.write_text("# a gentle curve\nt_s,x_m,y_m\n0,0,0\n5,1,0.2\n10,2,1\n15,2.5,2\n")
     ref = load_waypoints(path)
-    np.testing.assert_allclose(ref.flat(np.array([0.0, 5.0, 10.0, 15.0]))[0], [[0, 0], [1, 0.2], [2, 1], [2.5, 2]], atol=1e-12)
+    np.testing.assert_allclose(ref.flat(np.array([0.0, 5.0, 10.0, 15.0]))[0], [[0.0, 0.0], [1.0, 0.2], [2.0, 1.0], [2.5, 2.0]], atol=1e-12)
     ref.check_drivable(15.0)
     with pytest.raises(TrajectoryError, match="past the last waypoint"):
         ref.check_drivable(16.0)

@@ -9,15 +9,15 @@ import pytest
 from scipy.linalg import solve_continuous_are
 
 from gains import Circle, FigureEight, Weights, build_table
-from gains.riccati import dense_gain, solve_riccati
+from gains.riccati import RiccatiSolution, dense_gain, solve_riccati
 
 
 @pytest.fixture(scope="module")
-def default_solution():  # type: ignore[no-untyped-def]
+def default_solution() -> RiccatiSolution:
     return solve_riccati(Circle(0.5, 9.0), Weights(), duration_s=27.0, dt_s=0.01)
 
 
-def test_terminal_condition_is_at_the_end_not_the_start(default_solution) -> None:  # type: ignore[no-untyped-def]
+def test_terminal_condition_is_at_the_end_not_the_start(default_solution: RiccatiSolution) -> None:
     # Errata 1 and 3: P(Tf) = F sits at the last index, and K(Tf) = R^-1 B(Tf)' F.
     sol = default_solution
     np.testing.assert_allclose(sol.p[-1], np.eye(3), atol=1e-14)
@@ -28,20 +28,20 @@ def test_terminal_condition_is_at_the_end_not_the_start(default_solution) -> Non
     np.testing.assert_allclose(sol.times_s, np.arange(2701) * 0.01)
 
 
-def test_solution_is_symmetric_positive_definite(default_solution) -> None:  # type: ignore[no-untyped-def]
+def test_solution_is_symmetric_positive_definite(default_solution: RiccatiSolution) -> None:
     p = default_solution.p
     np.testing.assert_array_equal(p, np.transpose(p, (0, 2, 1)))
     assert np.linalg.eigvalsh(p).min() > 0
 
 
 @pytest.mark.parametrize("method", ["DOP853", "Radau"])
-def test_grid_agrees_with_an_independent_tighter_solve(default_solution, method: str) -> None:  # type: ignore[no-untyped-def]
+def test_grid_agrees_with_an_independent_tighter_solve(default_solution: RiccatiSolution, method: str) -> None:
     truth = dense_gain(Circle(0.5, 9.0), Weights(), duration_s=27.0, method=method, rtol=1e-12, atol=1e-14)
     err = np.abs(truth(default_solution.times_s) - default_solution.gains).max()
     assert err < 1e-8
 
 
-def test_gains_far_from_the_end_equal_the_rotated_care_gain(default_solution) -> None:  # type: ignore[no-untyped-def]
+def test_gains_far_from_the_end_equal_the_rotated_care_gain(default_solution: RiccatiSolution) -> None:
     # In the frame rotated by theta*, the circle's error dynamics are time-invariant:
     # A_b = [[0, w, 0], [-w, 0, v], [0, 0, 0]], B_b = [[1, 0], [0, 0], [0, 1]], and with
     # Q = diag(q, q, q3) the world gain is K(t) = K_b T(theta*(t)).

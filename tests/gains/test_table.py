@@ -81,9 +81,9 @@ def rewrite(path: Path, **changes: object) -> None:
     """Rewrite one member of the npz archive."""
     with np.load(path) as npz:
         contents = {k: npz[k] for k in npz.files}
-    contents.update(changes)  # type: ignore[arg-type]
+    contents.update(changes)
     with path.open("wb") as fh:
-        np.savez(fh, **contents)  # type: ignore[arg-type]
+        np.savez(fh, **contents)
 
 
 def test_wrong_version_is_refused(table_file: Path) -> None:

@@ -103,8 +103,8 @@ def hil(tmp_path: Path) -> Iterator[Callable[..., Hil]]:
     """Factory of Hil rigs, all closed at the end of the test."""
     rigs: list[Hil] = []
 
-    def make(**kwargs: object) -> Hil:
-        rig = Hil(tmp_path, **kwargs)  # type: ignore[arg-type]
+    def make(*, start_pose: Pose2D | None = None, **config: object) -> Hil:
+        rig = Hil(tmp_path, start_pose=start_pose, **config)
         rigs.append(rig)
         return rig
 

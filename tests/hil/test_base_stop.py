@@ -133,9 +133,14 @@ def test_after_a_fault_zero_is_commanded_until_the_feedback_shows_the_base_at_re
         fw.set_sensors(bumper=0)
         assert daemon.apply_now(Request("start", check_gate=False), time.monotonic()) is None
         rest_s: list[float] = []
-        tick_for(
-            1.5, lambda: bool(rest_s) or (base.stopped() and not rest_s.append(time.monotonic()))
-        )
+
+        def at_rest() -> bool:
+            """Notes when the feedback first shows the base at rest."""
+            if not rest_s and base.stopped():
+                rest_s.append(time.monotonic())
+            return bool(rest_s)
+
+        tick_for(1.5, at_rest)
         assert rest_s, "the feedback never showed the base at rest"
         halted = [
             r

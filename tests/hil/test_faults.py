@@ -35,7 +35,9 @@ def test_bumper_zero_command_within_40_ms(hil: Callable[..., Hil]) -> None:
         return None
 
     assert rig.wait_for(lambda: stopped_at() is not None, 2.0)
-    latency_s = stopped_at() - pressed_s  # type: ignore[operator]
+    stopped_s = stopped_at()
+    assert stopped_s is not None
+    latency_s = stopped_s - pressed_s
     assert latency_s < 0.040, f"zero command {latency_s * 1000:.1f} ms after the bumper"
     result = rig.finish()
     assert result.mode == "fault" and "bumper" in result.reason

@@ -103,7 +103,8 @@ def firmware_status(world: WorldProcess) -> dict[str, object]:
     while time.monotonic() < deadline:
         line = world.proc.stdout.readline()
         if line.startswith("{") and "speed_mmps" in line:
-            return json.loads(line)
+            status: dict[str, object] = json.loads(line)
+            return status
     raise AssertionError("no status from the simulator")
 
 

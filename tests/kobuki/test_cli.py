@@ -104,10 +104,14 @@ def test_mock_stdin_faults_reach_the_driver(mock: Mock) -> None:
     log: list[KobukiEvent] = []
     with KobukiBase.from_url(str(mock.link)) as base:
         assert base.wait_online(3.0)
+
+        def seen(kinds: set[str]) -> bool:
+            log.extend(base.events())
+            return kinds <= {e.kind for e in log}
+
         mock.send("bumper press left")
         mock.send("cliff on")
-        assert wait_for(lambda: (log.extend(base.events()), {"bumper_pressed", "cliff"} <= {
-            e.kind for e in log})[1], 2.0)
+        assert wait_for(lambda: seen({"bumper_pressed", "cliff"}), 2.0)
         mock.send("no_such_command 1")
         mock.send("status")
         status = json.loads(read_line(mock.proc, 5.0))
@@ -116,8 +120,7 @@ def test_mock_stdin_faults_reach_the_driver(mock: Mock) -> None:
         mock.send("corrupt 2")
         assert wait_for(lambda: base.health().packets_dropped >= 2, 2.0)
         mock.send("unplug 0.3")
-        assert wait_for(lambda: (log.extend(base.events()), "offline" in {
-            e.kind for e in log})[1], 2.0)
+        assert wait_for(lambda: seen({"offline"}), 2.0)
         assert wait_for(lambda: base.health().online and base.health().reconnects >= 1, 3.0)
 
 

@@ -62,7 +62,7 @@ def test_command_bytes(cmd: Command, expected: str) -> None:
     assert encode_packet(cmd) == bytes.fromhex(expected)
 
 
-@pytest.mark.parametrize("case", VELOCITY_CASES + COMMAND_CASES, ids=lambda c: c[0])
+@pytest.mark.parametrize("case", [*VELOCITY_CASES, *COMMAND_CASES], ids=lambda c: c[0])
 def test_canonical_bytes_decode_back(case: tuple[object, ...]) -> None:
     payloads = PacketParser().feed(bytes.fromhex(str(case[-1])))
     assert len(payloads) == 1

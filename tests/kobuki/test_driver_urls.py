@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+import serial
 
 from drivers.errors import NotConnectedError
 from drivers.hal import DriveCommand, Port
@@ -13,6 +14,12 @@ from drivers.kobuki.driver import KobukiBase
 from drivers.kobuki.firmware import KobukiFirmware
 from drivers.serial_port import open_port
 from tests.kobuki.conftest import wait_for
+
+
+def latest_stamp_ms(base: KobukiBase) -> int | None:
+    """The firmware timestamp of the driver's newest feedback, None before any."""
+    fb = base.latest()
+    return None if fb is None else fb.timestamp_ms
 
 
 def test_loop_url_decodes_what_is_written_and_survives_its_own_echo(vectors_dir: Path) -> None:
@@ -26,14 +33,14 @@ def test_loop_url_decodes_what_is_written_and_survives_its_own_echo(vectors_dir:
     with KobukiBase(opener) as base:
         assert wait_for(lambda: bool(opened), 1.0)
         port.write((vectors_dir / "tortuga_stream.bin").read_bytes())
-        assert wait_for(lambda: base.latest() is not None and base.latest().timestamp_ms == 61880,
-                        1.0)
+        assert wait_for(lambda: latest_stamp_ms(base) == 61880, 1.0)
         fb = base.latest()
         assert fb is not None and fb.battery_v == 15.9 and fb.charger == 18
         assert base.health().online
         base.command(DriveCommand(0.1, 0.0))  # echoed back: id 1 with length 4, skipped
         assert wait_for(lambda: base.health().undecodable_subpayloads > 0, 1.0)
         assert base.latest() is fb
+    assert isinstance(port, serial.SerialBase)  # loop:// is pyserial's own port
     assert not port.is_open
 
 
@@ -79,4 +86,4 @@ def test_a_failing_feedback_callback_does_not_stop_reception(vectors_dir: Path) 
         assert wait_for(lambda: base.health().connected, 1.0)
         port.write((vectors_dir / "tortuga_stream.bin").read_bytes())
         assert wait_for(lambda: len(calls) == 3, 1.0)
-        assert base.latest() is not None and base.latest().timestamp_ms == 61880
+        assert latest_stamp_ms(base) == 61880

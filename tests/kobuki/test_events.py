@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from drivers.kobuki.events import EventDetector, EventKind
+from drivers.kobuki.events import EventDetector, EventKind, KobukiEvent
 from drivers.kobuki.feedback import BasicSensors
 
 
@@ -13,8 +13,8 @@ def reading(**kw: int) -> BasicSensors:
     return BasicSensors(**{**base, **kw})
 
 
-def kinds(events: list[object]) -> list[tuple[str, str]]:
-    return [(e.kind, e.detail) for e in events]  # type: ignore[attr-defined]
+def kinds(events: list[KobukiEvent]) -> list[tuple[str, str]]:
+    return [(e.kind, e.detail) for e in events]
 
 
 def test_edges() -> None:

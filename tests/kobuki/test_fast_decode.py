@@ -42,7 +42,7 @@ def sub_payload(draw: st.DrawFn, sub_id: int | None = None, odd: bool = True) ->
     else:
         size = _VALID.get(sub_id, 5)
         if kind == "bad_length":
-            size = draw(st.integers(0, 20).filter(lambda n, s=size: n != s))
+            size = draw(st.integers(0, 20).filter(lambda n: n != size))
         data = draw(st.binary(min_size=size, max_size=size))
     return bytes([sub_id, len(data)]) + data
 

@@ -26,8 +26,15 @@ from drivers.kobuki.state import gyro_in_robot_radps
 
 
 def random_packet(rng: random.Random) -> FeedbackPacket:
-    u8, u16 = (lambda: rng.randrange(256)), (lambda: rng.randrange(65536))
-    i16 = lambda: rng.randint(-32768, 32767)  # noqa: E731
+    def u8() -> int:
+        return rng.randrange(256)
+
+    def u16() -> int:
+        return rng.randrange(65536)
+
+    def i16() -> int:
+        return rng.randint(-32768, 32767)
+
     return FeedbackPacket(
         basic=BasicSensors(u16(), u8(), u8(), u8(), u16(), u16(), rng.randint(-128, 127),
                            rng.randint(-128, 127), u8(), u8(), u8(), u8()),

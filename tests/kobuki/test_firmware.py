@@ -7,6 +7,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+import serial
 
 from drivers.hal import Port
 from drivers.kobuki.commands import (
@@ -34,8 +35,10 @@ class Host:
     """The raw host end: writes commands, collects decoded feedback packets."""
 
     def __init__(self, link: str) -> None:
-        self.port: Port = open_port(link)
-        self.port.reset_input_buffer()  # type: ignore[attr-defined]
+        port = open_port(link)
+        assert isinstance(port, serial.SerialBase)  # a pty, opened by pyserial
+        port.reset_input_buffer()
+        self.port: Port = port
         self.parser = PacketParser()
         self.payloads: list[bytes] = []
 

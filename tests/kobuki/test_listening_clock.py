@@ -46,7 +46,7 @@ def test_reads_wait_in_steps_until_the_silence_passes_each_limit() -> None:
     clock.on_read(0.0, 0.005, got_bytes=True, timeout_s=0.2)
     clock.on_packet(0.005)
     t = 0.005
-    waits = []
+    waits: list[float] = []
     while clock.silence_s(t) <= 0.1 and len(waits) < 20:  # a base silent all that time
         wait_s = clock.read_timeout_s(t, 0.1, 1.0)
         waits.append(wait_s)

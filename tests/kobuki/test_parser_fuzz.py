@@ -61,15 +61,15 @@ def noise(rng: random.Random, pool: list[bytes]) -> bytes:
         p = rng.choice(pool)
         return p[: rng.randrange(1, len(p))]
     if kind == 3:  # one corrupted byte (payload, length or checksum)
-        p = bytearray(rng.choice(pool))
-        i = rng.randrange(2, len(p))
-        p[i] ^= rng.randrange(1, 256)
-        return bytes(p)
+        corrupted = bytearray(rng.choice(pool))
+        i = rng.randrange(2, len(corrupted))
+        corrupted[i] ^= rng.randrange(1, 256)
+        return bytes(corrupted)
     if kind == 4:
         return b"\xaa" * rng.randrange(1, 4) + b"\x55\xaa"
-    p = bytearray(rng.choice(pool))  # a dropped byte in the middle
-    del p[rng.randrange(2, len(p))]
-    return bytes(p)
+    dropped = bytearray(rng.choice(pool))  # a dropped byte in the middle
+    del dropped[rng.randrange(2, len(dropped))]
+    return bytes(dropped)
 
 
 def test_fuzz_every_intact_packet_is_recovered(vectors_dir: Path) -> None:

@@ -100,13 +100,19 @@ class RandomContent:
 
     def frame(self, v: NatNetVersion) -> FrameOfData:
         r = self.rng
-        few = lambda: r.randint(0, 3)  # noqa: E731
+
+        def few() -> int:
+            return r.randint(0, 3)
+
         ts: float | None = None
         if v.at_least(2, 7):
             ts = r.uniform(0, 1e5)
         elif v.at_least(2, 6):
             ts = f32(r.uniform(0, 1e5))
-        ticks = (lambda: r.randint(0, 2**64 - 1)) if v.at_least(3, 0) else (lambda: None)
+
+        def ticks() -> int | None:
+            return r.randint(0, 2**64 - 1) if v.at_least(3, 0) else None
+
         return FrameOfData(
             frame_number=r.randint(-(2**31), 2**31 - 1),
             marker_sets=tuple(

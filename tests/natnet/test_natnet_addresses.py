@@ -21,7 +21,7 @@ from qbotd.config import ConfigError, load_config, parse_config
 UNRESOLVABLE = "motive.invalid"
 ABSENT_ADDRESS = "192.0.2.77"
 
-FORM_ERRORS = [
+FORM_ERRORS: list[tuple[dict[str, object], str]] = [
     ({"multicast_group": "300.1.1.1"}, "natnet.multicast_group: '300.1.1.1' is not an IPv4 address"),
     ({"multicast_group": "10.0.0.1"}, "natnet.multicast_group: '10.0.0.1' is not a multicast address"),
     ({"multicast_group": "eth0"}, "natnet.multicast_group: 'eth0' is not an IPv4 address"),
@@ -33,7 +33,7 @@ FORM_ERRORS = [
     ({"first_pose_timeout_s": -1.0}, "natnet.first_pose_timeout_s: must be >= 0"),
     ({"diagnosis_log_period_s": -1.0}, "natnet.diagnosis_log_period_s: must be >= 0"),
 ]
-HOST_ERRORS = [
+HOST_ERRORS: list[tuple[dict[str, object], str]] = [
     ({"server": UNRESOLVABLE}, f"natnet.server: cannot resolve '{UNRESOLVABLE}'"),
     ({"local_interface": ABSENT_ADDRESS},
      f"natnet.local_interface: no network interface of this machine has the address {ABSENT_ADDRESS}"),

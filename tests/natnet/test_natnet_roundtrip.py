@@ -11,6 +11,8 @@ from drivers.natnet.frame_codec import read_frame, write_frame
 from drivers.natnet.messages import (
     ConnectForm,
     ConnectRequest,
+    Request,
+    Response,
     ServerInfo,
     decode_packet,
     encode_connect,
@@ -219,6 +221,12 @@ def test_connect_forms_round_trip(form: ConnectForm) -> None:
     assert decode_packet(packet, NatNetVersion(4, 1)) == request
 
 
+def decoded_response(packet: bytes, version: NatNetVersion) -> Response:
+    response = decode_packet(packet, version)
+    assert isinstance(response, Response)
+    return response
+
+
 def test_server_info_requests_and_responses_round_trip() -> None:
     rng = random.Random(3)
     for _ in range(200):
@@ -233,7 +241,8 @@ def test_server_info_requests_and_responses_round_trip() -> None:
         )
         assert decode_packet(encode_server_info(info), NatNetVersion(4, 1)) == info
     v = NatNetVersion(4, 1)
-    assert decode_packet(encode_request("FrameRate"), v).command == "FrameRate"  # type: ignore[union-attr]
-    assert decode_packet(encode_response(120.0), v).as_float32() == 120.0  # type: ignore[union-attr]
-    assert decode_packet(encode_response(7), v).as_int32() == 7  # type: ignore[union-attr]
-    assert decode_packet(encode_response("Bitstream,4.1"), v).as_text() == "Bitstream,4.1"  # type: ignore[union-attr]
+    request = decode_packet(encode_request("FrameRate"), v)
+    assert isinstance(request, Request) and request.command == "FrameRate"
+    assert decoded_response(encode_response(120.0), v).as_float32() == 120.0
+    assert decoded_response(encode_response(7), v).as_int32() == 7
+    assert decoded_response(encode_response("Bitstream,4.1"), v).as_text() == "Bitstream,4.1"

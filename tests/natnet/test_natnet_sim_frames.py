@@ -15,7 +15,7 @@ from drivers.natnet.frame_codec import write_frame
 from drivers.natnet.messages import encode_packet
 from drivers.natnet.protocol import SUPPORTED_VERSIONS, MessageId, NatNetVersion
 from drivers.natnet.sim import CircleTruth
-from drivers.natnet.sim.clients import UnicastClients
+from drivers.natnet.sim.clients import Address, UnicastClients
 from drivers.natnet.sim.encoder import FrameEncoder
 from drivers.natnet.sim.faults import Delivery, FaultOptions, Faults
 from drivers.natnet.sim.outbox import Outbox
@@ -36,7 +36,7 @@ _F32 = st.floats(width=32, allow_nan=False)
        stamp=st.floats(0.0, 1e5))  # fmt: skip
 def test_one_pack_frames_are_write_frames_bytes(
     version: NatNetVersion, with_body: bool, number: int, body_id: int,
-    pose: tuple[float, ...], params: int, body_params: int, ticks: tuple[int, int, int],
+    pose: tuple[float, float, float, float, float, float, float, float], params: int, body_params: int, ticks: tuple[int, int, int],
     precision: tuple[int, int], stamp: float,
 ) -> None:  # fmt: skip
     if not version.at_least(2, 7):
@@ -48,7 +48,7 @@ def test_one_pack_frames_are_write_frames_bytes(
         precision=precision, params=params,
     )  # fmt: skip
     frame = FrameOfData(
-        number, rigid_bodies=(RigidBody(*body),) if with_body else (), timestamp_s=stamp,  # type: ignore[arg-type]
+        number, rigid_bodies=(RigidBody(*body),) if with_body else (), timestamp_s=stamp,
         mid_exposure_ticks=ticks[0], data_received_ticks=ticks[1], transmit_ticks=ticks[2],
         precision_s=precision[0], precision_fraction=precision[1], params=params,
     )  # fmt: skip
@@ -138,6 +138,12 @@ def test_the_outbox_drops_duplicates_and_reorders() -> None:
     assert sent == [b"a", b"c", b"c", b"e", b"d"] and box.next_s == math.inf
 
 
+def targets(clients: UnicastClients) -> tuple[Address, ...]:
+    """The clients' targets now. (A call: mypy would carry what one assertion proved about
+    the attribute past the expire that changes it.)"""
+    return clients.targets
+
+
 def test_unicast_clients_expire_only_after_their_timeout() -> None:
     clients = UnicastClients(timeout_s=1.0)
     a, b = ("127.0.0.1", 5000), ("127.0.0.1", 5001)
@@ -146,11 +152,11 @@ def test_unicast_clients_expire_only_after_their_timeout() -> None:
     clients.heard(a, 0.9)
     clients.heard(("127.0.0.1", 9), 0.9)  # a keep-alive from a stranger registers nobody
     clients.expire(1.2)  # a was heard at 0.9: both stay
-    assert clients.targets == (a, b)
+    assert targets(clients) == (a, b)
     clients.expire(1.6)  # b silent since 0.5
-    assert clients.targets == (a,)
+    assert targets(clients) == (a,)
     clients.disconnect(a)
-    assert clients.targets == () and clients.addresses() == ()
+    assert targets(clients) == () and clients.addresses() == ()
 
 
 def test_random_fault_draws_are_the_same_on_both_paths() -> None:

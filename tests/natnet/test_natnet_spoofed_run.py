@@ -13,10 +13,12 @@ from collections.abc import Callable
 
 import pytest
 
+from drivers.natnet.client import NatNetClient
 from drivers.natnet.frame import FrameOfData, RigidBody
 from drivers.natnet.frame_codec import write_frame
 from drivers.natnet.messages import encode_packet
 from drivers.natnet.protocol import MessageId, NatNetVersion
+from drivers.pose.source import MocapPoseSource
 from tests.hil.conftest import Hil, hil  # noqa: F401 - the fixture
 
 V41 = NatNetVersion(4, 1)
@@ -80,7 +82,10 @@ def test_spoofed_frames_during_a_run_do_not_steer_the_robot(hil: Callable[..., H
         f"measured pose off the truth by {median:.3f} m (median), {p90:.3f} m (p90)"
     )
     assert result.mode == "finished", (result.mode, result.reason)
-    client = rig.service.drivers.pose._client  # type: ignore[union-attr]
+    drivers = rig.service.drivers
+    assert drivers is not None and isinstance(drivers.pose, MocapPoseSource)
+    client = drivers.pose._client
+    assert isinstance(client, NatNetClient)
     # UDP on loopback may drop datagrams when the receive buffer is full (1316 of 1327
     # counted once under load); every one that arrived is counted, none is used
     assert client.stats().foreign >= 0.9 * sent[0]

@@ -14,7 +14,7 @@ import sys
 import threading
 import time
 from collections.abc import Iterator
-from typing import Any
+from typing import Protocol
 
 import pytest
 
@@ -67,11 +67,19 @@ class Recorder:
             return [f.frame_number for f in self.frames]
 
 
-@pytest.fixture
-def setup() -> Iterator[Any]:
-    started: list[Any] = []
+# A started server, its client, what the client accepted, and (multicast group, data port).
+Setup = tuple[MotiveServer, NatNetClient, Recorder, tuple[str | None, int]]
 
-    def make(*, multicast: bool = False, resync_frames: int = 3) -> tuple[Any, ...]:
+
+class MakeSetup(Protocol):
+    def __call__(self, *, multicast: bool = False, resync_frames: int = 3) -> Setup: ...
+
+
+@pytest.fixture
+def setup() -> Iterator[MakeSetup]:
+    started: list[MotiveServer | NatNetClient] = []
+
+    def make(*, multicast: bool = False, resync_frames: int = 3) -> Setup:
         group = f"239.255.77.{1 + free_udp_port() % 250}" if multicast else None
         data_port = free_udp_port()
         server = MotiveServer(lambda: TRUE_POSE, command_port=0, data_port=data_port,
@@ -108,7 +116,7 @@ def assert_never_spoofed(client: NatNetClient, recorder: Recorder) -> None:
 
 
 @pytest.mark.parametrize("multicast", [False, True], ids=["unicast", "multicast"])
-def test_spoofed_frames_from_another_host_never_reach_the_pose(setup: Any, multicast: bool) -> None:
+def test_spoofed_frames_from_another_host_never_reach_the_pose(setup: MakeSetup, multicast: bool) -> None:
     server, client, recorder, (group, data_port) = setup(multicast=multicast)
     target = (group, data_port) if multicast else client.command_address
     with spoofer() as attacker:
@@ -130,7 +138,7 @@ def test_spoofed_frames_from_another_host_never_reach_the_pose(setup: Any, multi
                for line in client.diagnose(1))  # fmt: skip
 
 
-def test_replies_only_count_from_the_command_port(setup: Any) -> None:
+def test_replies_only_count_from_the_command_port(setup: MakeSetup) -> None:
     """The port rule: on the server's own address, server info and model definitions from any
     port but the command port are dropped (a forged 3.0 server info would garble every 4.1
     frame; forged model definitions would rename the body)."""
@@ -148,7 +156,9 @@ def test_replies_only_count_from_the_command_port(setup: Any) -> None:
     frames = client.stats().frames
     assert wait_until(lambda: client.stats().frames > frames + 10)
     assert client.version == V41 and client.stats().garbled == 0
-    description = client.model_definitions().rigid_body(1)  # type: ignore[union-attr]
+    models = client.model_definitions()
+    assert models is not None
+    description = models.rigid_body(1)
     assert description is not None and description.name == "qbot"
     assert_never_spoofed(client, recorder)
     assert wait_until(lambda: client.stats().foreign >= 10, 5.0)
@@ -156,7 +166,7 @@ def test_replies_only_count_from_the_command_port(setup: Any) -> None:
 
 @pytest.mark.parametrize("resync_frames", [3, 5])
 def test_a_frame_999_ahead_stops_real_frames_for_a_bounded_number_of_frames(
-    setup: Any, resync_frames: int
+    setup: MakeSetup, resync_frames: int
 ) -> None:
     """Issue 9: one frame numbered 999 ahead (from the server's address) made every real
     frame out of order for 13 s. Now the numbering is adopted again after resync_frames."""
@@ -265,7 +275,7 @@ print(sent)
 
 
 @pytest.mark.timing
-def test_a_flood_of_foreign_datagrams_does_not_starve_the_pose(setup: Any) -> None:
+def test_a_flood_of_foreign_datagrams_does_not_starve_the_pose(setup: MakeSetup) -> None:
     """Processes flood spoofed frames as fast as they can (2e5 to 5e5 a second here).
     Measured on a loaded 2-core machine (load 6 to 10), 6 runs with 2 flooders: the newest
     pose was at most 57 to 119 ms old (p50 8 to 16 ms); before the client read in batches

@@ -248,15 +248,22 @@ def udp_payloads_of_pcapng(data: bytes) -> list[tuple[str, str, bytes]]:
     return out
 
 
+def exposure_to_transmit_ticks(frame: FrameOfData) -> int:
+    """Mid-exposure to transmission, in the server's clock ticks (NatNet 3 and later)."""
+    assert frame.transmit_ticks is not None and frame.mid_exposure_ticks is not None
+    return frame.transmit_ticks - frame.mid_exposure_ticks
+
+
 def test_the_whole_pcap_session(reference: dict[str, Any]) -> None:
     expected = reference["python_natnet_v3/traffic.pcapng"]
     packets = udp_payloads_of_pcapng((VECTORS / "python_natnet_v3/traffic.pcapng").read_bytes())
     assert len(packets) == 550
     v3 = NatNetVersion(3, 0)
-    frames = [decode_packet(p, v3) for _, _, p in packets if p[0] == MessageId.FRAME_OF_DATA]
+    decoded = [decode_packet(p, v3) for _, _, p in packets if p[0] == MessageId.FRAME_OF_DATA]
     others = [(s, d, p) for s, d, p in packets if p[0] != MessageId.FRAME_OF_DATA]
-    assert all(isinstance(f, FrameOfData) for f in frames)
-    numbers = [f.frame_number for f in frames]  # type: ignore[union-attr]
+    assert all(isinstance(f, FrameOfData) for f in decoded)
+    frames = [f for f in decoded if isinstance(f, FrameOfData)]
+    numbers = [f.frame_number for f in frames]
     assert (len(frames), numbers[0], numbers[-1]) == (
         expected["frame_count"],
         expected["first_frame"],
@@ -266,16 +273,15 @@ def test_the_whole_pcap_session(reference: dict[str, Any]) -> None:
     assert {len(p) for _, _, p in packets if p[0] == MessageId.FRAME_OF_DATA} == {
         expected["frame_packet_bytes"]
     }
-    stamps = [f.timestamp_s or 0.0 for f in frames]  # type: ignore[union-attr]
+    stamps = [f.timestamp_s or 0.0 for f in frames]
     steps = [later - earlier for earlier, later in zip(stamps, stamps[1:], strict=False)]
     assert max(abs(step - expected["timestamp_step_s"]) for step in steps) < 1e-6
-    assert {b.id for f in frames for b in f.rigid_bodies} == set(expected["rigid_body_ids"])  # type: ignore[union-attr]
-    assert all(b.tracking_valid for f in frames for b in f.rigid_bodies)  # type: ignore[union-attr]
+    assert {b.id for f in frames for b in f.rigid_bodies} == set(expected["rigid_body_ids"])
+    assert all(b.tracking_valid for f in frames for b in f.rigid_bodies)
     info = next(decode_packet(p, v3) for _, _, p in others if p[0] == MessageId.SERVER_INFO)
     assert isinstance(info, ServerInfo) and info.high_res_clock_hz
     latencies_ms = sorted(
-        1000.0 * (f.transmit_ticks - f.mid_exposure_ticks) / info.high_res_clock_hz
-        for f in frames  # type: ignore[union-attr, operator]
+        1000.0 * exposure_to_transmit_ticks(f) / info.high_res_clock_hz for f in frames
     )
     stats = expected["mid_exposure_to_transmit_ms"]
     assert latencies_ms[0] == pytest.approx(stats["min"], rel=1e-6)

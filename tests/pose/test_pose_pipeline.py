@@ -29,10 +29,10 @@ def test_y_up_projection_inverts_the_simulators_conversion(psi: float) -> None:
     assert pose is not None
     assert (pose.x_m, pose.y_m) == pytest.approx((0.3, -1.2))
     assert wrap_angle(pose.theta_rad - psi) == pytest.approx(0.0, abs=1e-12)
-    negated = tuple(-q for q in obs.orientation)
-    assert GroundProjection().project(obs.position, negated).theta_rad == pytest.approx(
-        pose.theta_rad
-    )  # type: ignore[arg-type, union-attr]
+    qx, qy, qz, qw = obs.orientation
+    negated = GroundProjection().project(obs.position, (-qx, -qy, -qz, -qw))
+    assert negated is not None
+    assert negated.theta_rad == pytest.approx(pose.theta_rad)
 
 
 def test_z_up_and_yaw_offset() -> None:
@@ -40,7 +40,8 @@ def test_z_up_and_yaw_offset() -> None:
     pose = GroundProjection(UpAxis.Z, yaw_offset_rad=0.1).project(
         (1.0, 2.0, 0.3), (0.0, 0.0, math.sin(half), math.cos(half))
     )
-    assert pose == Pose2D(1.0, 2.0, pytest.approx(0.9))  # type: ignore[arg-type]
+    assert pose is not None
+    assert (pose.x_m, pose.y_m) == (1.0, 2.0) and pose.theta_rad == pytest.approx(0.9)
 
 
 @pytest.mark.parametrize(
@@ -88,7 +89,7 @@ def test_mocap_pose_source_over_udp() -> None:
     source.set_reference_angle(10 * math.pi)
     try:
         deadline = time.monotonic() + 6.0
-        thetas = []
+        thetas: list[tuple[int, float, float, float]] = []
         while time.monotonic() < deadline and len(thetas) < 300:
             sample = source.latest()
             if sample is not None and (not thetas or sample.frame != thetas[-1][0]):

@@ -53,12 +53,12 @@ def test_the_recorders_file_reads_back_every_field_exactly(tmp_path: Path) -> No
         assert (row["pose_age_s"], row["lateness_s"], row["compute_s"]) == (
             rec.pose_age_s, rec.lateness_s, rec.compute_s)  # fmt: skip
     assert rows[-1]["pose_theta_rad"] > 2 * math.pi  # the heading's turns are kept
-    rec = read_tables(tmp_path / "run.rrd")
-    assert rec.meta is not None and rec.meta["table"] == "builtin:circle_r0.5_T9"
-    assert rec.meta["config"]["run"]["v_correction"] == 1.0
-    assert "telemetry" not in rec.meta["config"]  # the machine's sections stay out
-    assert rec.events.column("kind").to_pylist() == ["starting", "finished"]
-    assert rec.events.column("t_s").to_pylist() == [0.0, 9.0]
+    tables = read_tables(tmp_path / "run.rrd")
+    assert tables.meta is not None and tables.meta["table"] == "builtin:circle_r0.5_T9"
+    assert tables.meta["config"]["run"]["v_correction"] == 1.0
+    assert "telemetry" not in tables.meta["config"]  # the machine's sections stay out
+    assert tables.events.column("kind").to_pylist() == ["starting", "finished"]
+    assert tables.events.column("t_s").to_pylist() == [0.0, 9.0]
 
 
 def raw_recording(path: Path, ticks: list[TickRecord], *, state: bool, extra: bool) -> Path:

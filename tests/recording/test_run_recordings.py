@@ -34,10 +34,10 @@ def chunks_and_ticks(path: Path, entity: str = "/error/ex") -> tuple[int, list[i
     return chunks, seqs
 
 
-def started(tmp_path: Path, **settings: object) -> tuple[RunRecordings, Path]:
+def started(tmp_path: Path, settings: RecordingSection) -> tuple[RunRecordings, Path]:
     path = tmp_path / "run.rrd"
     recordings = RunRecordings(directory=tmp_path, path=path, nominal_path=circle,
-                               settings=RecordingSection(**settings))  # type: ignore[arg-type]  # fmt: skip
+                               settings=settings)  # fmt: skip
     recordings.record_event(Event("starting", time.monotonic(), "run"))
     assert wait_until(lambda: recordings.state.state == "recording", 10.0)
     return recordings, path
@@ -66,7 +66,7 @@ def test_the_keys_are_checked() -> None:
 
 def test_a_full_buffer_drops_the_oldest_and_counts_them(tmp_path: Path) -> None:
     # a 5 s period: the 1000 ticks arrive between two wake-ups, the buffer holds 256
-    recordings, path = started(tmp_path, flush_period_s=5.0, buffer_records=256)
+    recordings, path = started(tmp_path, RecordingSection(flush_period_s=5.0, buffer_records=256))
     for rec in bench_ticks(1000):
         recordings.record_tick(rec)
     assert recordings.state.dropped == 1000 - 256
@@ -81,7 +81,7 @@ def test_a_full_buffer_drops_the_oldest_and_counts_them(tmp_path: Path) -> None:
 @pytest.mark.timing  # timing: how many periods fit in the ~1.2 s of feeding
 @pytest.mark.parametrize(("period_s", "least", "most"), [(0.5, 2, 5), (0.1, 8, 16)])
 def test_one_write_per_flush_period(tmp_path: Path, period_s: float, least: int, most: int) -> None:
-    recordings, path = started(tmp_path, flush_period_s=period_s, compact=False)
+    recordings, path = started(tmp_path, RecordingSection(flush_period_s=period_s, compact=False))
     feed(recordings, bench_ticks(120), burst=1, pause_s=0.01)  # 1.2 s at 100 Hz
     finish(recordings)
     chunks, seqs = chunks_and_ticks(path)
@@ -93,7 +93,7 @@ def test_one_write_per_flush_period(tmp_path: Path, period_s: float, least: int,
 
 @pytest.mark.parametrize("compact", [True, False])
 def test_compaction_merges_the_batches(tmp_path: Path, compact: bool) -> None:
-    recordings, path = started(tmp_path, flush_period_s=0.05, compact=compact)
+    recordings, path = started(tmp_path, RecordingSection(flush_period_s=0.05, compact=compact))
     feed(recordings, bench_ticks(600), burst=50, pause_s=0.1)  # a write per burst
     finish(recordings)
     assert has_footer(path)

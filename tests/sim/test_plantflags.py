@@ -19,7 +19,9 @@ from qbotd.plantflags import PLANT_FLAGS, plant_from_args, world_arguments
 from qbotd.simulate import simulate
 from qbotd.tables import open_table
 
-CHANGED = {"forward_speed_scale": 1.2, "omega_scale": 0.9, "actuation_latency_s": 0.1,
+# PlantSection keywords (Any: each flag's key names a float field, which mypy cannot see
+# through a key chosen at run time)
+CHANGED: dict[str, Any] = {"forward_speed_scale": 1.2, "omega_scale": 0.9, "actuation_latency_s": 0.1,
            "pose_noise_m": 0.001, "angle_noise_rad": 0.0087, "drop_fraction": 0.02,
            "start_delay_s": 0.3, "bump_period_s": 2.0}  # fmt: skip
 IN_PROCESS = [f.key for f in PLANT_FLAGS if f.in_process]

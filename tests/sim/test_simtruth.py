@@ -83,11 +83,11 @@ def test_a_plant_fed_through_such_a_link_lags_the_recorded_commands_by_that_much
 def test_tick_log_keeps_the_newest_in_order() -> None:
     ticks = TickLog(4)
     for k in range(10):
-        ticks.record_tick(type("Rec", (), {"stamp_s": float(k), "u": (0.1 * k, 1.0)})())  # type: ignore[arg-type]
+        ticks.record_tick(type("Rec", (), {"stamp_s": float(k), "u": (0.1 * k, 1.0)})())
     assert ticks.rows()[:, 0].tolist() == [6.0, 7.0, 8.0, 9.0]
     assert ticks.rows()[:, 1].tolist() == pytest.approx([0.6, 0.7, 0.8, 0.9])
     few = TickLog(4)
-    few.record_tick(type("Rec", (), {"stamp_s": 1.5, "u": (0.0, 0.0)})())  # type: ignore[arg-type]
+    few.record_tick(type("Rec", (), {"stamp_s": 1.5, "u": (0.0, 0.0)})())
     assert few.rows()[:, 0].tolist() == [1.5]
 
 

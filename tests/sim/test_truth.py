@@ -39,7 +39,8 @@ def test_a_late_robot_is_along_track() -> None:
     chord_m = 2 * RADIUS_M * math.sin(0.5 * OMEGA * lag_s)
     assert truth.truth_rms_along_track_m == pytest.approx(chord_m * math.cos(0.5 * OMEGA * lag_s))
     assert truth.truth_rms_cross_track_m == pytest.approx(chord_m * math.sin(0.5 * OMEGA * lag_s))
-    assert truth.truth_rms_along_track_m > 100 * truth.truth_rms_cross_track_m  # type: ignore[operator]
+    along_m, cross_m = truth.truth_rms_along_track_m, truth.truth_rms_cross_track_m
+    assert along_m is not None and cross_m is not None and along_m > 100 * cross_m
 
 
 def test_a_decaying_offset_settles_where_it_enters_the_band() -> None:

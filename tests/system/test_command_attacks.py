@@ -99,10 +99,10 @@ def test_a_fifo_table_never_wedges_stop_or_shutdown(spawn: Spawn, tmp_path: Path
     try:  # and shut down with commands queued: loads of the FIFO and starts
         time.sleep(0.5)  # let the flooder's session connect (it retries every 50 ms)
         key = f"qbot/{ROBOT}/cmd/"
-        load = msgpack.packb({"table": str(fifo)}, use_bin_type=True)
+        fifo_table = msgpack.packb({"table": str(fifo)}, use_bin_type=True)
         empty = msgpack.packb({}, use_bin_type=True)
         for i in range(300):
-            verb, payload = ("load", load) if i % 2 else ("start", empty)
+            verb, payload = ("load", fifo_table) if i % 2 else ("start", empty)
             flooder.get(key + verb, payload=payload, timeout=5.0)
         began = time.monotonic()
         daemon.signal_group(signal.SIGTERM)

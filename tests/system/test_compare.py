@@ -7,6 +7,7 @@ calibrated model (``qbotd calibrate --out``, then ``--config``) reproduces.
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 from pathlib import Path
@@ -145,7 +146,8 @@ def test_bad_inputs_are_one_line_errors(perfect: tuple[Path, dict[str, Any]],
 def test_help_ends_with_an_example(command: str) -> None:
     parser = make_parser()
     sub = next(a for a in parser._actions if a.dest == "command")
-    text = sub.choices[command].format_help()  # type: ignore[attr-defined]
+    assert isinstance(sub, argparse._SubParsersAction)
+    text = sub.choices[command].format_help()
     tail = text.strip().splitlines()
     assert "example:" in tail[-6:][0] or any(ln.startswith("example:") for ln in tail[-8:])
     assert tail[-1].strip().startswith(("qbotd", "rerun", "python"))

@@ -40,7 +40,7 @@ def same(a: Any, b: Any, tol: float = 0.0) -> bool:
     if absent_a or absent_b:
         return absent_a and absent_b
     assert a is not None and b is not None
-    return abs(a - b) <= tol
+    return bool(abs(a - b) <= tol)
 
 
 def expected(state: dict[str, Any]) -> dict[str, Any]:
@@ -123,10 +123,12 @@ def test_parquet_reads_in_duckdb_and_csv_in_the_standard_library(
         assert done.returncode == 0, done.stderr
     reference = pq.read_table(tmp_path / "run.parquet").to_pylist()
     con = duckdb.connect()
-    count, last_x, modes = con.execute(
+    row = con.execute(
         "SELECT count(*), last(pose_x_m ORDER BY tick), count(DISTINCT mode) FROM "
         f"read_parquet('{tmp_path / 'run.parquet'}')"
-    ).fetchone()  # type: ignore[misc]
+    ).fetchone()
+    assert row is not None
+    count, last_x, modes = row
     assert count == len(reference) and last_x == reference[-1]["pose_x_m"] and modes == 3
     with open(tmp_path / "run.csv", newline="") as f:
         rows = list(csv.DictReader(f))
