@@ -29,6 +29,7 @@ def link_delays_s(directory: Path, kobuki_latency_s: float, count: int = 40) -> 
             driven.append((time.monotonic(), left_mps))
         command_wheels(left_mps, right_mps)
 
+    # an observer around the real method (the plant still drives the wheels), not a fake
     world.plant.command_wheels = observe  # type: ignore[method-assign]
     sent: list[tuple[float, float]] = []
     rng = random.Random(1)

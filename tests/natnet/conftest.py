@@ -9,7 +9,7 @@ import struct
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -159,7 +159,7 @@ def free_udp_port() -> int:
         return int(sock.getsockname()[1])
 
 
-def wait_until(predicate: Any, timeout_s: float = 5.0, period_s: float = 0.01) -> bool:
+def wait_until(predicate: Callable[[], object], timeout_s: float = 5.0, period_s: float = 0.01) -> bool:
     """Poll ``predicate`` until it is true or the timeout passes (bounded)."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
@@ -207,7 +207,7 @@ class SimProcess:
 
 
 @pytest.fixture
-def sim_process() -> Iterator[Any]:
+def sim_process() -> Iterator[Callable[..., SimProcess]]:
     started: list[SimProcess] = []
 
     def start(*args: str) -> SimProcess:

@@ -7,13 +7,13 @@ import math
 import signal
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import pytest
 
 from drivers.pose.projection import wrap_angle
-from tests.natnet.conftest import free_udp_port
+from tests.natnet.conftest import SimProcess, free_udp_port
 
 
 def run_probe(*args: str, timeout_s: float = 20.0) -> subprocess.CompletedProcess[str]:
@@ -30,7 +30,7 @@ def run_probe(*args: str, timeout_s: float = 20.0) -> subprocess.CompletedProces
 @pytest.mark.parametrize("version", ["3.0", "4.1"])
 @pytest.mark.parametrize("multicast", [False, True], ids=["unicast", "multicast"])
 def test_probe_prints_the_simulators_truth(
-    sim_process: Any, tmp_path: Path, version: str, multicast: bool
+    sim_process: Callable[..., SimProcess], tmp_path: Path, version: str, multicast: bool
 ) -> None:
     log = tmp_path / "truth.jsonl"
     data_port = free_udp_port()
@@ -90,7 +90,7 @@ def test_probe_prints_the_simulators_truth(
 
 @pytest.mark.system
 @pytest.mark.timing  # the probe process must start and read 5 frames inside a 3 s dropout
-def test_stdin_dropout_clears_the_valid_bit(sim_process: Any) -> None:
+def test_stdin_dropout_clears_the_valid_bit(sim_process: Callable[..., SimProcess]) -> None:
     sim = sim_process("--command-port", "0", "--data-port", str(free_udp_port()))
     assert sim.send("dropout 3") == "OK dropout 3"
     result = run_probe(
@@ -132,7 +132,7 @@ def test_probe_explains_silence() -> None:
 
 
 @pytest.mark.system
-def test_sim_exits_cleanly_on_sigterm_and_sigint(sim_process: Any) -> None:
+def test_sim_exits_cleanly_on_sigterm_and_sigint(sim_process: Callable[..., SimProcess]) -> None:
     for sig in (signal.SIGTERM, signal.SIGINT):
         sim = sim_process("--command-port", "0", "--data-port", str(free_udp_port()))
         sim.proc.send_signal(sig)

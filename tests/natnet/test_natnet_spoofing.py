@@ -13,7 +13,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Protocol
 
 import pytest
@@ -100,6 +100,11 @@ def setup() -> Iterator[MakeSetup]:
         item.close() if isinstance(item, NatNetClient) else item.stop()
 
 
+def frames_past(client: NatNetClient, count: int) -> Callable[[], bool]:
+    """Whether the client has accepted more than ``count`` frames (a predicate)."""
+    return lambda: client.stats().frames > count
+
+
 def spoofer(host: str = SPOOFER_HOST) -> socket.socket:
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind((host, 0))
@@ -124,8 +129,7 @@ def test_spoofed_frames_from_another_host_never_reach_the_pose(setup: MakeSetup,
             newest = client.stats().last_frame_number or 0
             attacker.sendto(spoofed_frame(newest + 1 + i % 3), target)
             if i % 20 == 0:  # let real frames interleave with the spoofed ones
-                frames = client.stats().frames
-                assert wait_until(lambda f=frames: client.stats().frames > f, 2.0)
+                assert wait_until(frames_past(client, client.stats().frames), 2.0)
     frames = client.stats().frames
     assert wait_until(lambda: client.stats().frames > frames + 10)
     assert_never_spoofed(client, recorder)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import signal
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -35,7 +36,7 @@ SEED_IDLE = 60601
 SEED_RUNNING = 60602
 
 
-def mode_is(*modes: str) -> Any:
+def mode_is(*modes: str) -> Callable[[dict[str, Any]], bool]:
     return lambda state: state.get("mode") in modes
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import signal
 import threading
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -39,7 +40,7 @@ HEADROOM = 128 * 1024
 
 
 @pytest.fixture(params=["tmpfs", "fsize"])
-def disk(request: pytest.FixtureRequest, tmp_path: Path) -> Any:
+def disk(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[TmpfsDisk | FsizeDisk]:
     try:
         small = open_disk(request.param, tmp_path / "disk", headroom=HEADROOM)
     except PermissionError as exc:
