@@ -9,7 +9,7 @@ import struct
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -100,13 +100,19 @@ class RandomContent:
 
     def frame(self, v: NatNetVersion) -> FrameOfData:
         r = self.rng
-        few = lambda: r.randint(0, 3)  # noqa: E731
+
+        def few() -> int:
+            return r.randint(0, 3)
+
         ts: float | None = None
         if v.at_least(2, 7):
             ts = r.uniform(0, 1e5)
         elif v.at_least(2, 6):
             ts = f32(r.uniform(0, 1e5))
-        ticks = (lambda: r.randint(0, 2**64 - 1)) if v.at_least(3, 0) else (lambda: None)
+
+        def ticks() -> int | None:
+            return r.randint(0, 2**64 - 1) if v.at_least(3, 0) else None
+
         return FrameOfData(
             frame_number=r.randint(-(2**31), 2**31 - 1),
             marker_sets=tuple(
@@ -153,7 +159,7 @@ def free_udp_port() -> int:
         return int(sock.getsockname()[1])
 
 
-def wait_until(predicate: Any, timeout_s: float = 5.0, period_s: float = 0.01) -> bool:
+def wait_until(predicate: Callable[[], object], timeout_s: float = 5.0, period_s: float = 0.01) -> bool:
     """Poll ``predicate`` until it is true or the timeout passes (bounded)."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
@@ -201,7 +207,7 @@ class SimProcess:
 
 
 @pytest.fixture
-def sim_process() -> Iterator[Any]:
+def sim_process() -> Iterator[Callable[..., SimProcess]]:
     started: list[SimProcess] = []
 
     def start(*args: str) -> SimProcess:
