@@ -1,5 +1,7 @@
-"""Argument types shared by the drivers' command lines (simulators and probes).
+"""Argument types shared by the drivers' command lines (simulators and probes) and qbotd's.
 
+``gains/argtypes.py`` is gains' copy of the number types here (gains may not import
+drivers); ``tests/test_argtypes.py`` holds the two to the same names and behaviour.
 Each parses one argparse value or raises ``argparse.ArgumentTypeError`` with a message
 naming the value, so a bad flag exits 2 with one clear line. :func:`pose_argv` lets a pose
 with a negative first value follow its flag (``--x0 -0.5,0,1``) as well as ``--x0=-0.5,0,1``.
@@ -19,6 +21,9 @@ __all__ = [
     "POSE_FLAGS",
     "bounded",
     "finite",
+    "float_list",
+    "fraction",
+    "int_at_least",
     "non_negative",
     "port",
     "pose",
@@ -46,7 +51,7 @@ def positive(text: str) -> float:
     """A finite float > 0."""
     value = finite(text)
     if value <= 0.0:
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
     return value
 
 
@@ -54,7 +59,7 @@ def non_negative(text: str) -> float:
     """A finite float >= 0."""
     value = finite(text)
     if value < 0.0:
-        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}")
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
     return value
 
 
@@ -64,6 +69,43 @@ def probability(text: str) -> float:
     if not 0.0 <= value <= 1.0:
         raise argparse.ArgumentTypeError(f"must be in [0, 1], got {text!r}")
     return value
+
+
+def fraction(text: str) -> float:
+    """A float in (0, 1), both ends left out."""
+    value = finite(text)
+    if not 0.0 < value < 1.0:
+        raise argparse.ArgumentTypeError(f"must be a number in (0, 1), got {text!r}")
+    return value
+
+
+def int_at_least(low: int) -> Callable[[str], int]:
+    """A type: a whole number >= low."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"must be >= {low}, got {text!r}")
+        return value
+
+    return parse
+
+
+def float_list(size: int) -> Callable[[str], list[float]]:
+    """A type: ``size`` comma-separated finite floats (empty items are skipped)."""
+
+    def parse(text: str) -> list[float]:
+        parts = [p for p in text.split(",") if p.strip()]
+        if len(parts) != size:
+            raise argparse.ArgumentTypeError(
+                f"expected {size} comma-separated values, got {text!r}"
+            )
+        return [finite(p) for p in parts]
+
+    return parse
 
 
 def port(text: str) -> int:

@@ -24,6 +24,7 @@ from typing import Any, Final
 
 import numpy as np
 
+from gains.argtypes import int_at_least
 from gains.build import build_table
 from gains.table import GainTable
 from gains.trajectories import Circle
@@ -107,16 +108,6 @@ def run_benchmark(*, runs: int = 5, calls: int = 100_000) -> BenchResult:
     )
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {text!r}")
-    return value
-
-
 def cmd_bench(args: argparse.Namespace) -> int:
     """Run the benchmark and print both figures against their goals."""
     result = run_benchmark(runs=args.runs, calls=args.calls)
@@ -158,9 +149,9 @@ def register(subparsers: Any) -> None:
         "call gain_at at random times; print the median build time (goal < 1 s) and the time "
         "per gain_at call (goal < 20 us). Exit 0, or with --strict 1 if a goal is missed.",
     )
-    bench.add_argument("--runs", type=_positive_int, default=5, help="builds to time (default 5)")
+    bench.add_argument("--runs", type=int_at_least(1), default=5, help="builds to time (default 5)")
     bench.add_argument(
-        "--calls", type=_positive_int, default=100_000, help="gain_at calls per repeat (100000)"
+        "--calls", type=int_at_least(1), default=100_000, help="gain_at calls per repeat (100000)"
     )
     bench.add_argument("--json", action="store_true", help="print one JSON object")
     bench.add_argument("--strict", action="store_true", help="exit 1 if a goal is missed")

@@ -9,14 +9,13 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import math
 import shlex
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 from gains import bench, cli_nn
+from gains.argtypes import finite, float_list, non_negative, positive
 from gains.build import build_table
 from gains.controllability import controllability_gramian
 from gains.errors import GainsError
@@ -29,47 +28,6 @@ from gains.weights import Weights, load_weights
 __all__ = ["main"]
 
 logger = logging.getLogger(__name__)
-
-
-def finite(text: str) -> float:
-    """An argparse type: a finite float."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
-    return value
-
-
-def positive(text: str) -> float:
-    """An argparse type: a finite float > 0."""
-    value = finite(text)
-    if value <= 0.0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
-    return value
-
-
-def non_negative(text: str) -> float:
-    """An argparse type: a finite float >= 0."""
-    value = finite(text)
-    if value < 0.0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
-    return value
-
-
-def float_list(size: int) -> Any:
-    """An argparse type: ``size`` comma-separated finite floats."""
-
-    def parse(text: str) -> list[float]:
-        parts = [p for p in text.split(",") if p.strip()]
-        if len(parts) != size:
-            raise argparse.ArgumentTypeError(
-                f"expected {size} comma-separated values, got {text!r}"
-            )
-        return [finite(p) for p in parts]
-
-    return parse
 
 
 def add_reference_arguments(parser: argparse.ArgumentParser) -> None:

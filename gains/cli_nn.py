@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from gains.argtypes import fraction, int_at_least
 from gains.compare import TABLE_GOAL, Comparison, compare
 from gains.errors import GainsError
 from gains.nn import ACCEPT_FRACTION, ENTRY_NAMES, load_network, save_network
@@ -27,29 +28,6 @@ from gains.nnpool import default_jobs, fit_networks_parallel
 from gains.tablefile import load_table
 
 __all__ = ["main", "register"]
-
-
-def _int_at_least(low: int) -> Any:
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-        if value < low:
-            raise argparse.ArgumentTypeError(f"must be >= {low}, got {text!r}")
-        return value
-
-    return parse
-
-
-def _fraction(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not 0.0 < value < 1.0:
-        raise argparse.ArgumentTypeError(f"must be a number in (0, 1), got {text!r}")
-    return value
 
 
 def _fail(message: str) -> int:
@@ -223,10 +201,10 @@ def register(subparsers: Any) -> None:
     )
     fit.add_argument("table", type=Path, help="gain-table file (from `python -m gains build`)")
     fit.add_argument("--out", type=Path, required=True, help="network file to write (.npz)")
-    fit.add_argument("--seed", type=_int_at_least(0), default=0, help="master seed (default 0)")
+    fit.add_argument("--seed", type=int_at_least(0), default=0, help="master seed (default 0)")
     fit.add_argument(
         "--epochs",
-        type=_int_at_least(1),
+        type=int_at_least(1),
         default=2000,
         help="Levenberg-Marquardt iterations per restart (default 2000)",
     )
@@ -238,25 +216,25 @@ def register(subparsers: Any) -> None:
         "minpack: scipy least_squares(method='lm'), not reproducible within a process",
     )
     fit.add_argument(
-        "--restarts", type=_int_at_least(1), default=8, help="most restarts per entry (default 8)"
+        "--restarts", type=int_at_least(1), default=8, help="most restarts per entry (default 8)"
     )
     fit.add_argument(
         "--target",
-        type=_fraction,
+        type=fraction,
         default=0.005,
         help="stop restarting at this max error, as a fraction of the range (default 0.005, "
         "half the 1 %% goal)",
     )
     fit.add_argument(
         "--stride",
-        type=_int_at_least(0),
+        type=int_at_least(0),
         default=0,
         help=f"train on every Nth grid sample (default 0: the N leaving about {AUTO_SAMPLES}); "
         "the check is always at every interval midpoint",
     )
     fit.add_argument(
         "--jobs",
-        type=_int_at_least(1),
+        type=int_at_least(1),
         default=default_jobs(),
         help=f"worker processes, one entry each at a time (default {default_jobs()}: the cores)",
     )
@@ -276,9 +254,9 @@ def register(subparsers: Any) -> None:
     cmp.add_argument("table", type=Path, help="gain-table file")
     cmp.add_argument("--nn", type=Path, help="network file fitted to TABLE (from fit-nn)")
     cmp.add_argument(
-        "--samples", type=_int_at_least(1), default=10_000, help="off-grid times (default 10000)"
+        "--samples", type=int_at_least(1), default=10_000, help="off-grid times (default 10000)"
     )
-    cmp.add_argument("--seed", type=_int_at_least(0), default=0, help="seed of the times")
+    cmp.add_argument("--seed", type=int_at_least(0), default=0, help="seed of the times")
     cmp.add_argument("--json", action="store_true", help="print one JSON object")
     cmp.set_defaults(func=cmd_compare, parser=cmp)
 

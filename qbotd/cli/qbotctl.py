@@ -8,14 +8,13 @@ denied by the daemon's access control, or no daemon with that robot id.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import threading
 import time
 from pathlib import Path
 from typing import Any
 
-from drivers.cliargs import pose_argv
+from drivers.cliargs import pose, pose_argv, positive
 from qbotd.telemetry import (
     DEFAULT_ENDPOINT,
     DEFAULT_ROBOT_ID,
@@ -42,26 +41,6 @@ EPILOG = """examples:
 """
 
 
-def _pose(text: str) -> list[float]:
-    try:
-        values = [float(v) for v in text.split(",")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not X,Y,THETA") from None
-    if len(values) != 3 or not all(math.isfinite(v) for v in values):
-        raise argparse.ArgumentTypeError(f"{text!r} must be three finite numbers X,Y,THETA")
-    return values
-
-
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (value > 0 and math.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number")
-    return value
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="qbotctl",
@@ -77,7 +56,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="zenoh config file, e.g. with credentials "
                         "(deploy/zenoh/operator.json5)")  # fmt: skip
     parser.add_argument("--id", default=DEFAULT_ROBOT_ID, help="robot id (default qbot)")
-    parser.add_argument("--timeout", type=_positive, default=2.0, metavar="S",
+    parser.add_argument("--timeout", type=positive, default=2.0, metavar="S",
                         help="seconds to wait for a daemon to answer (default 2)")  # fmt: skip
     parser.add_argument("--json", action="store_true", help="print JSON (one object per line)")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -85,16 +64,16 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("status", help="mode, loop statistics, driver health, pose age, table")
     start = sub.add_parser("start", help="start a run")
     start.add_argument("--table", help="gain table path on the robot to load first")
-    start.add_argument("--x0", type=_pose, metavar="X,Y,THETA", help="expected initial pose")
+    start.add_argument("--x0", type=pose, metavar="X,Y,THETA", help="expected initial pose")
     start.add_argument("--no-check-x0", action="store_true",
                        help="do not refuse to start outside the safe start region")  # fmt: skip
     sub.add_parser("stop", help="stop the run now")
     load = sub.add_parser("load", help="load a gain table (a path on the robot)")
     load.add_argument("table", metavar="PATH")
     watch = sub.add_parser("watch", help="print the live state: t, pose, error, u, mode")
-    watch.add_argument("--interval-ms", type=_positive, default=100.0, metavar="MS",
+    watch.add_argument("--interval-ms", type=positive, default=100.0, metavar="MS",
                        help="one line every MS milliseconds (default 100)")  # fmt: skip
-    watch.add_argument("--seconds", type=_positive, metavar="S", help="stop after S seconds")
+    watch.add_argument("--seconds", type=positive, metavar="S", help="stop after S seconds")
     watch.add_argument("--count", type=int, metavar="N", help="stop after N lines")
     return parser
 
@@ -204,8 +183,8 @@ def run(args: argparse.Namespace) -> int:
                 fields: dict[str, object] = {}
                 if args.table:
                     fields["table"] = args.table
-                if args.x0:
-                    fields["x0"] = args.x0
+                if args.x0 is not None:
+                    fields["x0"] = [args.x0.x_m, args.x0.y_m, args.x0.theta_rad]
                 if args.no_check_x0:
                     fields["check_x0"] = False
                 return _print_reply(client.command(args.id, "start", fields), "start",
