@@ -17,7 +17,6 @@ releases the stream and raises RecordingError. What reached the file stays, repa
 
 from __future__ import annotations
 
-import collections
 import datetime
 import logging
 import threading
@@ -34,6 +33,7 @@ from qbotd.recording.columns import log_event, log_static, send_ticks
 from qbotd.recording.errors import RecordingError
 from qbotd.recording.runmeta import log_metadata
 from qbotd.recording.sinks import DISCONNECT_TIMEOUT_S, FAILED_DISCONNECT_S, disconnect
+from qbotd.runtime.dropqueue import DropOldestQueue
 from qbotd.runtime.records import Event, TickRecord
 
 __all__ = ["Recorder", "RecorderCounters"]
@@ -94,15 +94,15 @@ class Recorder:
         self._name = recording_name
         self._app_id = application_id
         self.flush_period_s = flush_period_s
-        # The buffer: appended by the loop thread, drained by the writer (below), both
-        # under _qlock; the counters are the writer's, except _dropped (under _qlock).
-        self._queue: collections.deque[TickRecord | Event] = collections.deque(maxlen=queue_size)
-        self._qlock = threading.Lock()
+        # The buffer (qbotd.runtime.dropqueue): the loop thread puts, the writer (below)
+        # drains; closed on a failure. The counters are the writer's, the drops the queue's.
+        self._queue: DropOldestQueue[TickRecord | Event] = DropOldestQueue(queue_size)
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._stream: rr.RecordingStream | None = None
         self._started = False
-        self._written_ticks = self._written_events = self._dropped = self._flushes = 0
+        self._written_ticks = self._written_events = self._flushes = 0
+        self._lost_after_failure = 0  # write()'s items after a failure: the writer's
         # written once by the writer (the recorder thread, write() or close()), read by any
         self.failure: BaseException | None = None
 
@@ -237,20 +237,14 @@ class Recorder:
     # -- loop side (never blocks, never wakes anyone) --------------------------------------
 
     def record_tick(self, item: TickRecord | Event) -> None:
-        with self._qlock:
-            if self.failure is not None:  # nothing more reaches the file
-                self._dropped += 1
-                return
-            if len(self._queue) == self._queue.maxlen:
-                self._dropped += 1
-            self._queue.append(item)
+        self._queue.put(item)  # after a failure the queue is closed: only counted
 
     record_event = record_tick
 
     def counters(self) -> RecorderCounters:
-        return RecorderCounters(
-            self._written_ticks, self._written_events, self._dropped, self._flushes
-        )
+        q = self._queue
+        dropped = q.dropped + q.refused + self._lost_after_failure
+        return RecorderCounters(self._written_ticks, self._written_events, dropped, self._flushes)
 
     # -- the writer ------------------------------------------------------------------------
 
@@ -261,8 +255,7 @@ class Recorder:
         if stream is None or not self._started:
             raise RecordingError("write() needs a started recorder")
         if self.failure is not None:
-            with self._qlock:
-                self._dropped += len(items)
+            self._lost_after_failure += len(items)
             return
         try:
             for i in range(0, len(items), MAX_BATCH):
@@ -273,9 +266,7 @@ class Recorder:
             self._fail(exc)
 
     def _take(self) -> list[TickRecord | Event]:
-        with self._qlock:
-            n = min(len(self._queue), MAX_BATCH)
-            return [self._queue.popleft() for _ in range(n)]
+        return self._queue.drain(MAX_BATCH)
 
     def _run(self) -> None:
         stream = self._stream
@@ -294,6 +285,7 @@ class Recorder:
 
     def _fail(self, exc: BaseException) -> None:
         self.failure = exc  # set once: later records are only counted
+        self._queue.close()
         logger.error("recording to %s stopped: %s", self._where(), exc)
 
     def _send(self, stream: rr.RecordingStream, batch: Sequence[TickRecord | Event]) -> None:

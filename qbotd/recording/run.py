@@ -19,7 +19,6 @@ recorder, so recording resumes once the disk has room again. The loop is never b
 
 from __future__ import annotations
 
-import collections
 import dataclasses
 import logging
 import threading
@@ -37,6 +36,7 @@ from qbotd.recording.live import LiveServer
 from qbotd.recording.outcome import RecordingState, RunRecording, free_space
 from qbotd.recording.paths import pending_path, stale_pending
 from qbotd.recording.startup import RepairOnStart
+from qbotd.runtime.dropqueue import DropOldestQueue
 from qbotd.runtime.records import Event, TickRecord
 
 __all__ = ["RecordingState", "RunRecording", "RunRecordings"]
@@ -83,15 +83,11 @@ class RunRecordings:
         self._viewer_url = viewer_url
         self._robot_id = robot_id
         self._report = report
-        # The buffer: the loop appends, the manager drains, both under _lock; ``dropped``
-        # is written under _lock (by the loop) and read by anyone.
-        self._queue: collections.deque[TickRecord | Event] = collections.deque(
-            maxlen=self._settings.buffer_records
-        )
-        self._lock = threading.Lock()
+        # The buffer (qbotd.runtime.dropqueue): the loop puts, the manager drains; its drop
+        # count is ``dropped``, read by anyone.
+        self._queue: DropOldestQueue[TickRecord | Event] = DropOldestQueue(s.buffer_records)
         self._wake = threading.Event()
         self._stop = threading.Event()
-        self.dropped = 0
         # The manager thread owns the recorders, the run count and the fields below; other
         # threads only read ``state`` and, after close(), ``results``.
         self._recorder: Recorder | None = None
@@ -112,22 +108,21 @@ class RunRecordings:
         self._thread.start()
 
     @property
+    def dropped(self) -> int:
+        """Records dropped from the full buffer since this was made."""
+        return self._queue.dropped
+
+    @property
     def state(self) -> RecordingState:
         return dataclasses.replace(self._state, dropped=self.dropped)
 
     def record_tick(self, rec: TickRecord) -> None:
         """Buffer a tick (never blocks, wakes nobody; the oldest is dropped when full)."""
-        with self._lock:
-            if len(self._queue) == self._queue.maxlen:
-                self.dropped += 1
-            self._queue.append(rec)
+        self._queue.put(rec)
 
     def record_event(self, ev: Event) -> None:
         """Buffer an event; run starts and ends wake the manager thread."""
-        with self._lock:
-            if len(self._queue) == self._queue.maxlen:
-                self.dropped += 1
-            self._queue.append(ev)
+        self._queue.put(ev)
         if ev.kind in _WAKE_KINDS:
             self._wake.set()
 
@@ -149,9 +144,7 @@ class RunRecordings:
             stopping = self._stop.is_set()
             self._wake.wait(self._settings.flush_period_s)
             self._wake.clear()
-            with self._lock:
-                items = list(self._queue)
-                self._queue.clear()
+            items = self._queue.drain()
             try:
                 self._forward(items)
             except Exception as exc:  # never let one bad run end recording for good

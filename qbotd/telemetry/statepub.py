@@ -8,8 +8,9 @@ up to zenoh's ``wait_before_drop`` (1 ms by default) before the sample is droppe
 binding releases the GIL inside the put, so the caller can lose up to one switch interval
 to another runnable Python thread there.
 ``QueuedPublisher`` (``"thread"``, the default) hands the tick to its own thread
-(``qbotd-telemetry``) through a bounded drop-oldest queue; the thread encodes and puts: one
-thread wake per tick, but the loop thread never releases the GIL for telemetry.
+(``qbotd-telemetry``) through a bounded drop-oldest queue (``qbotd.runtime.dropqueue``);
+the thread encodes and puts: one thread wake per tick, but the loop thread never releases
+the GIL for telemetry.
 
 Counters: ``published_*`` and ``errors`` are written by whichever thread puts (the
 loop thread for ticks, under ``_lock`` for events and the queued thread), read anywhere.
@@ -18,7 +19,6 @@ loop thread for ticks, under ``_lock`` for events and the queued thread), read a
 from __future__ import annotations
 
 import logging
-import queue
 import struct
 import threading
 import time
@@ -26,6 +26,7 @@ from typing import Any, Final, Protocol
 
 import zenoh
 
+from qbotd.runtime.dropqueue import DropOldestQueue
 from qbotd.runtime.records import Event, TickRecord
 from qbotd.telemetry.schema import encode_event
 from qbotd.telemetry.stateenc import encode_state
@@ -43,9 +44,12 @@ class StatePublisher(Protocol):
 
     published_ticks: int
     published_events: int
-    dropped_ticks: int
-    dropped_events: int
     errors: int
+
+    @property
+    def dropped_ticks(self) -> int: ...
+    @property
+    def dropped_events(self) -> int: ...
 
     def start(self, state: Any, event: Any) -> None: ...
     def publish_tick(self, rec: TickRecord) -> None: ...
@@ -55,8 +59,7 @@ class StatePublisher(Protocol):
 
 class _Counts:
     def __init__(self) -> None:
-        self.published_ticks = self.published_events = 0
-        self.dropped_ticks = self.dropped_events = self.errors = 0
+        self.published_ticks = self.published_events = self.errors = 0
         self._lock = threading.Lock()
         self._warned = False
 
@@ -70,6 +73,8 @@ class _Counts:
 
 class DirectPublisher(_Counts):
     """Encode and put on the calling thread (the control loop); no thread of its own."""
+
+    dropped_ticks = dropped_events = 0  # nothing waits, nothing is dropped
 
     def start(self, state: Any, event: Any) -> None:
         self._state, self._event = state, event
@@ -96,19 +101,28 @@ class DirectPublisher(_Counts):
 
 
 class QueuedPublisher(_Counts):
-    """A bounded drop-oldest hand-off drained by the ``qbotd-telemetry`` thread.
+    """A bounded drop-oldest hand-off (qbotd.runtime.dropqueue) drained by ``qbotd-telemetry``.
 
-    One ``queue.SimpleQueue`` (C, one futex wake per put when the thread waits, no Python
-    locks or Conditions) carries ticks and events in arrival order; when ``tick_queue`` items
-    wait, the producer takes the oldest out first (a tick: counted in dropped_ticks; an
-    event is put back, never dropped for ticks). The thread owns the puts and their counters.
+    One queue carries ticks and events in arrival order; when ``tick_queue`` items wait, a
+    tick makes room by dropping the oldest (a tick: counted in dropped_ticks; an event goes
+    round again, never dropped for ticks). An event is refused (dropped_events) only when
+    ``EVENT_QUEUE`` more wait. The thread owns the puts and their counters.
     """
 
     def __init__(self, tick_queue: int) -> None:
         super().__init__()
-        self._items: queue.SimpleQueue[TickRecord | Event | None] = queue.SimpleQueue()
-        self._bound = tick_queue
+        self._items: DropOldestQueue[TickRecord | Event] = DropOldestQueue(
+            tick_queue, keep=_is_event, overflow=EVENT_QUEUE
+        )
         self._thread: threading.Thread | None = None
+
+    @property
+    def dropped_ticks(self) -> int:
+        return self._items.dropped
+
+    @property
+    def dropped_events(self) -> int:
+        return self._items.refused
 
     def start(self, state: Any, event: Any) -> None:
         self._state, self._event = state, event
@@ -116,34 +130,17 @@ class QueuedPublisher(_Counts):
         self._thread.start()
 
     def publish_tick(self, rec: TickRecord) -> None:
-        items = self._items
-        if items.qsize() >= self._bound:  # the thread is behind: make room, oldest first
-            self._drop_oldest()
-        items.put(rec)
-
-    def _drop_oldest(self) -> None:
-        try:
-            oldest = self._items.get_nowait()
-        except queue.Empty:
-            return
-        if isinstance(oldest, TickRecord):
-            with self._lock:
-                self.dropped_ticks += 1
-        else:
-            self._items.put(oldest)  # an event (or the stop mark) goes round again
+        self._items.put(rec)
 
     def publish_event(self, ev: Event) -> None:
-        if self._items.qsize() >= self._bound + EVENT_QUEUE:
-            with self._lock:
-                self.dropped_events += 1
-            return
-        self._items.put(ev)
+        self._items.offer(ev)
 
     def close(self, drain_timeout_s: float) -> None:
+        items = self._items
         deadline = time.monotonic() + drain_timeout_s
-        while not self._items.empty() and time.monotonic() < deadline:
+        while len(items) and time.monotonic() < deadline:
             time.sleep(0.005)
-        self._items.put(None)
+        items.close()
         if self._thread is not None:
             self._thread.join(timeout=0.2)  # daemon thread: a put stuck in zenoh cannot hold exit
 
@@ -159,6 +156,10 @@ class QueuedPublisher(_Counts):
                     self.published_events += 1
             except _PUT_ERRORS as exc:
                 self._failed(exc)
+
+
+def _is_event(item: TickRecord | Event) -> bool:
+    return type(item) is not TickRecord
 
 
 def make_state_publisher(mode: str, tick_queue: int) -> DirectPublisher | QueuedPublisher:
