@@ -17,7 +17,7 @@ from qbotd.recording.blueprint import TIMELINE
 from qbotd.recording.runmeta import state_columns
 from qbotd.runtime.records import Event, TickRecord
 
-__all__ = ["GAIN_NAMES", "log_event", "log_static", "send_ticks", "tick_rows"]
+__all__ = ["GAIN_NAMES", "ROW_LAYOUT", "log_event", "log_static", "send_ticks", "tick_rows"]
 
 GAIN_NAMES: Final = ("k_v_x", "k_v_y", "k_v_theta", "k_omega_x", "k_omega_y", "k_omega_theta")
 _FAULT_KINDS: Final = frozenset(
@@ -42,17 +42,31 @@ def log_static(stream: rr.RecordingStream, reference: np.ndarray) -> None:
     stream.log("pose_measured", rr.SeriesLines(names=["x", "y", "theta"]), static=True)
 
 
-# Per-tick fields in one row each, columns in this order (send_ticks builds the array once).
-_SCALAR_COLUMNS: Final = (
-    ("error/ex", 5), ("error/ey", 6), ("error/etheta", 7), ("u/v", 8), ("u/omega", 9),
-    *((f"gains/{name}", 10 + i) for i, name in enumerate(GAIN_NAMES)),
-    ("timing/pose_age_s", 16), ("timing/lateness_s", 17), ("timing/compute_s", 18),
+# tick_rows' columns: the TickRecord field of each run of columns and how many it fills, in
+# order (tests/recording/test_tick_fields.py holds this to TickRecord and tick_rows). Of the
+# other fields, mode rides with the positions (state_columns); stamp_s and nominal are not
+# recorded (qbotd.recording.runmeta; the reference path is static).
+ROW_LAYOUT: Final = (
+    ("t_s", 1), ("seq", 1), ("pose", 3), ("error", 3), ("u", 2), ("gains", 6),
+    ("pose_age_s", 1), ("lateness_s", 1), ("compute_s", 1), ("pose_measured", 3),
 )  # fmt: skip
+_AT: Final = {
+    name: sum(n for _, n in ROW_LAYOUT[:i]) for i, (name, _) in enumerate(ROW_LAYOUT)
+}
+_SCALAR_COLUMNS: Final = (
+    *((f"error/{name}", _AT["error"] + i) for i, name in enumerate(("ex", "ey", "etheta"))),
+    *((f"u/{name}", _AT["u"] + i) for i, name in enumerate(("v", "omega"))),
+    *((f"gains/{name}", _AT["gains"] + i) for i, name in enumerate(GAIN_NAMES)),
+    *((f"timing/{name}", _AT[name]) for name in ("pose_age_s", "lateness_s", "compute_s")),
+)
+
+_MEASURED: Final = slice(_AT["pose_measured"], _AT["pose_measured"] + 3)
 
 
 def tick_rows(ticks: list[TickRecord]) -> np.ndarray:
-    """The ticks as one N x 22 float64 array: t_s, seq, pose(3), error(3), u(2), gains(6),
-    pose_age_s, lateness_s, compute_s, pose_measured(3) (one pass, one allocation)."""
+    """The ticks as one N x 22 float64 array, the columns of ``ROW_LAYOUT``: t_s, seq,
+    pose(3), error(3), u(2), gains(6), pose_age_s, lateness_s, compute_s, pose_measured(3)
+    (one pass, one allocation)."""
     return np.array(
         [(r.t_s, r.seq, *r.pose, *r.error, *r.u, *r.gains, r.pose_age_s, r.lateness_s,
           r.compute_s, *r.pose_measured) for r in ticks],
@@ -68,20 +82,22 @@ def send_ticks(stream: rr.RecordingStream, ticks: list[TickRecord]) -> None:
         rr.TimeColumn(TIMELINE, duration=rows[:, 0]),
         rr.TimeColumn("tick", sequence=np.array([r.seq for r in ticks], dtype=np.int64)),
     ]
-    xy = rows[:, 2:4]
+    pose = _AT["pose"]
+    xy = rows[:, pose : pose + 2]
     # the exact stamp, pose and mode ride in the same chunk (qbotd.recording.runmeta)
     state = state_columns(ticks)
     stream.send_columns(
         "xy/actual", indexes=indexes, columns=[*rr.Points2D.columns(positions=xy), *state]
     )
-    heading = 0.08 * np.column_stack((np.cos(rows[:, 4]), np.sin(rows[:, 4])))
+    theta = rows[:, pose + 2]
+    heading = 0.08 * np.column_stack((np.cos(theta), np.sin(theta)))
     stream.send_columns(
         "xy/robot", indexes=indexes, columns=rr.Arrows2D.columns(origins=xy, vectors=heading)
     )
     for entity, i in _SCALAR_COLUMNS:
         stream.send_columns(entity, indexes=indexes, columns=rr.Scalars.columns(scalars=rows[:, i]))
     stream.send_columns(
-        "pose_measured", indexes=indexes, columns=rr.Scalars.columns(scalars=rows[:, 19:22])
+        "pose_measured", indexes=indexes, columns=rr.Scalars.columns(scalars=rows[:, _MEASURED])
     )
 
 

@@ -14,6 +14,7 @@ from qbotd.telemetry.errors import TelemetryError
 
 __all__ = [
     "SCHEMA_VERSION",
+    "STATE_KEYS",
     "StateSample",
     "Status",
     "decode_map",
@@ -25,6 +26,16 @@ __all__ = [
 
 SCHEMA_VERSION: Final = 1
 MAX_MESSAGE_BYTES: Final = 64 * 1024
+
+
+# Each TickRecord field's key in the state message, in the message's order (SCHEMA.md,
+# "state"): the scalars lose their unit suffix there. encode_tick and stateenc.encode_state
+# write these keys; tests/telemetry/test_state_fields.py holds them to TickRecord.
+STATE_KEYS: Final = {
+    "seq": "seq", "t_s": "t", "stamp_s": "stamp", "pose": "pose", "nominal": "nominal",
+    "error": "error", "u": "u", "mode": "mode", "gains": "gains", "pose_age_s": "pose_age",
+    "lateness_s": "lateness", "compute_s": "compute", "pose_measured": "pose_measured",
+}  # fmt: skip
 
 
 def _finite_or_none(value: float) -> float | None:
@@ -122,7 +133,8 @@ def decode_map(payload: bytes) -> dict[str, Any]:
 
 @dataclass(frozen=True, slots=True)
 class StateSample:
-    """A decoded ``qbot/<id>/state`` message (what subscribers such as ``qbotctl watch`` use)."""
+    """A decoded ``qbot/<id>/state`` message (what subscribers such as ``qbotctl watch`` use):
+    the TickRecord fields of the same names; the gains and the timing stay in the message."""
 
     seq: int
     t_s: float
