@@ -6,9 +6,17 @@ import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
+from qbotd.config import words
 from qbotd.config.errors import ConfigError
 from qbotd.config.errors import require as _require
+from qbotd.config.words import require_word
+
+if TYPE_CHECKING:
+    from qbotd.config.words import GateKind, RegionLookup, StartOn
+else:  # the loader coerces by runtime type (qbotd.config.words)
+    GateKind = RegionLookup = StartOn = str
 
 __all__ = ["DaemonSection", "RunSection", "SafetySection", "StartGateSection"]
 
@@ -61,7 +69,7 @@ class RunSection:
     table: str = "builtin:circle_r0.5_T9"
     v_correction: float = 1.0
     omega_correction: float = 1.0
-    start_on: str = "motion"
+    start_on: StartOn = "motion"
     motion_threshold_m: float = 0.002
     motion_timeout_s: float = 5.0
     autostart: bool = False
@@ -75,11 +83,7 @@ class RunSection:
         _require(0.0 < self.path_floor_m <= 1.0, f"{key}.path_floor_m", "must be in (0, 1] m")
         _require(0.0 < self.v_correction <= 2.0, f"{key}.v_correction", "must be in (0, 2]")
         _require(0.0 < self.omega_correction <= 2.0, f"{key}.omega_correction", "must be in (0, 2]")
-        _require(
-            self.start_on in ("motion", "command"),
-            f"{key}.start_on",
-            "must be 'motion' or 'command'",
-        )
+        require_word(self.start_on, f"{key}.start_on", words.StartOn)
         _require(self.motion_threshold_m > 0.0, f"{key}.motion_threshold_m", "must be > 0")
         _require(self.motion_timeout_s > 0.0, f"{key}.motion_timeout_s", "must be > 0")
         _require(
@@ -105,7 +109,7 @@ class StartGateSection:
     corner of its cell (``region_lookup``); "none": no check.
     """
 
-    kind: str = "ellipse"
+    kind: GateKind = "ellipse"
     center_x_m: float = 0.0
     center_y_m: float = 0.0
     semi_axis_x_m: float = 0.0
@@ -114,7 +118,7 @@ class StartGateSection:
     x0_tolerance_m: float = 0.05
     x0_tolerance_rad: float = 0.2
     region: str = ""
-    region_lookup: str = "nearest"
+    region_lookup: RegionLookup = "nearest"
     max_settle_s: float = 15.0
     max_reversing_fraction: float = 0.02
     max_saturated_fraction: float = 0.1
@@ -125,11 +129,7 @@ class StartGateSection:
 
     def check(self, key: str) -> None:
         """Validate the values (kind "region": the file is read and checked here)."""
-        _require(
-            self.kind in ("ellipse", "region", "none"),
-            f"{key}.kind",
-            "must be 'ellipse', 'region' or 'none'",
-        )
+        require_word(self.kind, f"{key}.kind", words.GateKind)
         _require(
             self.semi_axis_x_m >= 0.0 and self.semi_axis_y_m >= 0.0,
             f"{key}.semi_axis_*",
@@ -145,11 +145,7 @@ class StartGateSection:
             f"{key}.x0_tolerance_*",
             "must be > 0",
         )
-        _require(
-            self.region_lookup in ("nearest", "cell"),
-            f"{key}.region_lookup",
-            "must be 'nearest' or 'cell'",
-        )
+        require_word(self.region_lookup, f"{key}.region_lookup", words.RegionLookup)
         _require(self.max_settle_s > 0.0, f"{key}.max_settle_s", "must be > 0 s")
         for name in ("max_reversing_fraction", "max_saturated_fraction"):
             _require(0.0 <= getattr(self, name) <= 1.0, f"{key}.{name}", "must be in [0, 1]")

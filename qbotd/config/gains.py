@@ -10,13 +10,20 @@ table switch picks the new table's own networks. Loading is :mod:`qbotd.control.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Final
+from typing import TYPE_CHECKING, Final
 
+from qbotd.config import words
 from qbotd.config.errors import require as _require
+from qbotd.config.words import require_word, words_of
+
+if TYPE_CHECKING:
+    from qbotd.config.words import GainsSource
+else:  # the loader coerces by runtime type (qbotd.config.words)
+    GainsSource = str
 
 __all__ = ["SOURCES", "GainsSection"]
 
-SOURCES: Final = ("table", "network")
+SOURCES: Final = words_of(words.GainsSource)
 
 
 @dataclass(frozen=True)
@@ -25,12 +32,12 @@ class GainsSection:
     network: the network file (a path relative to the config file, or builtin:NAME), used
     only with source = "network"; "" for the table's sibling ``<table>.nn.npz``."""
 
-    source: str = "table"
+    source: GainsSource = "table"
     network: str = ""
 
     def check(self, key: str) -> None:
         """Validate the values."""
-        _require(self.source in SOURCES, f"{key}.source", "must be table or network")
+        require_word(self.source, f"{key}.source", words.GainsSource)
         _require(
             self.network == "" or self.network.strip() != "",
             f"{key}.network",

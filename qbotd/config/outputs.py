@@ -4,9 +4,17 @@ from __future__ import annotations
 
 import ipaddress
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
+from qbotd.config import words
 from qbotd.config.errors import ConfigError
 from qbotd.config.errors import require as _require
+from qbotd.config.words import require_word
+
+if TYPE_CHECKING:
+    from qbotd.config.words import StatePublish
+else:  # the loader coerces by runtime type (qbotd.config.words)
+    StatePublish = str
 
 __all__ = ["RecordingSection", "TelemetrySection"]
 
@@ -33,7 +41,7 @@ class TelemetrySection:
     id_check_s: float = 0.5
     command_rate_hz: float = 20.0
     command_burst: int = 10
-    state_publish: str = "thread"
+    state_publish: StatePublish = "thread"
 
     def check(self, key: str) -> None:
         """Validate the values."""
@@ -56,11 +64,7 @@ class TelemetrySection:
             0.0 < self.command_rate_hz <= 1000.0, f"{key}.command_rate_hz", "must be in (0, 1000]"
         )
         _require(1 <= self.command_burst <= 1000, f"{key}.command_burst", "must be in [1, 1000]")
-        _require(
-            self.state_publish in ("loop", "thread"),
-            f"{key}.state_publish",
-            'must be "loop" or "thread"',
-        )
+        require_word(self.state_publish, f"{key}.state_publish", words.StatePublish)
 
 
 @dataclass(frozen=True)

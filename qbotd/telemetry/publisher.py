@@ -17,6 +17,7 @@ from typing import Any, Final
 
 import zenoh
 
+from qbotd.config.words import StatePublish, words_of
 from qbotd.runtime.records import Event, TickRecord
 from qbotd.telemetry.commands import (
     AsyncCommandHandler,
@@ -102,13 +103,13 @@ class Telemetry:
         command_handler: CommandHandler | AsyncCommandHandler | None = None,
         tick_queue: int = DEFAULT_TICK_QUEUE,
         id_check_s: float = 0.5,
-        state_publish: str = "thread",
+        state_publish: StatePublish = "thread",
         command_rate_hz: float = DEFAULT_COMMAND_RATE_HZ,
         command_burst: int = DEFAULT_COMMAND_BURST,
     ) -> None:
         if tick_queue < 1:
             raise TelemetryConfigError("tick_queue must be at least 1")
-        if state_publish not in ("loop", "thread"):
+        if state_publish not in words_of(StatePublish):
             raise TelemetryConfigError(f"state_publish must be loop or thread: {state_publish!r}")
         self.keys = RobotKeys(robot_id)
         self._id_check_s = id_check_s

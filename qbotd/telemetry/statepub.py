@@ -26,6 +26,7 @@ from typing import Any, Final, Protocol
 
 import zenoh
 
+from qbotd.config.words import StatePublish
 from qbotd.runtime.dropqueue import DropOldestQueue
 from qbotd.runtime.records import Event, TickRecord
 from qbotd.telemetry.schema import encode_event
@@ -162,6 +163,6 @@ def _is_event(item: TickRecord | Event) -> bool:
     return type(item) is not TickRecord
 
 
-def make_state_publisher(mode: str, tick_queue: int) -> DirectPublisher | QueuedPublisher:
+def make_state_publisher(mode: StatePublish, tick_queue: int) -> DirectPublisher | QueuedPublisher:
     """``"loop"``: DirectPublisher; ``"thread"``: QueuedPublisher with ``tick_queue``."""
     return DirectPublisher() if mode == "loop" else QueuedPublisher(tick_queue)

@@ -70,7 +70,7 @@ def test_the_real_robot_example_shows_every_field() -> None:
         ({"natnet": {"command_port": 70000}}, "natnet.command_port"),
         ({"telemetry": {"listen": ["localhost"]}}, "not a zenoh endpoint"),
         ({"kobuki": {"watchdog_s": 2.0}}, "kobuki.watchdog_s"),
-        ({"gains": {"source": "nn"}}, "gains.source: must be table or network"),
+        ({"gains": {"source": "nn"}}, "gains.source: must be 'table' or 'network', got 'nn'"),
         ({"gains": {"network": "  "}}, "gains.network"),
         ({"gains": {"network": 3}}, "gains.network: must be str"),
     ],
