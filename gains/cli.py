@@ -92,7 +92,7 @@ def cmd_build(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         dt_s=args.dt,
         limits=WheelLimits(max_wheel_speed_mps=args.max_wheel_speed),
         command=shlex.join(["python", "-m", "gains", *args.argv]),
-        progress=None if args.quiet else IntegrationProgress(args.duration),
+        progress=None if args.quiet else IntegrationProgress(args.duration, stream=sys.stderr),
     )
     save_table(table, args.out)
     summary = {"out": str(args.out), **table.summary()}

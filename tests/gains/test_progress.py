@@ -6,9 +6,12 @@ from __future__ import annotations
 
 import io
 import json
+import logging
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 from gains.progress import IntegrationProgress
 
@@ -49,6 +52,17 @@ def test_the_build_progress_prints_once_a_period() -> None:
     assert progress.lines == 5  # at 2, 4, 6, 8 and 10 s of wall time
     first = out.getvalue().splitlines()[0]
     assert first == "build: Riccati integrated from 100 s back to 81.0 s (19 %), 2.0 s"
+
+
+def test_without_a_stream_the_build_progress_is_logged(caplog: pytest.LogCaptureFixture) -> None:
+    now = [0.0]
+    progress = IntegrationProgress(10.0, every_s=1.0, clock=lambda: now[0])
+    with caplog.at_level(logging.INFO, logger="gains.progress"):
+        now[0] = 1.5
+        progress(4.0)
+    assert [r.getMessage() for r in caplog.records] == [
+        "build: Riccati integrated from 10 s back to 4.0 s (60 %), 1.5 s"
+    ]
 
 
 def test_fit_nn_progress_goes_to_stderr_beside_json(tmp_path: Path) -> None:
