@@ -16,13 +16,13 @@ import math
 from pathlib import Path
 from typing import Any
 
-from drivers import cliargs
 from gains.nntable import NetworkGainTable, measure_tick_cost
 from qbotd.cli.helpfmt import ExampleHelpFormatter
+from qbotd.cli.sim import add_start_flags
 from qbotd.config import Config, GainsSection, load_config
 from qbotd.control.table_load import network_path, open_gains
 from qbotd.control.table_source import BUILTIN_PREFIX
-from qbotd.sim.inprocess import MAX_DT_S, MIN_DT_S, SimulationResult, simulate
+from qbotd.sim.inprocess import SimulationResult, simulate
 
 __all__ = ["add_parser", "compare_gains"]
 
@@ -141,18 +141,7 @@ def add_parser(sub: Any) -> None:
         help="network file fitted to the table (default: the --config's [gains] network, "
         "else the table's sibling <table>.nn.npz; builtin:NAME for a shipped one)",
     )
-    parser.add_argument(
-        "--x0",
-        type=cliargs.pose,
-        help="initial pose X,Y,THETA (m, m, rad); default: the config's plant.start_pose, "
-        "else 0.4,0,pi/2",
-    )
-    parser.add_argument(
-        "--dt",
-        type=cliargs.bounded(MIN_DT_S, MAX_DT_S, "s"),
-        default=0.01,
-        help=f"control period, s, in [{MIN_DT_S:g}, {MAX_DT_S:g}] (default 0.01)",
-    )
+    add_start_flags(parser)
     parser.add_argument("--no-gate", action="store_true", help="skip the safe-start-region check")
     parser.add_argument(
         "--config", type=Path, help="config for the controller, the limits and the plant"

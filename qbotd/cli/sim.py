@@ -173,11 +173,7 @@ def _add_sim(sub: Any) -> None:
         default=DEFAULT_TABLE,
         help=f"gain table (default {DEFAULT_TABLE}; builtins: {', '.join(builtin_names())})",
     )
-    sim.add_argument(
-        "--x0",
-        type=cliargs.pose,
-        help="start pose X,Y,THETA (default: the config's plant.start_pose, else 0.4,0,pi/2)",
-    )
+    add_start_flags(sim, dt=False)  # real time: the period is the config's [daemon] rate_hz
     sim.add_argument(
         "--duration",
         type=cliargs.positive,
@@ -218,6 +214,24 @@ def _add_sim(sub: Any) -> None:
     sim.set_defaults(func=cmd_sim)
 
 
+def add_start_flags(parser: argparse.ArgumentParser, *, dt: bool = True) -> None:
+    """``--x0`` and (dt) ``--dt``: where a simulated run starts and its control period, the
+    same for ``qbotd sim`` (no --dt), ``qbotd simulate`` and ``qbotd compare-gains``."""
+    parser.add_argument(
+        "--x0",
+        type=cliargs.pose,
+        help="initial pose X,Y,THETA (m, m, rad); default: the config's plant.start_pose, "
+        "else 0.4,0,pi/2",
+    )
+    if dt:
+        parser.add_argument(
+            "--dt",
+            type=cliargs.bounded(MIN_DT_S, MAX_DT_S, "s"),
+            default=0.01,
+            help=f"control period, s, in [{MIN_DT_S:g}, {MAX_DT_S:g}] (default 0.01)",
+        )
+
+
 def _add_simulate(sub: Any) -> None:
     simulate = sub.add_parser(
         "simulate",
@@ -227,18 +241,7 @@ def _add_simulate(sub: Any) -> None:
         "run summary with the same figures on the plant's true pose (truth_*).",
     )
     simulate.add_argument("--table", required=True, help="gain table path or builtin:NAME")
-    simulate.add_argument(
-        "--x0",
-        type=cliargs.pose,
-        help="initial pose X,Y,THETA (m, m, rad); default: the config's plant.start_pose, "
-        "else 0.4,0,pi/2",
-    )
-    simulate.add_argument(
-        "--dt",
-        type=cliargs.bounded(MIN_DT_S, MAX_DT_S, "s"),
-        default=0.01,
-        help=f"control period, s, in [{MIN_DT_S:g}, {MAX_DT_S:g}] (default 0.01)",
-    )
+    add_start_flags(simulate)
     simulate.add_argument("--no-gate", action="store_true", help="skip the safe-start-region check")
     simulate.add_argument(
         "--v-correction", type=cliargs.positive, help="nominal forward-speed correction"
