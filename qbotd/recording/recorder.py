@@ -242,8 +242,7 @@ class Recorder:
     record_event = record_tick
 
     def counters(self) -> RecorderCounters:
-        q = self._queue
-        dropped = q.dropped + q.refused + self._lost_after_failure
+        dropped = self._queue.dropped + self._lost_after_failure
         return RecorderCounters(self._written_ticks, self._written_events, dropped, self._flushes)
 
     # -- the writer ------------------------------------------------------------------------

@@ -36,8 +36,9 @@ class DropOldestQueue(Generic[T]):
 
     keep: items never dropped to make room (they go round to the back again, and the new
     item still goes in); overflow: how many items past ``capacity`` ``offer`` still takes.
-    ``dropped`` counts the items dropped to make room, ``refused`` the items turned away
-    (an ``offer`` past capacity + overflow, anything put after ``close``).
+    ``dropped`` counts what ``put`` lost: the oldest dropped to make room, and items put
+    after ``close``; ``refused`` counts the offers turned away (past capacity + overflow,
+    or after ``close``).
     """
 
     def __init__(
@@ -67,7 +68,7 @@ class DropOldestQueue(Generic[T]):
     def put(self, item: T) -> None:
         """Add ``item``; when ``capacity`` wait, drop the oldest first (never blocks)."""
         if self._closed:
-            self._refuse()
+            self._count_drop()
             return
         items = self._items
         if items.qsize() >= self.capacity:
@@ -110,7 +111,7 @@ class DropOldestQueue(Generic[T]):
         return out
 
     def close(self) -> None:
-        """Refuse (and count) what is put from now on; takers get what waits, then None."""
+        """Take (and count) nothing more from now on; takers get what waits, then None."""
         if not self._closed:
             self._closed = True
             self._items.put(_CLOSED)
@@ -124,6 +125,9 @@ class DropOldestQueue(Generic[T]):
         if isinstance(oldest, _Closed) or (self._keep is not None and self._keep(oldest)):
             items.put(oldest)  # goes round again: kept items are never dropped for room
             return
+        self._count_drop()
+
+    def _count_drop(self) -> None:
         with self._lock:
             self.dropped += 1
 

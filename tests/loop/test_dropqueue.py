@@ -65,14 +65,14 @@ def test_get_wakes_for_an_item_from_another_thread() -> None:
     assert got == [42]
 
 
-def test_close_delivers_what_waits_then_none_and_refuses_later_puts() -> None:
+def test_close_delivers_what_waits_then_none_and_counts_later_puts() -> None:
     q: DropOldestQueue[int] = DropOldestQueue(4)
     q.put(1)
     q.put(2)
     q.close()
     q.put(3)
     assert not q.offer(4)
-    assert q.closed and q.refused == 2
+    assert q.closed and q.dropped == 1 and q.refused == 1
     assert q.get(timeout_s=1.0) == 1
     assert q.drain() == [2]
     assert q.get(timeout_s=1.0) is None and q.get() is None  # the mark stays: no wait
