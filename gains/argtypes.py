@@ -2,9 +2,9 @@
 
 Each parses one argparse value or raises ``argparse.ArgumentTypeError`` with a message
 naming the value, so a bad flag exits 2 with one clear line. gains may not import
-drivers, so this is gains' copy of the number types of ``drivers/cliargs.py``;
-``tests/test_argtypes.py`` holds the two to the same names and the same behaviour, so a
-change to one that is not made to the other fails there.
+drivers, so it has its own module of the number types of ``drivers/cliargs.py``, written
+as one check each; ``tests/test_argtypes.py`` holds the two to the same names and the
+same values and messages, so a change to one that is not made to the other fails there.
 """
 
 from __future__ import annotations
@@ -12,17 +12,14 @@ from __future__ import annotations
 import argparse
 import math
 from collections.abc import Callable
+from typing import Final, TypeVar
 
-__all__ = [
-    "bounded",
-    "finite",
+__all__ = [  # in the order they are defined; the same names as drivers/cliargs.py's types
+    "finite", "positive", "non_negative", "probability", "fraction", "bounded", "int_at_least",
     "float_list",
-    "fraction",
-    "int_at_least",
-    "non_negative",
-    "positive",
-    "probability",
-]
+]  # fmt: skip
+
+N = TypeVar("N", int, float)
 
 
 def finite(text: str) -> float:
@@ -31,56 +28,47 @@ def finite(text: str) -> float:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
-    return value
+    if math.isfinite(value):
+        return value
+    raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
 
 
-def positive(text: str) -> float:
-    """A finite float > 0."""
-    value = finite(text)
-    if value <= 0.0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
-    return value
+def _integer(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
 
 
-def non_negative(text: str) -> float:
-    """A finite float >= 0."""
-    value = finite(text)
-    if value < 0.0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
-    return value
+def _within(
+    parse: Callable[[str], N], ok: Callable[[N], bool], what: str
+) -> Callable[[str], N]:
+    """A type: ``parse``'s value where ``ok`` holds, else "must be <what>, got <text>"."""
+
+    def checked(text: str) -> N:
+        value = parse(text)
+        if ok(value):
+            return value
+        raise argparse.ArgumentTypeError(f"must be {what}, got {text!r}")
+
+    return checked
 
 
-def probability(text: str) -> float:
-    """A float in [0, 1]."""
-    value = finite(text)
-    if not 0.0 <= value <= 1.0:
-        raise argparse.ArgumentTypeError(f"must be in [0, 1], got {text!r}")
-    return value
+# The number types as one check each (drivers/cliargs.py spells each out).
+positive: Final = _within(finite, lambda v: v > 0.0, "> 0")
+non_negative: Final = _within(finite, lambda v: v >= 0.0, ">= 0")
+probability: Final = _within(finite, lambda v: 0.0 <= v <= 1.0, "in [0, 1]")
+fraction: Final = _within(finite, lambda v: 0.0 < v < 1.0, "a number in (0, 1)")
 
 
-def fraction(text: str) -> float:
-    """A float in (0, 1), both ends left out."""
-    value = finite(text)
-    if not 0.0 < value < 1.0:
-        raise argparse.ArgumentTypeError(f"must be a number in (0, 1), got {text!r}")
-    return value
+def bounded(low: float, high: float, unit: str) -> Callable[[str], float]:
+    """A type: a finite float in [low, high] (the message gives the range and the unit)."""
+    return _within(finite, lambda v: low <= v <= high, f"in [{low:g}, {high:g}] {unit}")
 
 
 def int_at_least(low: int) -> Callable[[str], int]:
     """A type: a whole number >= low."""
-
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-        if value < low:
-            raise argparse.ArgumentTypeError(f"must be >= {low}, got {text!r}")
-        return value
-
-    return parse
+    return _within(_integer, lambda v: v >= low, f">= {low}")
 
 
 def float_list(size: int) -> Callable[[str], list[float]]:
@@ -88,22 +76,8 @@ def float_list(size: int) -> Callable[[str], list[float]]:
 
     def parse(text: str) -> list[float]:
         parts = [p for p in text.split(",") if p.strip()]
-        if len(parts) != size:
-            raise argparse.ArgumentTypeError(
-                f"expected {size} comma-separated values, got {text!r}"
-            )
-        return [finite(p) for p in parts]
-
-    return parse
-
-
-def bounded(low: float, high: float, unit: str) -> Callable[[str], float]:
-    """A type: a finite float in [low, high] (the message gives the range and the unit)."""
-
-    def parse(text: str) -> float:
-        value = finite(text)
-        if not low <= value <= high:
-            raise argparse.ArgumentTypeError(f"must be in [{low:g}, {high:g}] {unit}, got {text!r}")
-        return value
+        if len(parts) == size:
+            return [finite(p) for p in parts]
+        raise argparse.ArgumentTypeError(f"expected {size} comma-separated values, got {text!r}")
 
     return parse
