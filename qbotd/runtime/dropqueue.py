@@ -5,6 +5,8 @@ goes in and the oldest waiting one is dropped and counted. Used by the telemetry
 publisher (``qbotd.telemetry.statepub``), the run recordings (``qbotd.recording.run``) and
 the recorder (``qbotd.recording.recorder``).
 
+Owner: each queue belongs to the output that makes it, which says in a comment who puts
+(the loop thread, and for events whoever reports them) and who takes (its own thread).
 Thread-safety: any thread may put and any may take; the items sit in a
 ``queue.SimpleQueue`` (C: a put is one futex wake when a taker waits, no Python lock or
 Condition on the way), so the common put costs no Python lock. The counters are written
