@@ -117,7 +117,7 @@ def test_qbotd_top_level_holds_only_the_package_entry() -> None:
 
 MAX_MODULE_LINES = 300
 # Modules other branches of issue 13 are splitting; the lead empties this after merging.
-BEING_SPLIT = frozenset({"drivers/kobuki/driver.py", "qbotd/recording/recorder.py"})
+BEING_SPLIT = frozenset({"drivers/kobuki/driver.py"})
 
 
 def test_no_module_is_over_300_lines() -> None:
