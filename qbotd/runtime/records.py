@@ -10,13 +10,32 @@ import math
 from dataclasses import dataclass
 from typing import Protocol
 
-__all__ = ["Event", "Output", "TickRecord"]
+__all__ = ["Event", "Output", "TickRecord", "TickState"]
 
 _NAN3 = (math.nan, math.nan, math.nan)
 
 
 @dataclass(frozen=True, slots=True)
-class TickRecord:
+class TickState:
+    """What every consumer of a tick sees: the fields of the ``qbot/<id>/state`` message.
+
+    The telemetry's decoded ``StateSample`` is this; :class:`TickRecord` adds what the
+    loop and the recording keep besides (gains, timing, the raw pose). Field meanings are
+    :class:`TickRecord`'s.
+    """
+
+    seq: int
+    t_s: float
+    stamp_s: float
+    pose: tuple[float, float, float]
+    nominal: tuple[float, float, float]
+    error: tuple[float, float, float]
+    u: tuple[float, float]
+    mode: str
+
+
+@dataclass(frozen=True, slots=True)
+class TickRecord(TickState):
     """One control tick.
 
     seq: tick counter since the daemon started (never resets within a process).
@@ -36,14 +55,6 @@ class TickRecord:
     pose_measured: the raw mocap pose the tick received (NaN when none fresh).
     """
 
-    seq: int
-    t_s: float
-    stamp_s: float
-    pose: tuple[float, float, float]
-    nominal: tuple[float, float, float]
-    error: tuple[float, float, float]
-    u: tuple[float, float]
-    mode: str
     gains: tuple[float, float, float, float, float, float]
     pose_age_s: float
     lateness_s: float

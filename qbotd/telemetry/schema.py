@@ -9,7 +9,7 @@ from typing import Any, Final
 
 import msgpack
 
-from qbotd.runtime.records import Event, TickRecord
+from qbotd.runtime.records import Event, TickRecord, TickState
 from qbotd.telemetry.errors import TelemetryError
 
 __all__ = [
@@ -132,18 +132,10 @@ def decode_map(payload: bytes) -> dict[str, Any]:
 
 
 @dataclass(frozen=True, slots=True)
-class StateSample:
+class StateSample(TickState):
     """A decoded ``qbot/<id>/state`` message (what subscribers such as ``qbotctl watch`` use):
-    the TickRecord fields of the same names; the gains and the timing stay in the message."""
-
-    seq: int
-    t_s: float
-    stamp_s: float
-    pose: tuple[float, float, float]
-    nominal: tuple[float, float, float]
-    error: tuple[float, float, float]
-    u: tuple[float, float]
-    mode: str
+    the tick's state fields (:class:`qbotd.runtime.records.TickState`); the gains and the
+    timing stay in the message."""
 
 
 def _floats(msg: Mapping[str, Any], name: str, n: int) -> tuple[float, ...]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import msgpack
@@ -28,7 +29,7 @@ def test_tick_round_trip() -> None:
 
 def test_missing_pose_age_is_nil() -> None:
     rec = make_tick(1)
-    rec = type(rec)(**{**{f: getattr(rec, f) for f in rec.__slots__}, "pose_age_s": math.nan})
+    rec = dataclasses.replace(rec, pose_age_s=math.nan)
     assert msgpack.unpackb(encode_tick(rec))["pose_age"] is None
 
 
