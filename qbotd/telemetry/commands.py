@@ -87,7 +87,7 @@ class CommandReply:
 
 
 class CommandHandler(Protocol):
-    """A synchronous handler (tools, the toy robot): called with validated commands only, one
+    """A synchronous handler (tools, tests): called with validated commands only, one
     at a time, on the zenoh thread that received the query, so it must answer quickly."""
 
     def handle(self, command: Command) -> CommandReply: ...

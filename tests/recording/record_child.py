@@ -1,8 +1,9 @@
 """Child process for the crash tests: records ticks at 100 Hz in real time until killed.
 
-``record_child.py FILE FLUSH_PERIOD_S``: one run through RunRecordings (the daemon's way),
-with a fixed file. Prints ``ready`` once the run started, then ``seq <n> <monotonic s>``
-after each record_tick, so the parent knows what was handed over when.
+``python -m tests.recording.record_child FILE FLUSH_PERIOD_S`` (from the repository's top):
+one run through RunRecordings (the daemon's way), with a fixed file. Prints ``ready`` once
+the run started, then ``seq <n> <monotonic s>`` after each record_tick, so the parent knows
+what was handed over when.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import numpy as np
 from qbotd.config.outputs import RecordingSection
 from qbotd.recording.run import RunRecordings
 from qbotd.runtime.records import Event
-from qbotd.telemetry.demo import make_tick
+from tests.telemetry.ticks import make_tick
 
 
 def main() -> None:

@@ -14,9 +14,9 @@ import pytest
 from qbotd.recording import Recorder, RecordingError, has_footer, repair_rrd, verify_rrd
 from qbotd.recording.run import RunRecordings
 from qbotd.runtime.records import Event
-from qbotd.telemetry.demo import make_tick
 from tests.recording.support import circle, wait_until
 from tests.system.smalldisk import TmpfsDisk, open_disk
+from tests.telemetry.ticks import make_tick
 
 HEADROOM = 64 * 1024  # the start (~40 KiB) fits, a few hundred ticks do not
 

@@ -23,9 +23,9 @@ from qbotd.config.outputs import RecordingSection
 from qbotd.recording import Recorder, RecordingError
 from qbotd.recording.live import LiveServer
 from qbotd.recording.run import RunRecordings
-from qbotd.telemetry.demo import make_tick
 from tests.recording.support import circle, wait_until
 from tests.recording.viewer import Viewer, entities, read_ticks
+from tests.telemetry.ticks import make_tick
 
 # as tests/system: a shared two-core machine can starve the simulator for over the default
 # 100 ms of base silence, a fault that has nothing to do with the live view

@@ -16,10 +16,10 @@ import rerun.chunk
 
 from qbotd.recording import Recorder, RecordingError, has_footer, repair_rrd, verify_rrd
 from qbotd.runtime.records import Event
-from qbotd.telemetry.demo import make_tick
 from tests.recording.support import circle
+from tests.telemetry.ticks import make_tick
 
-CHILD = Path(__file__).with_name("record_child.py")
+REPO = Path(__file__).resolve().parents[2]  # the child runs as tests.recording.record_child
 
 
 
@@ -100,7 +100,8 @@ def run_and_kill(
     """Start the child recording to ``path`` with ``period_s``, SIGKILL it ``run_s`` after it
     is ready; returns the kill's monotonic time and every (seq, stamp) it handed over."""
     child = subprocess.Popen(
-        [sys.executable, str(CHILD), str(path), str(period_s)], stdout=subprocess.PIPE, text=True
+        [sys.executable, "-m", "tests.recording.record_child", str(path), str(period_s)],
+        stdout=subprocess.PIPE, text=True, cwd=REPO,
     )
     assert child.stdout is not None
     try:

@@ -1,22 +1,19 @@
-"""Fixtures: a toy daemon on a real zenoh session (loopback, free port) and a client session."""
+"""Fixtures: the real daemon on the plant with zenoh on a free loopback port, and a client.
+
+``daemon`` is one per module (tests sharing it leave it idle or stopped; counters are
+compared before and after); ``fresh_daemon`` makes one per call for tests that need exact
+counts or their own limits.
+"""
 
 from __future__ import annotations
 
-import socket
-from collections.abc import Iterator
-from dataclasses import dataclass
+from collections.abc import Callable, Iterator
+from typing import Any
 
 import pytest
 
-from qbotd.telemetry import QbotClient, Telemetry, ZenohSettings
-from qbotd.telemetry.demo import ToyRobot
-
-
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
-        sock.bind(("127.0.0.1", 0))
-        port: int = sock.getsockname()[1]
-        return port
+from qbotd.telemetry import QbotClient
+from tests.telemetry.live import LiveDaemon, free_port, live_config
 
 
 @pytest.fixture
@@ -24,33 +21,31 @@ def port() -> int:
     return free_port()
 
 
-@dataclass
-class Daemon:
-    telemetry: Telemetry
-    robot: ToyRobot
-    endpoint: str
+@pytest.fixture(scope="module")
+def daemon() -> Iterator[LiveDaemon]:
+    """One daemon for the module. Command admission is not these tests' subject
+    (test_command_rate's): the bucket is as wide as the config allows."""
+    with LiveDaemon(live_config(telemetry__command_rate_hz=1000.0,
+                                telemetry__command_burst=1000)) as live:  # fmt: skip
+        yield live
 
 
 @pytest.fixture
-def daemon() -> Iterator[Daemon]:
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    robot = ToyRobot()
-    telemetry = Telemetry(
-        settings=ZenohSettings(listen=(endpoint,)),
-        status_provider=robot.status,
-        command_handler=robot,
-        # These tests are about validation and replies, not admission (test_command_rate's).
-        command_rate_hz=1e9,
-        command_burst=10**9,
-    )
-    telemetry.start()
-    try:
-        yield Daemon(telemetry, robot, endpoint)
-    finally:
-        telemetry.close()
-
-
-@pytest.fixture
-def client(daemon: Daemon) -> Iterator[QbotClient]:
-    with QbotClient(settings=ZenohSettings(connect=(daemon.endpoint,)), timeout_s=3.0) as c:
+def client(daemon: LiveDaemon) -> Iterator[QbotClient]:
+    with daemon.client() as c:
         yield c
+
+
+@pytest.fixture
+def fresh_daemon() -> Iterator[Callable[..., LiveDaemon]]:
+    """A factory of started daemons (``live_config`` keywords), all closed at the end."""
+    made: list[LiveDaemon] = []
+
+    def make(**config: Any) -> LiveDaemon:
+        live = LiveDaemon(live_config(**config))
+        made.append(live)
+        return live.start()
+
+    yield make
+    for live in made:
+        live.close()

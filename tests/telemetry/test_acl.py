@@ -2,22 +2,17 @@
 
 from __future__ import annotations
 
-import contextlib
 import json
-import threading
-import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import msgpack
 import pytest
 import zenoh
-from conftest import free_port
 
-from qbotd.telemetry import QbotClient, Telemetry, ZenohSettings
+from qbotd.telemetry import QbotClient, ZenohSettings
 from qbotd.telemetry.config import make_zenoh_config
-from qbotd.telemetry.demo import ToyRobot, make_tick
 from qbotd.telemetry.errors import AccessDeniedError, AuthenticationError
+from tests.telemetry.live import LiveDaemon, free_port, live_config
 
 DEPLOY = Path(__file__).resolve().parents[2] / "deploy" / "zenoh"
 CREDENTIALS = DEPLOY / "credentials.example.txt"
@@ -44,25 +39,30 @@ def raw_command_replies(c: QbotClient, key: str) -> int:
     return sum(1 for _ in c._session.get(key, payload=payload, timeout=1.0))
 
 
-def check_policy(robot: ToyRobot, endpoint: str, table: Path) -> None:
-    assert robot.handle_count() == 0
+def commands_received(who: str, endpoint: str) -> int:
+    """How many command queries reached the daemon, from its status (as ``who`` may ask)."""
+    with client_as(who, endpoint) as c:
+        count: int = c.status("qbot")["telemetry"]["commands_received"]
+        return count
+
+
+def check_policy(live: LiveDaemon, endpoint: str) -> None:
+    """``endpoint``: where clients connect (the daemon itself, or the router)."""
+    assert commands_received("viewer", endpoint) == 0
 
     with client_as("viewer", endpoint) as viewer:
         states: list[bytes] = []
         sub = viewer.subscribe("qbot/qbot/state", states.append)
         assert viewer.alive() == ["qbot"]
-        assert viewer.status("qbot")["mode"] == "ready"
+        assert viewer.status("qbot")["mode"] == "idle"
         for verb in ("start", "stop", "load"):
             with pytest.raises(AccessDeniedError, match="access denied"):
-                viewer.command("qbot", verb, {"table": str(table)} if verb == "load" else None)
+                viewer.command("qbot", verb, {"table": "builtin:circle_r0.5_T9"} if verb == "load" else None)
         assert raw_command_replies(viewer, "qbot/qbot/cmd/start") == 0
         assert raw_command_replies(viewer, "qbot/qbot/cmd/**") == 0
-        assert robot.handle_count() == 0 and robot.mode == "ready"
-        deadline = time.monotonic() + 3.0
-        while not states and time.monotonic() < deadline:
-            time.sleep(0.05)
-        sub.undeclare()
-        assert states, "a viewer must receive state"
+        assert live.wait_for(lambda: states, 3.0), "a viewer must receive state"
+        sub.undeclare()  # type: ignore[no-untyped-call]
+    assert commands_received("viewer", endpoint) == 0 and live.mode == "idle"
 
     with client_as(None, endpoint) as stranger:
         assert stranger.alive() == []
@@ -72,102 +72,63 @@ def check_policy(robot: ToyRobot, endpoint: str, table: Path) -> None:
             stranger.command("qbot", "start")
         assert raw_command_replies(stranger, "qbot/qbot/cmd/start") == 0
 
-    assert robot.handle_count() == 0 and robot.mode == "ready"
+    assert commands_received("operator", endpoint) == 0 and live.mode == "idle"
+    assert live.daemon.runs == 0 and "starting" not in live.tap.kinds()
 
     with client_as("operator", endpoint) as operator:
         reply = operator.command("qbot", "start")
-        assert reply.ok and reply.mode == "running", reply
+        assert reply.ok and reply.mode in ("starting", "running"), reply
+        live.wait_mode("running")
         assert operator.command("qbot", "stop").mode == "stopped"
-    assert robot.mode == "stopped" and robot.handle_count() == 2
+    assert live.mode == "stopped" and commands_received("operator", endpoint) == 2
 
 
-class CountingRobot(ToyRobot):
-    def handle_count(self) -> int:
-        return len(self.commands)
+def test_peer_acl(tmp_path: Path) -> None:
+    """lab-daemon.json5 as the daemon's [telemetry] zenoh_config."""
+    config = live_config(zenoh_config=installed("lab-daemon.json5", tmp_path))
+    with LiveDaemon(config) as live:
+        check_policy(live, live.endpoint)
 
 
-@pytest.fixture
-def ready_robot(tmp_path: Path) -> Iterator[tuple[CountingRobot, Path]]:
-    table = tmp_path / "circle.npz"
-    table.write_bytes(b"toy")
-    robot = CountingRobot()
-    robot.table, robot.mode = str(table), "ready"
-    yield robot, table
-
-
-@contextlib.contextmanager
-def feeding(telemetry: Telemetry) -> Iterator[None]:
-    """Publish a tick every 20 ms while the block runs."""
-    stop = threading.Event()
-
-    def feed() -> None:
-        seq = 0
-        while not stop.wait(0.02):
-            telemetry.publish_tick(make_tick(seq))
-            seq += 1
-
-    feeder = threading.Thread(target=feed, daemon=True)
-    feeder.start()
-    try:
-        yield
-    finally:
-        stop.set()
-        feeder.join(2.0)
-
-
-def test_peer_acl(tmp_path: Path, ready_robot: tuple[CountingRobot, Path]) -> None:
-    robot, table = ready_robot
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    settings = ZenohSettings(
-        listen=(endpoint,), config_path=installed("lab-daemon.json5", tmp_path)
-    )
-    telemetry = Telemetry(settings=settings, status_provider=robot.status, command_handler=robot)
-    with telemetry, feeding(telemetry):
-        check_policy(robot, endpoint, table)
-
-
-def test_router_acl(tmp_path: Path, ready_robot: tuple[CountingRobot, Path]) -> None:
-    """router.json5 run in a zenoh session of mode router (what zenohd would load)."""
-    robot, table = ready_robot
+def test_router_acl(tmp_path: Path) -> None:
+    """router.json5 run in a zenoh session of mode router (what zenohd would load); the
+    daemon connects to it with daemon-via-router.json5."""
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     router_settings = ZenohSettings(
         listen=(endpoint,), config_path=installed("router.json5", tmp_path)
     )
     router = zenoh.open(make_zenoh_config(router_settings))
     try:
-        settings = ZenohSettings(
-            connect=(endpoint,), config_path=DEPLOY / "daemon-via-router.json5"
+        config = live_config(
+            zenoh_config=DEPLOY / "daemon-via-router.json5",
+            telemetry__listen=(),
+            telemetry__connect=(endpoint,),
         )
-        telemetry = Telemetry(
-            settings=settings, status_provider=robot.status, command_handler=robot
-        )
-        with telemetry, feeding(telemetry):
-            check_policy(robot, endpoint, table)
+        with LiveDaemon(config) as live:
+            check_policy(live, endpoint)
     finally:
-        router.close()
+        router.close()  # type: ignore[no-untyped-call]
 
 
 def test_wrong_password_cannot_connect(tmp_path: Path) -> None:
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    settings = ZenohSettings(
-        listen=(endpoint,), config_path=installed("lab-daemon.json5", tmp_path)
-    )
-    robot = CountingRobot()
-    with Telemetry(settings=settings, status_provider=robot.status, command_handler=robot):
-        config = make_zenoh_config(
+    config = live_config(zenoh_config=installed("lab-daemon.json5", tmp_path))
+    with LiveDaemon(config) as live:
+        endpoint = live.endpoint
+        config_op = make_zenoh_config(
             ZenohSettings(connect=(endpoint,), config_path=DEPLOY / "operator.json5"), client=True
         )
-        config.insert_json5("transport/auth/usrpwd/password", json.dumps("guess"))
+        config_op.insert_json5("transport/auth/usrpwd/password", json.dumps("guess"))
         # A client-mode session that cannot authenticate fails to open at all.
         with pytest.raises(zenoh.ZError):
-            zenoh.open(config)
-        config = make_zenoh_config(ZenohSettings(connect=(endpoint,)), client=True)
-        config.insert_json5("transport/auth/usrpwd/user", json.dumps("operator"))
-        config.insert_json5("transport/auth/usrpwd/password", json.dumps("guess"))
-        session = zenoh.open(config)  # peer mode keeps retrying instead
+            zenoh.open(config_op)
+        guess = make_zenoh_config(ZenohSettings(connect=(endpoint,)), client=True)
+        guess.insert_json5("transport/auth/usrpwd/user", json.dumps("operator"))
+        guess.insert_json5("transport/auth/usrpwd/password", json.dumps("guess"))
+        session = zenoh.open(guess)  # peer mode keeps retrying instead
         try:
             assert list(session.info.peers_zid()) == []
             assert sum(1 for _ in session.get("qbot/qbot/cmd/stop", timeout=0.5)) == 0
         finally:
-            session.close()
-    assert robot.commands == []
+            session.close()  # type: ignore[no-untyped-call]
+        assert commands_received("operator", endpoint) == 0
+        assert live.daemon.stop_generation() == 0 and live.mode == "idle"

@@ -1,24 +1,26 @@
-"""Seeded fuzz of command payloads over real zenoh sessions: every one refused, nothing moves."""
+"""Seeded fuzz of command payloads over real zenoh sessions to the real daemon on the plant:
+every one refused, nothing moves."""
 
 from __future__ import annotations
 
 import math
 import random
-from pathlib import Path
+from collections.abc import Callable
 
 import msgpack
-from conftest import Daemon
 
 from qbotd.telemetry import QbotClient
 from qbotd.telemetry.commands import decode_reply
+from tests.telemetry.live import TABLE, LiveDaemon
 
 SEED = 20240611
+CASES = 900  # within the command burst (1000): none is refused for its rate
 VERBS = ["start", "stop", "load"]
 MAP_FIRST_BYTES = {0xDE, 0xDF, *range(0x80, 0x90)}
 
 
 def junk(rng: random.Random, depth: int = 0) -> object:
-    choices = [
+    choices: list[Callable[[], object]] = [
         lambda: rng.randint(-(2**63), 2**64 - 1),
         lambda: rng.random() * 1e6,
         lambda: rng.choice([math.nan, math.inf, -math.inf]),
@@ -59,7 +61,7 @@ def wrong_shape_map(rng: random.Random, verb: str) -> dict[object, object]:
     elif kind == 4:
         body["check_x0"] = rng.choice([0, 1, "yes", None, 1.0, []])
     else:
-        bad = [rng.random(), rng.random(), rng.random()]
+        bad: list[object] = [rng.random(), rng.random(), rng.random()]
         bad[rng.randrange(3)] = rng.choice([math.nan, math.inf, "0", None, True, []])
         body["x0"] = rng.choice([bad, bad[:2], [*bad, 0.0], "0,0,0", 3.0])
     return body
@@ -91,23 +93,21 @@ def cases(rng: random.Random, n: int) -> list[tuple[str, bytes]]:
 
 
 def test_fuzzed_payloads_are_refused_and_never_move(
-    daemon: Daemon, client: QbotClient, tmp_path: Path
+    daemon: LiveDaemon, client: QbotClient
 ) -> None:
-    table = tmp_path / "circle.npz"
-    table.write_bytes(b"toy")
-    assert client.command("qbot", "load", {"table": str(table)}).ok
-    robot = daemon.robot
-    assert robot.mode == "ready" and len(robot.commands) == 1  # a valid start would run it
+    before = client.status("qbot")["telemetry"]
+    assert client.command("qbot", "load", {"table": TABLE}).ok
+    assert daemon.mode == "idle" and daemon.daemon.runs == 0  # a valid start would run it
+    kinds = daemon.tap.kinds()
 
     rng = random.Random(SEED)
-    refused = 0
-    for verb, payload in cases(rng, 1200):
+    for verb, payload in cases(rng, CASES):
         reply = decode_reply(client.command_raw("qbot", verb, payload))
         assert not reply.ok, (verb, payload)
         assert isinstance(reply.error, str) and reply.error
-        refused += 1
-        assert robot.mode == "ready"
-    assert refused == 1200
-    assert len(robot.commands) == 1, robot.commands[1:5]
-    counters = daemon.telemetry.counters()
-    assert counters.commands_rejected == 1200 and counters.commands_handled == 1
+    assert daemon.mode == "idle" and daemon.daemon.runs == 0
+    assert daemon.tap.kinds() == kinds  # no start, no stop, no event at all
+    after = client.status("qbot")["telemetry"]
+    assert after["commands_rejected"] - before["commands_rejected"] == CASES
+    assert after["commands_handled"] - before["commands_handled"] == 1
+    assert after["commands_rate_limited"] == before["commands_rate_limited"]

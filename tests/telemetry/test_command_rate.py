@@ -5,21 +5,20 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 import pytest
-from conftest import free_port
 
 from gains import GainTable
 from qbotd.config import ConfigError, parse_config
 from qbotd.control.modes import Mode
 from qbotd.control.table_source import open_table
 from qbotd.runtime.daemon import Request
-from qbotd.telemetry import QbotClient, Status, StopCommand, Telemetry, ZenohSettings
+from qbotd.telemetry import QbotClient, Status, StopCommand, ZenohSettings
 from qbotd.telemetry.commands import decode_reply
-from qbotd.telemetry.demo import ToyRobot
 from qbotd.telemetry.glue import CommandBridge, start_telemetry
 from qbotd.telemetry.ratelimit import TokenBucket
+from tests.telemetry.live import LiveDaemon, free_port
 from tests.telemetry.test_command_limits import Replies
 from tests.telemetry.test_stale_commands import Ticker, make_daemon
 
@@ -58,40 +57,32 @@ def test_token_bucket_is_exact_across_threads() -> None:
 
 
 @pytest.fixture
-def limited() -> Iterator[tuple[Telemetry, ToyRobot, QbotClient]]:
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    robot = ToyRobot()
-    telemetry = Telemetry(
-        settings=ZenohSettings(listen=(endpoint,)),
-        status_provider=robot.status,
-        command_handler=robot,
-        command_rate_hz=1e-6,  # no refill within the test: the counts are exact
-        command_burst=5,
-    )
-    with telemetry, QbotClient(settings=ZenohSettings(connect=(endpoint,)), timeout_s=3.0) as c:
-        yield telemetry, robot, c
+def limited(fresh_daemon: Callable[..., LiveDaemon]) -> Iterator[tuple[LiveDaemon, QbotClient]]:
+    """A daemon whose bucket never refills within the test: the counts are exact."""
+    live = fresh_daemon(telemetry__command_rate_hz=1e-6, telemetry__command_burst=5)
+    with live.client() as c:
+        yield live, c
 
 
 def test_the_excess_is_refused_rate_limited_and_counted(
-    limited: tuple[Telemetry, ToyRobot, QbotClient],
+    limited: tuple[LiveDaemon, QbotClient],
 ) -> None:
-    telemetry, robot, client = limited
-    errors = []
+    live, client = limited
+    replies = []
     for i in range(20):  # garbage, unknown verbs and valid loads alike draw tokens
         verb, payload = [("load", b"\xc1"), ("jump", b""), ("load", b"\x81\xa5table\xa1t")][i % 3]
-        reply = client.command_raw(ROBOT, verb, payload)
-        errors.append(decode_reply(reply))
-    limited_replies = [r for r in errors if r.error == "rate limited"]
+        replies.append(decode_reply(client.command_raw(ROBOT, verb, payload)))
+    limited_replies = [r for r in replies if r.error == "rate limited"]
     assert len(limited_replies) == 15 and not any(r.ok for r in limited_replies)
-    assert all(r.error != "rate limited" for r in errors[:5])
+    assert all(r.error != "rate limited" for r in replies[:5])
+    assert replies[2].error is not None and replies[2].error.startswith("refused: cannot read")
     for _ in range(10):  # stops are never rate limited
         assert client.command(ROBOT, "stop").ok
-    counters = telemetry.counters()
-    assert counters.commands_rate_limited == 15
-    assert counters.commands_received == 30 and counters.commands_handled == 10 + 1
-    assert counters.commands_rejected == 4  # the garbage and unknown verbs among the first 5
-    status = client.status(ROBOT)
-    assert status["telemetry"]["commands_rate_limited"] == 15
+    counters = client.status(ROBOT)["telemetry"]
+    assert counters["commands_rate_limited"] == 15
+    assert counters["commands_received"] == 30 and counters["commands_handled"] == 10 + 1
+    assert counters["commands_rejected"] == 4  # the garbage and unknown verbs among the first 5
+    assert live.mode == "idle" and live.daemon.runs == 0
 
 
 def test_a_flood_of_stops_is_one_request_per_tick_and_every_stop_is_answered(

@@ -8,6 +8,7 @@ import msgpack
 import pytest
 
 from qbotd.telemetry import (
+    Command,
     CommandError,
     CommandReply,
     LoadCommand,
@@ -17,7 +18,6 @@ from qbotd.telemetry import (
     parse_command,
 )
 from qbotd.telemetry.commands import decode_reply
-from qbotd.telemetry.demo import ToyRobot
 from qbotd.telemetry.dispatch import CommandDispatcher
 
 
@@ -74,9 +74,20 @@ def test_invalid_names_the_problem(verb: str, payload: bytes, message: str) -> N
     assert message in str(info.value)
 
 
+class Seen:
+    """A handler that keeps what reaches it (the dispatcher alone is under test)."""
+
+    def __init__(self) -> None:
+        self.commands: list[Command] = []
+
+    def handle(self, command: Command) -> CommandReply:
+        self.commands.append(command)
+        return CommandReply(ok=True, mode="idle")
+
+
 def test_dispatcher_rejects_before_the_handler() -> None:
-    robot = ToyRobot()
-    dispatcher = CommandDispatcher(RobotKeys(), robot)
+    seen = Seen()
+    dispatcher = CommandDispatcher(RobotKeys(), seen)
     for key, payload in [
         ("qbot/qbot/cmd/start", b"\xc1"),
         ("qbot/qbot/cmd/**", b""),
@@ -85,8 +96,10 @@ def test_dispatcher_rejects_before_the_handler() -> None:
     ]:
         reply = decode_reply(dispatcher.dispatch(key, payload))
         assert not reply.ok and reply.error
-    assert robot.commands == [] and robot.mode == "idle"
+    assert seen.commands == []
     assert dispatcher.counters().rejected == 4
+    assert decode_reply(dispatcher.dispatch("qbot/qbot/cmd/stop", b"")).ok
+    assert seen.commands == [StopCommand()]
 
 
 def test_handler_failure_is_an_error_reply() -> None:
@@ -97,10 +110,3 @@ def test_handler_failure_is_an_error_reply() -> None:
     dispatcher = CommandDispatcher(RobotKeys(), Broken())
     reply = decode_reply(dispatcher.dispatch("qbot/qbot/cmd/stop", b""))
     assert not reply.ok and reply.error is not None and "boom" in reply.error
-
-
-def test_toy_robot_refuses_what_it_cannot_do(tmp_path: object) -> None:
-    robot = ToyRobot()
-    assert robot.handle(StartCommand()).error == "no gain table loaded"
-    assert robot.handle(LoadCommand(table="/nonexistent.npz")).ok is False
-    assert robot.handle(StopCommand()).ok  # stop is always honoured

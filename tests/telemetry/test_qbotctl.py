@@ -1,16 +1,12 @@
-"""qbotctl as a subprocess against a toy daemon on a real zenoh session."""
+"""qbotctl as a subprocess against the real daemon on the plant over a real zenoh session."""
 
 from __future__ import annotations
 
 import json
 import subprocess
 import sys
-import threading
-from pathlib import Path
 
-from conftest import Daemon
-
-from qbotd.telemetry.demo import make_tick
+from tests.telemetry.live import TABLE, LiveDaemon
 
 
 def qbotctl(*args: str, timeout_s: float = 30) -> subprocess.CompletedProcess[str]:
@@ -20,42 +16,29 @@ def qbotctl(*args: str, timeout_s: float = 30) -> subprocess.CompletedProcess[st
     )  # fmt: skip
 
 
-def test_list_status_commands_watch(daemon: Daemon, tmp_path: Path) -> None:
+def test_list_status_commands_watch(daemon: LiveDaemon) -> None:
     c = ["--connect", daemon.endpoint, "--json"]
     done = qbotctl(*c, "list")
     assert done.returncode == 0 and json.loads(done.stdout) == {"robots": ["qbot"]}
     status = json.loads(qbotctl(*c, "status").stdout)
-    assert status["mode"] == "idle" and status["robot"] == "qbot"
+    assert status["mode"] == "idle" and status["robot"] == "qbot" and status["table"] == TABLE
 
-    refused = qbotctl(*c, "start")
-    assert refused.returncode == 1 and json.loads(refused.stdout)["error"] == "no gain table loaded"
-    table = tmp_path / "circle.npz"
-    table.write_bytes(b"toy")
-    assert qbotctl(*c, "load", str(table)).returncode == 0
+    refused = qbotctl(*c, "start", "--x0", "1.4,1,0")
+    assert refused.returncode == 1 and "from the expected x0" in json.loads(refused.stdout)["error"]
+    assert qbotctl(*c, "load", TABLE).returncode == 0
     started = qbotctl(*c, "start", "--x0", "0.4,0,1.57")
-    assert started.returncode == 0 and json.loads(started.stdout)["mode"] == "running"
+    assert started.returncode == 0, started
+    assert json.loads(started.stdout)["mode"] in ("starting", "running")
+    daemon.wait_mode("running")
 
-    stop = threading.Event()
-
-    def feed() -> None:
-        seq = 0
-        while not stop.wait(0.01):
-            daemon.telemetry.publish_tick(make_tick(seq))
-            seq += 1
-
-    feeder = threading.Thread(target=feed, daemon=True)
-    feeder.start()
-    try:
-        watched = qbotctl(*c, "watch", "--count", "3", "--interval-ms", "50")
-        text = qbotctl("--connect", daemon.endpoint, "watch", "--count", "2")
-    finally:
-        stop.set()
-        feeder.join(2)
+    watched = qbotctl(*c, "watch", "--count", "3", "--interval-ms", "50")
+    text = qbotctl("--connect", daemon.endpoint, "watch", "--count", "2")
     rows = [json.loads(line) for line in watched.stdout.splitlines()]
     assert watched.returncode == 0 and len(rows) == 3
     assert set(rows[0]) == {"seq", "t", "pose", "error", "u", "mode"}
+    assert rows[0]["mode"] == "running" and rows[0]["seq"] < rows[2]["seq"]
     assert text.returncode == 0 and "pose=(" in text.stdout and "err=(" in text.stdout
-    assert qbotctl(*c, "stop").returncode == 0 and daemon.robot.mode == "stopped"
+    assert qbotctl(*c, "stop").returncode == 0 and daemon.mode == "stopped"
 
 
 def test_no_daemon_is_exit_1_without_traceback(port: int) -> None:

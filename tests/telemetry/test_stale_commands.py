@@ -82,7 +82,7 @@ class Ticker:
         self._thread.join(5.0)
 
 
-def make_daemon(table: GainTable, cls: type[Daemon] = Daemon, **config: object) -> tuple[
+def make_daemon(table: GainTable, cls: type[Daemon] = Daemon, /, **config: object) -> tuple[
     Daemon, DiffDrivePlant, list[float], Events
 ]:  # fmt: skip
     clock = [0.0]
@@ -140,6 +140,11 @@ def test_applied_or_cancelled_never_both(table: GainTable) -> None:
     assert timed_out and done, (len(timed_out), len(done))  # both sides of the race happened
 
 
+def mode_of(daemon: Daemon) -> Mode:
+    """The daemon's mode now (a call: not narrowed by an earlier check of the attribute)."""
+    return daemon.mode
+
+
 def respond_into(replies: list[CommandReply], lock: threading.Lock) -> object:
     def respond(reply: CommandReply) -> None:
         with lock:
@@ -173,7 +178,7 @@ def test_a_stop_cancels_every_start_before_it_and_sticks(table: GainTable) -> No
             stop_s = time.monotonic() - began
             time.sleep(1.0)  # 100 ticks after the stop
             kinds = list(events.kinds)
-            mode = daemon.mode
+            mode = mode_of(daemon)
     finally:
         bridge.close()
     assert stops and stops[0].ok, stops

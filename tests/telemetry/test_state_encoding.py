@@ -31,7 +31,9 @@ def rand_float(rng: random.Random) -> float:
 
 
 def rand_tick(rng: random.Random) -> TickRecord:
-    f = lambda: rand_float(rng)  # noqa: E731
+    def f() -> float:
+        return rand_float(rng)
+
     modes = [m.value for m in Mode] + ["", "x" * 31, "y" * 32, "é" * 20, "z" * 300]
     return TickRecord(
         seq=rng.choice(SEQ_EDGES) if rng.random() < 0.3 else rng.randrange(2**40),

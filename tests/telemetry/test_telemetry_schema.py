@@ -9,8 +9,8 @@ import pytest
 
 from qbotd.runtime.records import Event
 from qbotd.telemetry import RobotKeys, Status, TelemetryConfigError, TelemetryError, decode_state
-from qbotd.telemetry.demo import make_tick
 from qbotd.telemetry.schema import decode_map, encode_event, encode_status, encode_tick
+from tests.telemetry.ticks import make_tick
 
 STATE_FIELDS = {"seq", "t", "stamp", "pose", "nominal", "error", "u", "mode", "gains",
                 "pose_age", "lateness", "compute", "pose_measured"}  # fmt: skip
