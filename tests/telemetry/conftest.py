@@ -47,5 +47,11 @@ def fresh_daemon() -> Iterator[Callable[..., LiveDaemon]]:
         return live.start()
 
     yield make
-    for live in made:
-        live.close()
+    errors: list[BaseException] = []
+    for live in made:  # every one is closed, even after another failed to
+        try:
+            live.close()
+        except BaseException as exc:  # noqa: BLE001 - the first is raised below
+            errors.append(exc)
+    if errors:
+        raise errors[0]

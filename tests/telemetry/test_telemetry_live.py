@@ -2,7 +2,8 @@
 
 The daemon's own stream comes from the real daemon on the plant (``tests.telemetry.live``);
 the publisher's limits (a slow subscriber, a full queue) are tested on Telemetry alone with
-synthetic ticks.
+synthetic ticks. The module's daemon comes up at the first test that uses it: those
+tests come last, so the publisher's timing tests do not share the process with its loop.
 """
 
 from __future__ import annotations
@@ -37,33 +38,6 @@ def counters(client: QbotClient) -> dict[str, int]:
     """The daemon's telemetry counters, from its status."""
     found: dict[str, int] = client.status("qbot")["telemetry"]
     return found
-
-
-@pytest.mark.timing
-def test_subscriber_gets_every_tick_at_the_loop_rate(
-    daemon: LiveDaemon, client: QbotClient
-) -> None:
-    """The daemon's own ticks: every one, in order, received as fast as its loop ticks them."""
-    received: list[tuple[float, dict[str, Any]]] = []
-    sub = client.subscribe(
-        STATE, lambda payload: received.append((time.monotonic(), msgpack.unpackb(payload)))
-    )
-    assert wait_for(lambda: received, 3.0), "the subscription never reached the daemon"
-    time.sleep(0.5)  # settle: right after the first sample, 8 ticks were once seen missing
-    dropped = counters(client)["dropped_ticks"]
-    first, count = len(received), 200
-    assert wait_for(lambda: len(received) >= first + count, 5.0), f"got {len(received) - first}"
-    sub.undeclare()  # type: ignore[no-untyped-call]
-    window = received[first : first + count]
-    seqs = [msg["seq"] for _, msg in window]
-    assert seqs == list(range(seqs[0], seqs[0] + count))
-    assert all(set(msg) == STATE_FIELDS for _, msg in window)
-    tick_rate = (count - 1) / (window[-1][1]["stamp"] - window[0][1]["stamp"])
-    rx_rate = (count - 1) / (window[-1][0] - window[0][0])
-    assert abs(rx_rate - tick_rate) / tick_rate < 0.02, (rx_rate, tick_rate)
-    # the loop's own rate is the loop's tests' (a loaded machine skips late deadlines)
-    assert 0.5 * daemon.config.daemon.rate_hz < tick_rate < 1.05 * daemon.config.daemon.rate_hz
-    assert counters(client)["dropped_ticks"] == dropped
 
 
 def run_ticks(telemetry: Telemetry, *, count: int, rate_hz: float) -> list[float]:
@@ -128,6 +102,49 @@ def test_full_queue_drops_oldest_and_counts(port: int) -> None:
     assert per_call < 1e-4
 
 
+def test_liveliness_token_goes_with_close(port: int) -> None:
+    endpoint = f"tcp/127.0.0.1:{port}"
+    telemetry = Telemetry(settings=ZenohSettings(listen=(endpoint,)), robot_id="r7")
+    telemetry.start()
+    with QbotClient(settings=ZenohSettings(connect=(endpoint,)), timeout_s=1.0) as c:
+        assert c.alive() == ["r7"]
+        changes: list[str] = []
+        sub = c._session.liveliness().declare_subscriber(
+            "qbot/*/alive", lambda s: changes.append(str(s.kind))
+        )
+        telemetry.close()
+        assert wait_for(lambda: changes, 5.0)
+        sub.undeclare()  # type: ignore[no-untyped-call]
+        assert "DELETE" in changes[0]
+
+
+@pytest.mark.timing
+def test_subscriber_gets_every_tick_at_the_loop_rate(
+    daemon: LiveDaemon, client: QbotClient
+) -> None:
+    """The daemon's own ticks: every one, in order, received as fast as its loop ticks them."""
+    received: list[tuple[float, dict[str, Any]]] = []
+    sub = client.subscribe(
+        STATE, lambda payload: received.append((time.monotonic(), msgpack.unpackb(payload)))
+    )
+    assert wait_for(lambda: received, 3.0), "the subscription never reached the daemon"
+    time.sleep(0.5)  # settle: right after the first sample, 8 ticks were once seen missing
+    dropped = counters(client)["dropped_ticks"]
+    first, count = len(received), 200
+    assert wait_for(lambda: len(received) >= first + count, 5.0), f"got {len(received) - first}"
+    sub.undeclare()  # type: ignore[no-untyped-call]
+    window = received[first : first + count]
+    seqs = [msg["seq"] for _, msg in window]
+    assert seqs == list(range(seqs[0], seqs[0] + count))
+    assert all(set(msg) == STATE_FIELDS for _, msg in window)
+    tick_rate = (count - 1) / (window[-1][1]["stamp"] - window[0][1]["stamp"])
+    rx_rate = (count - 1) / (window[-1][0] - window[0][0])
+    assert abs(rx_rate - tick_rate) / tick_rate < 0.02, (rx_rate, tick_rate)
+    # the loop's own rate is the loop's tests' (a loaded machine skips late deadlines)
+    assert 0.5 * daemon.config.daemon.rate_hz < tick_rate < 1.05 * daemon.config.daemon.rate_hz
+    assert counters(client)["dropped_ticks"] == dropped
+
+
 def test_events_status_and_liveliness(daemon: LiveDaemon, client: QbotClient) -> None:
     """A run's mode changes reach an event subscriber; status says what the daemon runs."""
     events: list[dict[str, Any]] = []
@@ -148,22 +165,6 @@ def test_events_status_and_liveliness(daemon: LiveDaemon, client: QbotClient) ->
     assert status["drivers"]["base"].startswith("plant: ok"), status["drivers"]
     assert status["telemetry"]["published_events"] == published + 3
     assert client.alive() == ["qbot"]
-
-
-def test_liveliness_token_goes_with_close(port: int) -> None:
-    endpoint = f"tcp/127.0.0.1:{port}"
-    telemetry = Telemetry(settings=ZenohSettings(listen=(endpoint,)), robot_id="r7")
-    telemetry.start()
-    with QbotClient(settings=ZenohSettings(connect=(endpoint,)), timeout_s=1.0) as c:
-        assert c.alive() == ["r7"]
-        changes: list[str] = []
-        sub = c._session.liveliness().declare_subscriber(
-            "qbot/*/alive", lambda s: changes.append(str(s.kind))
-        )
-        telemetry.close()
-        assert wait_for(lambda: changes, 5.0)
-        sub.undeclare()  # type: ignore[no-untyped-call]
-        assert "DELETE" in changes[0]
 
 
 def test_commands_over_zenoh(daemon: LiveDaemon, client: QbotClient, tmp_path: Path) -> None:
