@@ -12,7 +12,7 @@ import zenoh
 from qbotd.telemetry import QbotClient, ZenohSettings
 from qbotd.telemetry.config import make_zenoh_config
 from qbotd.telemetry.errors import AccessDeniedError, AuthenticationError
-from tests.telemetry.live import LiveDaemon, free_port, live_config
+from tests.telemetry.live import TABLE, LiveDaemon, free_port, live_config
 
 DEPLOY = Path(__file__).resolve().parents[2] / "deploy" / "zenoh"
 CREDENTIALS = DEPLOY / "credentials.example.txt"
@@ -57,7 +57,7 @@ def check_policy(live: LiveDaemon, endpoint: str) -> None:
         assert viewer.status("qbot")["mode"] == "idle"
         for verb in ("start", "stop", "load"):
             with pytest.raises(AccessDeniedError, match="access denied"):
-                viewer.command("qbot", verb, {"table": "builtin:circle_r0.5_T9"} if verb == "load" else None)
+                viewer.command("qbot", verb, {"table": TABLE} if verb == "load" else None)
         assert raw_command_replies(viewer, "qbot/qbot/cmd/start") == 0
         assert raw_command_replies(viewer, "qbot/qbot/cmd/**") == 0
         assert live.wait_for(lambda: states, 3.0), "a viewer must receive state"

@@ -158,7 +158,8 @@ def test_events_status_and_liveliness(daemon: LiveDaemon, client: QbotClient) ->
     sub.undeclare()  # type: ignore[no-untyped-call]
     assert [e["kind"] for e in events] == ["starting", "running", "stopped"], events
     assert all(set(e) == {"kind", "stamp", "detail", "t"} for e in events)
-    assert events[0]["detail"].endswith(f"on {TABLE}") and events[2]["detail"] == "stopped by command"
+    assert events[0]["detail"].endswith(f"on {TABLE}")
+    assert events[2]["detail"] == "stopped by command"
     assert events[0]["stamp"] < events[1]["stamp"] <= events[2]["stamp"]
     status = client.status("qbot")
     assert status["mode"] == "stopped" and status["table"] == TABLE
