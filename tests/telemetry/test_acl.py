@@ -28,9 +28,14 @@ def installed(name: str, tmp_path: Path) -> Path:
 
 
 def client_as(who: str | None, endpoint: str) -> QbotClient:
-    """A client with the shipped viewer/operator config, or with no credentials (None)."""
+    """A client with the shipped viewer/operator config, or with no credentials (None).
+
+    A refusal is an answer that never comes, so it costs the client's whole timeout: 0.5 s
+    for those refused (a status on loopback answers in milliseconds), 1 s for the operator,
+    whose start waits for the loop to apply it."""
     path = None if who is None else DEPLOY / f"{who}.json5"
-    return QbotClient(settings=ZenohSettings(connect=(endpoint,), config_path=path), timeout_s=1.0)
+    settings = ZenohSettings(connect=(endpoint,), config_path=path)
+    return QbotClient(settings=settings, timeout_s=1.0 if who == "operator" else 0.5)
 
 
 def raw_command_replies(c: QbotClient, key: str) -> int:
