@@ -135,14 +135,16 @@ def test_subscriber_gets_every_tick_at_the_loop_rate(
     sub.undeclare()  # type: ignore[no-untyped-call]
     window = received[first : first + count]
     seqs = [msg["seq"] for _, msg in window]
-    assert seqs == list(range(seqs[0], seqs[0] + count))
+    gaps = [(a, b) for a, b in zip(seqs, seqs[1:], strict=False) if b != a + 1]
+    dropped_now = counters(client)["dropped_ticks"] - dropped  # by the daemon's queue
+    assert not gaps, f"missing after (seq, next seq) {gaps[:5]}; queue dropped {dropped_now}"
     assert all(set(msg) == STATE_FIELDS for _, msg in window)
     tick_rate = (count - 1) / (window[-1][1]["stamp"] - window[0][1]["stamp"])
     rx_rate = (count - 1) / (window[-1][0] - window[0][0])
     assert abs(rx_rate - tick_rate) / tick_rate < 0.02, (rx_rate, tick_rate)
     # the loop's own rate is the loop's tests' (a loaded machine skips late deadlines)
     assert 0.5 * daemon.config.daemon.rate_hz < tick_rate < 1.05 * daemon.config.daemon.rate_hz
-    assert counters(client)["dropped_ticks"] == dropped
+    assert dropped_now == 0
 
 
 def test_events_status_and_liveliness(daemon: LiveDaemon, client: QbotClient) -> None:
