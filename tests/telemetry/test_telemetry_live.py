@@ -16,6 +16,7 @@ from typing import Any
 import msgpack
 import pytest
 
+from qbotd.config.words import StatePublish
 from qbotd.telemetry import NoReplyError, QbotClient, RobotKeys, Telemetry, ZenohSettings
 from tests.telemetry.live import TABLE, LiveDaemon
 from tests.telemetry.test_telemetry_schema import STATE_FIELDS
@@ -55,7 +56,7 @@ def run_ticks(telemetry: Telemetry, *, count: int, rate_hz: float) -> list[float
 
 @pytest.mark.timing
 @pytest.mark.parametrize("mode", ["loop", "thread"])
-def test_slow_subscriber_never_blocks_publish_tick(port: int, mode: str) -> None:
+def test_slow_subscriber_never_blocks_publish_tick(port: int, mode: StatePublish) -> None:
     endpoint = f"tcp/127.0.0.1:{port}"
     telemetry = Telemetry(settings=ZenohSettings(listen=(endpoint,)), state_publish=mode)
     seen: list[int] = []
