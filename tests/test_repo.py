@@ -89,12 +89,9 @@ QBOTD_FORBIDDEN = {
     "basin": _PROGRAMS,
     "bench": {"cli"},
 }
-# Imports the hardware-abstraction rework removes (issue 13): the base's value types move to
-# drivers/, and the in-process plant becomes a driver the registry builds.
-_KNOWN = {
-    ("control", "runtime"),
-    ("runtime", "sim"),
-}
+# Imports allowed against the layers (none since issue 13 moved the base's values to
+# drivers/hal.py and the in-process plant into drivers/ as the plant: driver).
+_KNOWN: set[tuple[str, str]] = set()
 
 
 def test_qbotd_subpackages_are_layered() -> None:

@@ -9,19 +9,20 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from drivers.hal import DriveCommand, Port, Pose2D
+from drivers.hal import BaseHealth, DriveCommand, Odometry, Port, Pose2D
 from drivers.kobuki.commands import BaseControl
 from drivers.kobuki.convert import speed_radius_from_velocity
 from drivers.kobuki.events import KobukiEvent
-from drivers.kobuki.link import LinkLost, PortLink
-from drivers.kobuki.odometry import Odometry, OdometryIntegrator
+from drivers.kobuki.link import PortLink
+from drivers.kobuki.odometry import OdometryIntegrator
 from drivers.kobuki.parser import PacketParser
 from drivers.kobuki.protocol import FIRMWARE_WHEEL_BASE_M
+from drivers.kobuki.reception import KobukiReception, wait_until
 from drivers.kobuki.scheduler import STOP as _STOP
 from drivers.kobuki.scheduler import CommandScheduler
 from drivers.kobuki.silence import ListeningClock
 from drivers.kobuki.standstill import Standstill
-from drivers.kobuki.state import KobukiFeedback, KobukiHealth, LinkSilence
+from drivers.kobuki.state import KobukiFeedback, KobukiHealth
 from drivers.kobuki.tracker import FeedbackTracker
 from drivers.kobuki.transmit import Transmitter
 from drivers.threads import NamedThread
@@ -31,8 +32,8 @@ __all__ = ["KobukiBase"]
 logger = logging.getLogger(__name__)
 
 
-class KobukiBase:
-    """A Kobuki base behind a byte port; satisfies drivers.hal.DriveSink.
+class KobukiBase(KobukiReception):
+    """A Kobuki base behind a byte port; a drivers.hal.Base.
 
     open_port: called (on the reception thread) to open the port, again after every loss.
     watchdog_s: without a fresh command() for this long, the base is commanded to stop.
@@ -150,7 +151,7 @@ class KobukiBase:
 
     def wait_stopped(self, timeout_s: float) -> bool:
         """Block until stopped() (bounded); for shutdown and tests, never the control tick."""
-        return _wait_until(self.stopped, timeout_s)
+        return wait_until(self.stopped, timeout_s)
 
     def close(self) -> None:
         """Command zero until feedback shows the wheels at rest (at most stop_confirm_s),
@@ -201,15 +202,18 @@ class KobukiBase:
         with self._lock:
             return self._state.drain_events()
 
-    def silence(self) -> LinkSilence:
-        """online and last_feedback_age_s of health(), cheaply (the loop asks every tick)."""
+    def silence(self) -> BaseHealth:
+        """health() without the counters, cheaply (the loop asks every tick)."""
         now = time.monotonic()
         st = self._state
         with self._lock:
             silence_s = self._clock.silence_s(now)
-            return LinkSilence(
-                st.online and silence_s <= self._stream_timeout_s,
+            online = st.online and silence_s <= self._stream_timeout_s
+            return BaseHealth(
+                online,
+                self._link.connected,
                 None if st.last_rx_s is None else silence_s,
+                "" if online else "no valid feedback",
             )
 
     def health(self) -> KobukiHealth:
@@ -218,9 +222,11 @@ class KobukiBase:
         st = self._state
         with self._lock:
             silence_s = self._clock.silence_s(now)
+            online = st.online and silence_s <= self._stream_timeout_s
             return KobukiHealth(
-                online=st.online and silence_s <= self._stream_timeout_s,
+                online=online,
                 connected=self._link.connected,
+                reason="" if online else (self._last_error or "no valid feedback"),
                 last_feedback_age_s=None if st.last_rx_s is None else silence_s,
                 packets_ok=stats.packets,
                 packets_dropped=stats.dropped,
@@ -242,134 +248,4 @@ class KobukiBase:
 
     def wait_online(self, timeout_s: float) -> bool:
         """Block until valid feedback flows (for start-up and tests); False on timeout."""
-        return _wait_until(lambda: self._state.online, timeout_s)
-
-    # -- reception thread (opens, reads and closes the port) ---------------------------
-
-    def _rx_loop(self) -> None:
-        delay_s = self._backoff[0]
-        try:
-            # Reading goes on while the transmission thread sends its last stop.
-            while not (self._closing.is_set() and not self._tx.alive):
-                if self._link.connected:
-                    self._read_once()
-                elif self._closing.is_set():
-                    break
-                elif self._connect():
-                    delay_s = self._backoff[0]
-                else:
-                    self._closing.wait(delay_s)
-                    delay_s = min(2.0 * delay_s, self._backoff[1])
-        finally:
-            self._link.shutdown()
-
-    def _read_once(self) -> None:
-        """One read (one wake per packet while the base streams), then everything it
-        brought under one hold of the lock."""
-        try:
-            read = self._link.read(self._read_timeout_s)
-        except LinkLost as exc:
-            self._lose_port(str(exc))
-            return
-        if read is None:
-            return
-        payloads = self._parser.feed(read.data) if read.data else ()
-        heard: list[KobukiFeedback] = []
-        with self._lock:
-            self._clock.on_read(
-                read.started_s, read.ended_s, got_bytes=bool(read.data), timeout_s=read.timeout_s
-            )
-            for payload in payloads:
-                feedback = self._handle(payload, read.ended_s)
-                if feedback is not None:
-                    heard.append(feedback)
-            lost = self._check_stream(read.ended_s)
-            self._read_timeout_s = self._clock.read_timeout_s(
-                time.monotonic(), self._stream_timeout_s, self._reopen_silence_s
-            )
-        for feedback in heard:
-            self._notify(feedback)
-        if lost is not None:
-            self._lose_port(lost)
-
-    def _notify(self, feedback: KobukiFeedback) -> None:
-        try:
-            if self._on_feedback is not None:
-                self._on_feedback(feedback)
-        except Exception:
-            # A faulty callback must not stop reception (and with it the watchdog's view).
-            logger.exception("on_feedback callback failed")
-
-    def _connect(self) -> bool:
-        error = self._link.open()
-        if error is not None:
-            with self._lock:
-                self._last_error = error
-            logger.debug("%s", error)
-            return False
-        with self._lock:
-            self._tx.broken = False
-            if self._ever_connected:
-                self._reconnects += 1
-            self._ever_connected = True
-            now = time.monotonic()
-            self._clock.on_connect(now)
-            self._read_timeout_s = self._clock.read_timeout_s(
-                now, self._stream_timeout_s, self._reopen_silence_s
-            )
-            self._standstill.disarm()  # a new link: the stop must be seen again
-            self._schedule.on_connect()
-            self._parser.reset()
-            self._state.on_connect()
-            if self._tx.kick():  # the stop (or command) goes out on the new link at once
-                self._tx.ring()
-        logger.info("port open")
-        return True
-
-    def _lose_port(self, reason: str) -> None:
-        with self._lock:
-            self._last_error = reason
-            self._state.set_offline(time.monotonic(), reason)
-        logger.warning("kobuki link lost: %s", reason)
-        self._link.close()
-
-    def _check_stream(self, now: float) -> str | None:
-        """With the lock held: go offline past the silence limit; why to reopen the port,
-        if it must be."""
-        limit_s = self._stream_timeout_s
-        silence_s = self._clock.silence_s(now)
-        if self._state.online and silence_s > limit_s:
-            self._state.set_offline(
-                now,
-                f"feedback silent for {silence_s * 1000:.0f} ms, limit {limit_s * 1000:.0f} ms",
-            )
-        if self._tx.broken:
-            return self._tx.last_error or "write failed"
-        if silence_s > self._reopen_silence_s:
-            return f"silent for {silence_s:.2f} s, reopening"
-        return None
-
-    def _handle(self, payload: bytes, now: float) -> KobukiFeedback | None:
-        """With the lock held: absorb one packet; the reading if it had basic sensors and
-        someone listens."""
-        was_online = self._state.online
-        basic = self._state.absorb(payload, now)
-        self._schedule.need_versions = self._state.udid is None
-        self._schedule.need_gain = self._state.controller_gain is None
-        if basic is not None:
-            self._clock.on_packet(now)
-            self._standstill.update_values(basic, now)
-        if self._state.online and not was_online and self._tx.kick():
-            self._tx.ring()  # send the current command at once
-        if basic is None or self._on_feedback is None:
-            return None
-        return self._state.latest
-
-
-def _wait_until(predicate: Callable[[], bool], timeout_s: float) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while not predicate():
-        if time.monotonic() >= deadline:
-            return False
-        time.sleep(0.005)
-    return True
+        return wait_until(lambda: self._state.online, timeout_s)

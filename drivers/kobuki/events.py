@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from enum import StrEnum
 from operator import itemgetter
 from typing import Final
 
+from drivers.hal import BaseEvent, BaseEventKind
 from drivers.kobuki.feedback import BasicSensors
 from drivers.kobuki.layout import basic_values
 from drivers.kobuki.protocol import (
@@ -24,28 +23,9 @@ from drivers.kobuki.protocol import (
 __all__ = ["EventDetector", "EventKind", "KobukiEvent"]
 
 
-class EventKind(StrEnum):
-    BUMPER_PRESSED = "bumper_pressed"
-    BUMPER_RELEASED = "bumper_released"
-    CLIFF = "cliff"
-    WHEEL_DROP = "wheel_drop"
-    BUTTON = "button"
-    CHARGER = "charger"
-    BATTERY_LOW = "battery_low"
-    BATTERY_CRITICAL = "battery_critical"
-    OVERCURRENT = "overcurrent"
-    ONLINE = "online"
-    OFFLINE = "offline"
-
-
-@dataclass(frozen=True, slots=True)
-class KobukiEvent:
-    """kind: an EventKind (a str); stamp_s: host monotonic time; detail: e.g. "left" or
-    "centre detected"."""
-
-    kind: str
-    stamp_s: float
-    detail: str = ""
+# The Kobuki's events are the abstraction's: its kinds are the values the outputs name.
+EventKind = BaseEventKind
+KobukiEvent = BaseEvent
 
 
 _CHARGER_TEXT: Final = {

@@ -10,10 +10,9 @@ the odometry resets the heading too. The heading is continuous (not wrapped).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Final
 
-from drivers.hal import Pose2D
+from drivers.hal import Odometry, Pose2D
 from drivers.kobuki.feedback import BasicSensors, Inertial
 from drivers.kobuki.protocol import CDEG_TO_RAD, FIRMWARE_WHEEL_BASE_M, METRES_PER_TICK
 
@@ -21,22 +20,6 @@ __all__ = ["Odometry", "OdometryIntegrator"]
 
 # Beyond this gap between packets the tick deltas may have wrapped more than once.
 _MAX_GAP_S: Final = 5.0
-
-
-@dataclass(frozen=True, slots=True)
-class Odometry:
-    """Dead-reckoned state in the odometry frame.
-
-    pose: theta_rad continuous; v_mps, omega_radps: body rates over the last packet;
-    left_m, right_m: cumulative signed wheel travel; stamp_s: host monotonic receive time.
-    """
-
-    pose: Pose2D
-    v_mps: float
-    omega_radps: float
-    left_m: float
-    right_m: float
-    stamp_s: float
 
 
 def _signed16(delta: int) -> int:

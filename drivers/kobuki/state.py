@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from drivers.hal import BaseHealth
 from drivers.kobuki.feedback import BasicSensors, ControllerInfo, FeedbackPacket, RawGyro
 from drivers.kobuki.protocol import (
     BATTERY_DV_PER_V,
@@ -51,19 +52,11 @@ class KobukiFeedback:
 
 
 @dataclass(frozen=True, slots=True)
-class LinkSilence:
-    """What safety checks every tick, without the rest of KobukiHealth: online, and the
-    base's listened silence (None before the first packet); the same values as health()."""
+class KobukiHealth(BaseHealth):
+    """The link as the driver sees it (drivers.hal.BaseHealth and the Kobuki's counters).
 
-    online: bool
-    last_feedback_age_s: float | None
-
-
-@dataclass(frozen=True, slots=True)
-class KobukiHealth:
-    """The link as the driver sees it.
-
-    online: valid feedback arrived within the stream timeout; connected: a port is open.
+    online: valid feedback arrived within the stream timeout; connected: a port is open;
+    reason: why it is not online ("" when it is).
     last_feedback_age_s: the base's silence, None before the first packet: time since the
     newest valid packet, counted only while the reception thread was listening (see
     drivers.kobuki.silence), so a starved reader is not a silent base. packets_ok /
@@ -75,9 +68,6 @@ class KobukiHealth:
     of the transmission thread (what the threads cost, see deploy/KOBUKI.md).
     """
 
-    online: bool
-    connected: bool
-    last_feedback_age_s: float | None
     packets_ok: int
     packets_dropped: int
     garbage_bytes: int

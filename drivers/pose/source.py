@@ -7,7 +7,7 @@ import time
 from collections.abc import Callable
 from typing import Protocol
 
-from drivers.hal import PoseSample
+from drivers.hal import PoseSample, PoseSourceBase
 from drivers.pose.pipeline import BodyObservation, PipelineStats, PosePipeline
 
 __all__ = ["BodySource", "MocapPoseSource"]
@@ -21,7 +21,7 @@ class BodySource(Protocol):
     def close(self) -> None: ...
 
 
-class MocapPoseSource:
+class MocapPoseSource(PoseSourceBase):
     """The robot's pose from one mocap rigid body, through a PosePipeline.
 
     ``latest()`` runs each new frame through the pipeline once and returns the pose

@@ -17,12 +17,12 @@ from dataclasses import dataclass
 
 from drivers.hal import Pose2D
 from drivers.plant import DiffDrivePlant, PlantParams
+from drivers.plant_driver import PlantBase
 from gains import GainTable
 from qbotd.config import Config
 from qbotd.config.corrections import control_params
 from qbotd.control.modes import ACTIVE_MODES, Mode
 from qbotd.runtime.daemon import Daemon, Request
-from qbotd.runtime.hal import PlantBase
 from qbotd.runtime.records import Event, TickRecord
 from qbotd.runtime.summary import RunSummary
 from qbotd.sim.inprocess import VirtualTime, simulation_setup

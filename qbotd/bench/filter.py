@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 from drivers.hal import Pose2D
 from drivers.plant import DiffDrivePlant, PlantParams
+from drivers.plant_driver import PlantBase, PlantPoseSource
 from qbotd.config import Config
 from qbotd.config.filter import FilterSection
 from qbotd.control.command_history import CommandHistory
@@ -31,7 +32,6 @@ from qbotd.control.modes import ACTIVE_MODES
 from qbotd.control.pose_filter import PoseFilter
 from qbotd.control.table_source import open_table
 from qbotd.runtime.daemon import Daemon, Request
-from qbotd.runtime.hal import PlantBase, PlantPoseSource
 from qbotd.runtime.records import Event, TickRecord
 
 __all__ = ["FilterFigures", "TrackingFigures", "filter_figures", "tick_cost_us", "tracking_figures"]

@@ -74,11 +74,11 @@ def daemon_work(drain: Drain) -> Work:
     """
     from drivers.hal import Pose2D
     from drivers.plant import DiffDrivePlant
+    from drivers.plant_driver import PlantBase, PlantPoseSource
     from qbotd.config import Config
     from qbotd.control.modes import ACTIVE_MODES
     from qbotd.control.table_source import open_table
     from qbotd.runtime.daemon import Daemon, Request
-    from qbotd.runtime.hal import PlantBase, PlantPoseSource
 
     start = Pose2D(0.4, 0.0, math.pi / 2)
     plant = DiffDrivePlant(pose=start)

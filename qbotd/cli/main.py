@@ -46,7 +46,11 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_stop_base(args: argparse.Namespace) -> int:
-    """Send stop packets straight to the base, without the daemon."""
+    """Stop the configured base without the daemon (through its driver, [drivers] base).
+
+    Exit status: 0 stopped, or nothing to stop (an in-process plant); 1 the base could not
+    be opened or stopped; 2 a bad config; 3 the base's driver cannot stop it without the
+    daemon."""
     from qbotd.cli.stop_base import stop_base
 
     config = load_config(args.config)
@@ -77,6 +81,7 @@ def make_parser() -> argparse.ArgumentParser:
         "stop-base",
         help="command the base to stop (ExecStopPost)",
         description=cmd_stop_base.__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     stop.add_argument("--config", type=Path, required=True, help="the service's TOML config")
     stop.set_defaults(func=cmd_stop_base)

@@ -1,138 +1,39 @@
-"""Config sections of the drivers: [natnet], [kobuki], [plant]."""
+"""Config sections of the drivers: ``[drivers]`` (which, by URL) and the drivers' own options.
+
+``[drivers] base`` and ``pose`` name the drivers by URL (``drivers.registry``). The option
+sections are the drivers' own dataclasses (``[kobuki]``: drivers.kobuki.options, ``[natnet]``:
+drivers.natnet.options, ``[plant]``: drivers.plant_options); the config only builds them
+from their tables and reports their errors, key in full. A section named like an outside
+driver's scheme is passed to it as a table.
+"""
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
-from drivers.natnet.addresses import (
-    NatNetAddressError,
-    check_host,
-    check_ipv4,
-    check_local_address,
-    check_multicast_group,
-    resolve_ipv4,
-)
-from qbotd.config.errors import ConfigError
-from qbotd.config.errors import require as _require
+from drivers.driver_url import DriverUrl
+from drivers.kobuki.options import KobukiOptions as KobukiSection
+from drivers.natnet.options import NatNetOptions as NatNetSection
+from drivers.plant_options import PlantOptions as PlantSection
 
-__all__ = ["KobukiSection", "NatNetSection", "PlantSection"]
+__all__ = ["DriversSection", "KobukiSection", "NatNetSection", "PlantSection"]
+
+
+def _url(key: str, text: str) -> DriverUrl:
+    return DriverUrl.parse(text, key)
 
 
 @dataclass(frozen=True)
-class NatNetSection:
-    """[natnet]: the Motive server and the rigid body.
+class DriversSection:
+    """[drivers]: the base and the pose source, each a driver URL (parsed: ``base.scheme``)."""
 
-    ``check`` validates the values' form at load time; ``check_host`` what depends on this
-    machine (the server's name resolves, the local interface is one of its addresses),
-    called before the NatNet client starts, so that ``qbotd stop-base`` and checking a
-    lab's config elsewhere never depend on the network.
-    """
+    base: DriverUrl = field(default_factory=lambda: _url("drivers.base", "plant:"))
+    pose: DriverUrl = field(default_factory=lambda: _url("drivers.pose", "plant:"))
 
-    server: str = "127.0.0.1"
-    command_port: int = 1510
-    data_port: int = 1511
-    multicast_group: str = ""
-    local_interface: str = "127.0.0.1"
-    rigid_body_id: int = 1
-    up_axis: str = "y"
-    yaw_offset_rad: float = 0.0
-    fixed_latency_s: float = 0.01
-    connect_timeout_s: float = 3.0
-    resync_frames: int = 3
-    first_pose_timeout_s: float = 20.0
-    diagnosis_log_period_s: float = 30.0
+    @classmethod
+    def of(cls, base: str, pose: str) -> DriversSection:
+        """The section for these two URLs."""
+        return cls(_url("drivers.base", base), _url("drivers.pose", pose))
 
     def check(self, key: str) -> None:
-        """Validate the values."""
-        _require(0 < self.command_port < 65536, f"{key}.command_port", "must be a UDP port 1-65535")
-        _require(
-            0 <= self.data_port < 65536, f"{key}.data_port", "must be a UDP port (0: any free)"
-        )
-        _address(check_host, self.server, f"{key}.server")
-        _address(check_ipv4, self.local_interface, f"{key}.local_interface")
-        if self.multicast_group:
-            _address(check_multicast_group, self.multicast_group, f"{key}.multicast_group")
-        _require(self.up_axis in ("y", "z"), f"{key}.up_axis", "must be 'y' or 'z'")
-        _require(self.fixed_latency_s >= 0.0, f"{key}.fixed_latency_s", "must be >= 0")
-        _require(self.connect_timeout_s > 0.0, f"{key}.connect_timeout_s", "must be > 0")
-        _require(
-            2 <= self.resync_frames <= 1000,
-            f"{key}.resync_frames",
-            "must be in [2, 1000] (late frames in a row before the numbering is adopted)",
-        )
-        _require(
-            self.first_pose_timeout_s >= 0.0,
-            f"{key}.first_pose_timeout_s",
-            "must be >= 0 (0: wait for the rigid body forever)",
-        )
-        _require(
-            self.diagnosis_log_period_s >= 0.0,
-            f"{key}.diagnosis_log_period_s",
-            "must be >= 0 (0: never log the diagnosis)",
-        )
-
-    def check_host(self, key: str) -> None:
-        """Validate what depends on this machine: the server resolves, the interface exists."""
-        _address(resolve_ipv4, self.server, f"{key}.server")
-        _address(check_local_address, self.local_interface, f"{key}.local_interface")
-
-
-def _address(check: Callable[[str], object], value: str, key: str) -> None:
-    try:
-        check(value)
-    except NatNetAddressError as exc:
-        raise ConfigError(f"{key}: {exc}") from None
-
-
-@dataclass(frozen=True)
-class KobukiSection:
-    """[kobuki]: the serial link."""
-
-    port: str = "/dev/kobuki"
-    watchdog_s: float = 0.5
-    connect_timeout_s: float = 3.0
-    use_gyro_heading: bool = True
-    odometry_start_pose: tuple[float, float, float] = (0.4, 0.0, math.pi / 2)
-
-    def check(self, key: str) -> None:
-        """Validate the values."""
-        _require(bool(self.port), f"{key}.port", "must name a device or URL")
-        _require(0.0 < self.watchdog_s <= 0.5, f"{key}.watchdog_s", "must be in (0, 0.5]")
-        _require(self.connect_timeout_s > 0.0, f"{key}.connect_timeout_s", "must be > 0")
-
-
-@dataclass(frozen=True)
-class PlantSection:
-    """[plant]: the simulated robot's imperfections, in SI units.
-
-    The in-process plant (pose = drive = plant, ``qbotd simulate``) takes all but
-    ``bump_period_s``; ``qbotd sim`` hands every key to the world simulator as the flag of
-    the same name (``qbotd.sim.plant_flags``), a flag winning over its key.
-    """
-
-    start_pose: tuple[float, float, float] = (0.4, 0.0, math.pi / 2)
-    forward_speed_scale: float = 1.0
-    omega_scale: float = 1.0
-    actuation_latency_s: float = 0.0
-    start_delay_s: float = 0.0
-    pose_noise_m: float = 0.0
-    angle_noise_rad: float = 0.0
-    drop_fraction: float = 0.0
-    bump_period_s: float = 0.0
-    seed: int = 0
-
-    def check(self, key: str) -> None:
-        """Validate the values."""
-        for name in ("forward_speed_scale", "omega_scale"):
-            _require(0.0 < getattr(self, name) <= 2.0, f"{key}.{name}", "must be in (0, 2]")
-        for name in ("actuation_latency_s", "start_delay_s", "pose_noise_m", "angle_noise_rad",
-                     "bump_period_s"):  # fmt: skip
-            _require(getattr(self, name) >= 0.0, f"{key}.{name}", "must be >= 0")
-        _require(
-            0.0 <= self.drop_fraction < 1.0,
-            f"{key}.drop_fraction",
-            "must be in [0, 1) (the share of mocap frames lost)",
-        )
-        _require(self.seed >= 0, f"{key}.seed", f"must be >= 0 (a numpy seed), got {self.seed}")
+        """The URLs are parsed when built; the registry checks them with the whole config."""

@@ -22,13 +22,12 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from drivers.hal import DriveCommand, Pose2D, PoseSample
+from drivers.hal import DriveCommand, Odometry, Pose2D, PoseSample
 from qbotd.config import Config
 from qbotd.control.command_history import CommandHistory
 from qbotd.control.controller import ControlParams
 from qbotd.control.fusion import CoastingEstimator, FusedPose
 from qbotd.control.pose_filter import PoseFilter
-from qbotd.runtime.hal import BaseOdometry
 
 __all__ = ["Estimate", "PoseEstimator"]
 
@@ -80,7 +79,7 @@ class PoseEstimator:
         )
 
     def update(
-        self, sample: PoseSample | None, odometry: BaseOdometry | None, now_s: float
+        self, sample: PoseSample | None, odometry: Odometry | None, now_s: float
     ) -> Estimate:
         """This tick's estimate from the latest mocap sample and the base's odometry."""
         fused = self._coasting.update(sample, odometry, now_s)

@@ -10,8 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from drivers.hal import Pose2D, PoseSample
-from qbotd.runtime.hal import BaseOdometry
+from drivers.hal import Odometry, Pose2D, PoseSample
 
 __all__ = ["CoastingEstimator", "FusedPose"]
 
@@ -48,7 +47,7 @@ class CoastingEstimator:
         self._anchor_s = -math.inf
 
     def update(
-        self, sample: PoseSample | None, odometry: BaseOdometry | None, now_s: float
+        self, sample: PoseSample | None, odometry: Odometry | None, now_s: float
     ) -> FusedPose:
         """The pose now, from a fresh mocap sample or by coasting on ``odometry``."""
         if sample is not None and now_s - sample.stamp_s <= self._fresh_s:

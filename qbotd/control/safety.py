@@ -9,37 +9,38 @@ from __future__ import annotations
 
 import math
 
-from drivers.hal import Pose2D
+from drivers.hal import BaseEvent, BaseEventKind, BaseHealth, Pose2D
 from qbotd.config import SafetySection
 from qbotd.control.fusion import FusedPose
-from qbotd.runtime.hal import BaseEvent, BaseHealth
 
 __all__ = ["base_event_reason", "base_health_reason", "geofence_reason", "pose_reason"]
 
 
 def base_event_reason(event: BaseEvent, safety: SafetySection) -> str | None:
-    """A base edge event that must stop the robot."""
-    kind = str(event.kind)
+    """A base edge event that must stop the robot (by its kind, whichever the base)."""
+    kind = event.kind
     stops = {
-        "bumper_pressed": safety.stop_on_bumper,
-        "cliff": safety.stop_on_cliff,
-        "wheel_drop": safety.stop_on_wheel_drop,
-        "overcurrent": safety.stop_on_overcurrent,
-        "offline": True,
+        BaseEventKind.BUMPER_PRESSED: safety.stop_on_bumper,
+        BaseEventKind.CLIFF: safety.stop_on_cliff,
+        BaseEventKind.WHEEL_DROP: safety.stop_on_wheel_drop,
+        BaseEventKind.OVERCURRENT: safety.stop_on_overcurrent,
+        BaseEventKind.OFFLINE: True,
     }
     if stops.get(kind, False):
         detail = f" ({event.detail})" if event.detail else ""
-        what = "base offline" if kind == "offline" else kind.replace("_", " ")
-        return f"{what}{detail}"
+        return f"{_EVENT_TEXT.get(kind, kind.value.replace('_', ' '))}{detail}"
     return None
+
+
+_EVENT_TEXT = {BaseEventKind.OFFLINE: "base offline"}
 
 
 def base_health_reason(health: BaseHealth, safety: SafetySection) -> str | None:
     """The base link is down or silent.
 
-    ``last_feedback_age_s`` is the base's silence as the driver's listening reader heard
-    it (drivers.kobuki.silence); the Kobuki driver goes offline at the same limit, passed
-    from ``feedback_timeout_s`` by the factory.
+    ``last_feedback_age_s`` is the base's silence as its driver heard it (a base that
+    cannot go silent reports 0); a driver with a link goes offline at the same limit,
+    passed from ``feedback_timeout_s`` by the factory (``DriverContext.silence_limit_s``).
     """
     age = health.last_feedback_age_s
     limit_ms = safety.feedback_timeout_s * 1000
@@ -48,7 +49,7 @@ def base_health_reason(health: BaseHealth, safety: SafetySection) -> str | None:
     if age is None:
         return f"base feedback silent: no packet yet (limit {limit_ms:.0f} ms)"
     if not health.online:
-        return "base offline: no valid feedback"
+        return f"base offline: {health.reason or 'no valid feedback'}"
     return None
 
 

@@ -15,7 +15,7 @@ import logging
 import math
 from collections.abc import Callable, Sequence
 
-from drivers.hal import DriveCommand
+from drivers.hal import Base, DriveCommand, PoseSource
 from gains import GainTable
 from qbotd.calibration.online import online_estimator
 from qbotd.config import Config
@@ -26,7 +26,6 @@ from qbotd.control.fusion import FusedPose
 from qbotd.control.modes import ACTIVE_MODES, Mode
 from qbotd.control.safety import base_event_reason, base_health_reason, geofence_reason, pose_reason
 from qbotd.runtime.command_queue import CANCELLED_BY_STOP, Request, is_stale
-from qbotd.runtime.hal import Base, PoseSourceLike
 from qbotd.runtime.records import Event, Output, TickRecord
 from qbotd.runtime.request_port import RequestPort
 from qbotd.runtime.run_start import MotionStart, start_verdict
@@ -52,7 +51,7 @@ class Daemon(RequestPort):
         config: Config,
         table: GainTable,
         base: Base,
-        pose_source: PoseSourceLike,
+        pose_source: PoseSource,
         *,
         table_name: str = "",
         outputs: Sequence[Output] = (),
@@ -82,8 +81,6 @@ class Daemon(RequestPort):
         self._t0_s = 0.0
         self._overrun_fault = False
         self._halt = False  # after a fault: zero until the base's feedback shows it at rest
-        # Link silence is a fault only for a base with a link (decided once, not per tick).
-        self._watch_link = config.drive_sink == "kobuki"
         self._log = RunLog(self._capacity(table))
         self._prime_heading()
 
@@ -99,9 +96,7 @@ class Daemon(RequestPort):
 
     def _prime_heading(self) -> None:
         theta0 = float(self.table.nominal_at(0.0)[0][2])
-        set_reference = getattr(self.pose_source, "set_reference_angle", None)
-        if set_reference is not None:
-            set_reference(theta0)
+        self.pose_source.set_reference_angle(theta0)
         self._estimator.reset()
 
     def overrun_streak(self, streak: int) -> None:
@@ -189,7 +184,7 @@ class Daemon(RequestPort):
         reason = None
         if self._overrun_fault:
             reason = f"loop overran {self.config.daemon.overrun_streak} periods in a row"
-        if reason is None and self._watch_link:
+        if reason is None:  # every base: one that cannot go silent says so in its health
             reason = base_health_reason(self.base.silence(), safety)
         if reason is None:
             reason = pose_reason(fused, safety)
@@ -271,9 +266,7 @@ class Daemon(RequestPort):
         self._end(Mode.FAULT, reason, now_s)
 
     def _base_at_rest(self) -> bool:
-        # A base without stop confirmation (the in-process plant) obeys at once.
-        stopped = getattr(self.base, "stopped", None)
-        return True if stopped is None else bool(stopped())
+        return self.base.stopped()  # at once for a base that obeys at once (the plant)
 
     def _end(self, mode: Mode, reason: str, now_s: float) -> None:
         self.base.stop()

@@ -1,7 +1,8 @@
-"""Drivers through one factory: pose source natnet | odometry | plant, drive sink kobuki | plant.
+"""The drivers the config names, opened through the registry (``drivers.registry``).
 
-The only module of qbotd that knows the concrete driver classes. Start-up failures are
-StartupError with a diagnosis a user can act on.
+The daemon knows no concrete driver: ``[drivers] base`` and ``pose`` are URLs, each
+scheme's options come from its section. Start-up failures are StartupError with a
+diagnosis a user can act on; a bad URL or option found only now is a ConfigError.
 """
 
 from __future__ import annotations
@@ -9,18 +10,13 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass, field
 
-from drivers.hal import Pose2D
-from drivers.kobuki.driver import KobukiBase
-from drivers.natnet.client import NatNetClient
-from drivers.plant import DiffDrivePlant
-from drivers.pose.pipeline import PosePipeline
-from drivers.pose.projection import GroundProjection, UpAxis
-from drivers.pose.source import MocapPoseSource
-from qbotd.config import Config
-from qbotd.runtime.hal import Base, OdometryPoseSource, PlantBase, PoseSourceLike
-from qbotd.sim.plant import plant_from_config, plant_pose_source
+from drivers.errors import DriverError
+from drivers.hal import Base, PoseSource
+from drivers.options import DriverOptionError
+from drivers.registry import DriverContext, default_registry, preflight
+from qbotd.config import Config, ConfigError
 
-__all__ = ["Drivers", "StartupError", "make_drivers"]
+__all__ = ["Drivers", "StartupError", "driver_context", "make_drivers"]
 
 logger = logging.getLogger(__name__)
 
@@ -31,11 +27,10 @@ class StartupError(RuntimeError):
 
 @dataclass
 class Drivers:
-    """The opened drivers; ``plant`` is set when the in-process plant is used (caller steps it)."""
+    """The opened drivers; names: the URL of each, for the status."""
 
     base: Base
-    pose: PoseSourceLike
-    plant: DiffDrivePlant | None = None
+    pose: PoseSource
     names: dict[str, str] = field(default_factory=dict)
 
     def close(self) -> None:
@@ -47,70 +42,49 @@ class Drivers:
             self.base.close()
 
 
-def _kobuki(config: Config) -> KobukiBase:
-    k = config.kobuki
-    # One silence limit: the driver goes offline at the same [safety] feedback_timeout_s
-    # the daemon's safety check faults at.
-    base = KobukiBase.from_url(
-        k.port,
-        watchdog_s=k.watchdog_s,
-        stream_timeout_s=config.safety.feedback_timeout_s,
-        use_gyro_heading=k.use_gyro_heading,
+def driver_context(config: Config) -> DriverContext:
+    """What every driver is told: the one silence limit, the axle, the pose's freshness."""
+    return DriverContext(
+        silence_limit_s=config.safety.feedback_timeout_s,
+        wheel_base_m=config.run.wheel_base_m,
+        pose_fresh_s=config.safety.pose_fresh_s,
     )
-    if not base.wait_online(k.connect_timeout_s):
-        health = base.health()
-        base.close()
-        raise StartupError(
-            f"no Kobuki feedback on {k.port} within {k.connect_timeout_s:g} s "
-            f"(connected: {health.connected}, last error: {health.last_error}); check the cable, "
-            "that the base is switched on, the udev rule (deploy/99-kobuki.rules) and the "
-            "dialout group"
-        )
-    return base
 
 
-def _natnet(config: Config) -> MocapPoseSource:
-    n = config.natnet
-    client = NatNetClient(
-        n.server,
-        command_port=n.command_port,
-        data_port=n.data_port,
-        multicast_group=n.multicast_group or None,
-        local_interface=n.local_interface,
-        fixed_latency_s=n.fixed_latency_s,
-        resync_frames=n.resync_frames,
-        rigid_body_id=n.rigid_body_id,
-        diagnosis_log_period_s=n.diagnosis_log_period_s,
-    )
-    client.start()
-    if not client.wait_for_server_info(n.connect_timeout_s):
-        causes = "; ".join(client.diagnose(n.rigid_body_id))
-        client.close()
-        raise StartupError(f"no NatNet server info from {n.server}:{n.command_port}: {causes}")
-    projection = GroundProjection(
-        up_axis=UpAxis.Y if n.up_axis == "y" else UpAxis.Z, yaw_offset_rad=n.yaw_offset_rad
-    )
-    pipeline = PosePipeline(projection, max_age_s=max(0.1, 2 * config.safety.pose_fresh_s))
-    return MocapPoseSource(client, n.rigid_body_id, pipeline)
+def open_configured_base(config: Config) -> Base:
+    """The base alone (``qbotd stop-base``); ConfigError, or StartupError if it cannot open."""
+    url = config.drivers.base
+    registry = default_registry()
+    try:
+        options = config.driver_options(registry.spec(url.scheme, url.key))
+        return registry.open_base(url, options, driver_context(config))
+    except DriverOptionError as exc:
+        raise ConfigError(str(exc)) from None
+    except DriverError as exc:
+        raise StartupError(str(exc)) from exc
 
 
 def make_drivers(config: Config) -> Drivers:
-    """Open the drivers the config names (raises StartupError)."""
-    if config.drive_sink == "plant":
-        plant = DiffDrivePlant(plant_from_config(config), pose=Pose2D(*config.plant.start_pose))
-        source = plant_pose_source(plant, config.plant)
-        return Drivers(PlantBase(plant), source, plant, {"base": "plant", "pose": "plant"})
-    if config.pose_source == "natnet":
-        config.natnet.check_host("natnet")  # ConfigError before waiting for the base
-    base = _kobuki(config)
+    """Open the drivers the config names (raises ConfigError or StartupError)."""
+    d = config.drivers
+    registry = default_registry()
+    context = driver_context(config)
     try:
-        if config.pose_source == "natnet":
-            pose: PoseSourceLike = _natnet(config)
-        else:
-            pose = OdometryPoseSource(base, Pose2D(*config.kobuki.odometry_start_pose))
+        preflight((d.pose, d.base), config.driver_options, registry)
+        pose_options = config.driver_options(registry.spec(d.pose.scheme, d.pose.key))
+    except DriverOptionError as exc:
+        raise ConfigError(str(exc)) from None
+    base = open_configured_base(config)
+    try:
+        pose = registry.open_pose_source(d.pose, pose_options, context, base=base)
+    except DriverOptionError as exc:
+        base.close()
+        raise ConfigError(str(exc)) from None
+    except DriverError as exc:
+        base.close()
+        raise StartupError(str(exc)) from exc
     except Exception:
         base.close()
         raise
-    return Drivers(
-        base, pose, None, {"base": f"kobuki {config.kobuki.port}", "pose": config.pose_source}
-    )
+    logger.info("drivers: base %s, pose %s", d.base, d.pose)
+    return Drivers(base, pose, {"base": str(d.base), "pose": str(d.pose)})

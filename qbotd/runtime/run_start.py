@@ -6,13 +6,12 @@ Pure decisions on the loop thread's values; :class:`qbotd.runtime.daemon.Daemon`
 
 from __future__ import annotations
 
-from drivers.hal import Pose2D
+from drivers.hal import Base, Pose2D, PoseSource
 from gains import GainTable
 from qbotd.config import Config, RunSection
 from qbotd.control.safety import base_health_reason
 from qbotd.control.start_gate import start_mismatch, start_refusal, untracked_reason
 from qbotd.runtime.command_queue import Request
-from qbotd.runtime.hal import Base, PoseSourceLike
 
 __all__ = ["MotionStart", "start_verdict"]
 
@@ -22,16 +21,15 @@ def start_verdict(
     config: Config,
     table: GainTable,
     base: Base,
-    pose_source: PoseSourceLike,
+    pose_source: PoseSource,
     *,
     pose: Pose2D | None,
 ) -> tuple[str | None, bool]:
     """(refusal or None, whether the refusal is a ``start_refused`` event) for a start from
     ``pose`` (the fresh mocap pose, None when there is none)."""
-    if config.drive_sink == "kobuki":
-        reason = base_health_reason(base.health(), config.safety)
-        if reason is not None:
-            return f"refused: {reason}", False
+    reason = base_health_reason(base.health(), config.safety)  # every base
+    if reason is not None:
+        return f"refused: {reason}", False
     xyt = None if pose is None else (pose.x_m, pose.y_m, pose.theta_rad)
     untracked = untracked_reason(pose_source) if xyt is None else ""
     if request.check_gate:

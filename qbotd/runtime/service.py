@@ -107,7 +107,6 @@ class Service:
         self.board: StatusBoard | None = None
         self._stop = threading.Event()
         self._ready_sent = False
-        self._last_plant_s: float | None = None
         self._autostart_pending = self.autostart
         self._events = EventLog()
         self._run_timing = RunTiming()
@@ -115,8 +114,7 @@ class Service:
         self._mode_seen = Mode.IDLE
         self._stop_reason = "stopped: the service is shutting down"
         self._bridge: Any = None  # the zenoh command bridge, once telemetry is up
-        limit_s = config.natnet.first_pose_timeout_s if config.pose_source == "natnet" else 0.0
-        self._pose_wait = FirstPoseWait(self.notifier, limit_s)  # the loop thread's
+        self._pose_wait = FirstPoseWait(self.notifier, 0.0)  # the loop thread's; limit: run()
         self._pose_failure: str | None = None
 
     def request_stop(self) -> None:
@@ -129,6 +127,7 @@ class Service:
         """Bring everything up, run the loop, tear down; raises StartupError on bad drivers."""
         cfg = self.config
         self.drivers = make_drivers(cfg)
+        self._pose_wait = FirstPoseWait(self.notifier, self.drivers.pose.first_pose_timeout_s)
         outputs: list[Any] = [self._events, self._run_timing, *self.extra_outputs]
         recordings: RunRecordings | None = None
         telemetry: Any = None
@@ -261,11 +260,6 @@ class Service:
         if daemon is None or drivers is None:
             return False
         now = timing.woke_s
-        plant = drivers.plant
-        if plant is not None:
-            if self._last_plant_s is not None:
-                plant.step(now - self._last_plant_s)
-            self._last_plant_s = now
         # every output gets the lateness the loop statistics hold (qbotd.runtime.loop_stats)
         late_s = tick_lateness_s(
             timing.lateness_s, timing.skipped, self._skipped_seen, 1.0 / self.stats.rate_hz

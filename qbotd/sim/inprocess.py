@@ -28,11 +28,11 @@ import numpy as np
 
 from drivers.hal import Pose2D
 from drivers.plant import DiffDrivePlant, PlantParams
+from drivers.plant_driver import PlantBase
 from gains import GainTable
 from qbotd.config import Config, ConfigError
 from qbotd.control.modes import ACTIVE_MODES, Mode
 from qbotd.runtime.daemon import Daemon, Request
-from qbotd.runtime.hal import PlantBase
 from qbotd.runtime.summary import RunSummary
 from qbotd.sim.plant import plant_from_config, plant_pose_source
 from qbotd.sim.pose_delay import DelayedPoseSource

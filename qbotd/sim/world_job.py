@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from qbotd.config import Config
+from qbotd.config import Config, DriversSection
 from qbotd.runtime.driver_factory import StartupError
 from qbotd.sim.world_truth import read_floats
 
@@ -148,8 +148,7 @@ def sim_config(
     listen = (zenoh_listen,) if zenoh_listen else base.telemetry.listen
     config = dataclasses.replace(
         base,
-        pose_source="natnet",
-        drive_sink="kobuki",
+        drivers=DriversSection.of(base="kobuki:", pose="natnet:"),
         base_dir=os.getcwd(),
         kobuki=dataclasses.replace(base.kobuki, port=str(world.link), connect_timeout_s=5.0),
         natnet=dataclasses.replace(

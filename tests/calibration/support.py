@@ -10,12 +10,12 @@ from pathlib import Path
 
 from drivers.hal import Pose2D
 from drivers.plant import DiffDrivePlant
+from drivers.plant_driver import PlantBase, PlantPoseSource
 from qbotd.config import Config
 from qbotd.control.modes import ACTIVE_MODES
 from qbotd.control.table_source import open_table
 from qbotd.recording.run import RunRecordings
 from qbotd.runtime.daemon import Daemon, Request
-from qbotd.runtime.hal import PlantBase, PlantPoseSource
 from qbotd.runtime.service import nominal_path
 from qbotd.sim.inprocess import plant_from_config
 

@@ -16,12 +16,12 @@ import rerun.chunk
 
 from drivers.hal import Pose2D
 from drivers.plant import DiffDrivePlant
+from drivers.plant_driver import PlantBase, PlantPoseSource
 from qbotd.config import Config, ConfigError, CorrectionEntry, load_config, parse_config
 from qbotd.config.corrections import correction_for
 from qbotd.control.table_source import builtin_names, open_table
 from qbotd.recording import has_footer
 from qbotd.runtime.daemon import Daemon, Request
-from qbotd.runtime.hal import PlantBase, PlantPoseSource
 from tests.recording.support import wait_until
 from tests.system.conftest import (
     Spawn,
@@ -87,7 +87,7 @@ def test_bad_entries_name_the_key(entry: dict[str, object], message: str) -> Non
 
 def test_a_table_switch_in_process_takes_its_own_correction() -> None:
     config = load_config(DEPLOY / "qbotd.toml")
-    config = dataclasses.replace(config, pose_source="plant", drive_sink="plant")
+    config = config.replace(pose_source="plant", drive_sink="plant")
     start = open_table("builtin:circle_r0.5_T9")
     plant = DiffDrivePlant(pose=Pose2D(0.5, 0.0, np.pi / 2))  # on the circle: error 0
     daemon = Daemon(config, start, PlantBase(plant), PlantPoseSource(plant),

@@ -9,11 +9,11 @@ import pytest
 
 from drivers.hal import Pose2D
 from drivers.plant import DiffDrivePlant, PlantParams
+from drivers.plant_driver import PlantBase, PlantPoseSource
 from gains import GainTable
 from qbotd.config import Config
 from qbotd.control.table_source import open_table
 from qbotd.runtime.daemon import Daemon, Request
-from qbotd.runtime.hal import PlantBase, PlantPoseSource
 from qbotd.runtime.records import Event, TickRecord
 
 X0 = Pose2D(0.4, 0.0, math.pi / 2)

@@ -42,7 +42,7 @@ def test_every_key_in_the_examples_is_commented(name: str) -> None:
 def test_the_real_robot_example_shows_every_field() -> None:
     data = tomllib.loads((DEPLOY / "qbotd.toml").read_text())
     for f in dataclasses.fields(Config):
-        if f.name == "base_dir":
+        if f.name in ("base_dir", "driver_sections"):
             continue
         assert f.name in data, f.name
         value = getattr(Config(), f.name)
@@ -65,7 +65,7 @@ def test_the_real_robot_example_shows_every_field() -> None:
         ({"safety": {"geofence_m": [1, 0, 0, 1]}}, "safety.geofence_m"),
         ({"safety": {"geofence_m": [0, 1, 0]}}, "must have 4 items"),
         ({"safety": "yes"}, "safety: must be a table"),
-        ({"pose_source": "natnet", "drive_sink": "plant"}, "pose_source"),
+        ({"pose_source": "natnet", "drive_sink": "plant"}, "drivers.pose"),
         ({"pose_source": "gps"}, "pose_source"),
         ({"natnet": {"command_port": 70000}}, "natnet.command_port"),
         ({"telemetry": {"listen": ["localhost"]}}, "not a zenoh endpoint"),

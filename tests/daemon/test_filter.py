@@ -10,13 +10,13 @@ import random
 import pytest
 
 from drivers.hal import Pose2D, PoseSample
+from drivers.plant_driver import PlantPoseSource
 from gains import GainTable
 from qbotd.bench.filter import filter_figures
 from qbotd.config import Config, ConfigError, FilterSection, parse_config
 from qbotd.control.command_history import CommandHistory
 from qbotd.control.estimate import PoseEstimator
 from qbotd.control.pose_filter import PoseFilter
-from qbotd.runtime.hal import PlantPoseSource
 from tests.daemon.conftest import Rig
 
 

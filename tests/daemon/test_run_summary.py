@@ -14,11 +14,11 @@ import pytest
 
 from drivers.hal import Pose2D
 from drivers.plant import DiffDrivePlant, PlantParams
+from drivers.plant_driver import PlantBase, PlantPoseSource
 from qbotd.config import Config, ConfigError, parse_config
 from qbotd.control.modes import ACTIVE_MODES, Mode
 from qbotd.control.table_source import open_table
 from qbotd.runtime.daemon import Daemon, Request
-from qbotd.runtime.hal import PlantBase, PlantPoseSource
 from qbotd.runtime.summary import RunSummary, path_length_m
 
 DT_S = 0.01

@@ -99,9 +99,9 @@ def test_after_a_fault_zero_is_commanded_until_the_feedback_shows_the_base_at_re
     from drivers.kobuki.firmware import KobukiFirmware
     from drivers.kobuki.protocol import Bumper
     from drivers.plant import DiffDrivePlant, PlantParams
+    from drivers.plant_driver import PlantPoseSource
     from qbotd.config import Config
     from qbotd.runtime.daemon import Daemon, Request
-    from qbotd.runtime.hal import PlantPoseSource
 
     plant = DiffDrivePlant(PlantParams(), pose=Pose2D(0.4, 0.0, 1.5707963267948966))
     config = Config().replace(

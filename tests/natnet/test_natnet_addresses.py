@@ -15,6 +15,7 @@ import pytest
 
 from drivers.natnet.addresses import NatNetAddressError
 from drivers.natnet.client import NatNetClient
+from drivers.options import DriverOptionError
 from qbotd.config import ConfigError, load_config, parse_config
 
 # RFC 6761: .invalid never resolves; 192.0.2.0/24 (TEST-NET-1) is on no machine.
@@ -71,7 +72,7 @@ def test_the_host_check_rejects_what_this_machine_lacks(
     natnet: dict[str, object], message: str, tmp_path: Path
 ) -> None:
     config = load_config(toml(natnet, tmp_path))  # the form is fine
-    with pytest.raises(ConfigError) as info:
+    with pytest.raises(DriverOptionError) as info:
         config.natnet.check_host("natnet")
     assert message in str(info.value)
 

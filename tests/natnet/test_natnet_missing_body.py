@@ -23,12 +23,12 @@ from drivers.natnet.client import NatNetClient
 from drivers.natnet.diagnosis import FIRST_LOG_S
 from drivers.natnet.sim import CircleTruth, MotiveServer
 from drivers.plant import DiffDrivePlant
+from drivers.plant_driver import PlantBase
 from drivers.pose.source import MocapPoseSource
 from drivers.sim.world import WorldParams, WorldSim
 from qbotd.config import Config
 from qbotd.control.table_source import open_table
 from qbotd.runtime.daemon import Daemon, Request
-from qbotd.runtime.hal import PlantBase
 from tests.natnet.conftest import wait_until
 
 STREAMED, WANTED = 5, 7

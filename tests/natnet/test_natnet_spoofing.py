@@ -202,11 +202,11 @@ def test_the_daemon_status_shows_the_foreign_datagrams_and_the_config_reaches_th
     natnet.diagnosis_log_period_s have their effect, and the spoofed-datagram counter is in
     the status a `qbotctl status` shows."""
     from drivers.plant import DiffDrivePlant
+    from drivers.plant_driver import PlantBase
     from qbotd.config import Config
     from qbotd.control.table_source import open_table
     from qbotd.runtime.daemon import Daemon
     from qbotd.runtime.driver_factory import Drivers, _natnet
-    from qbotd.runtime.hal import PlantBase
     from qbotd.runtime.loop_stats import LoopStats
     from qbotd.runtime.status import StatusBoard
 

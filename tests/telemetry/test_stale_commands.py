@@ -17,13 +17,13 @@ import pytest
 
 from drivers.hal import Pose2D
 from drivers.plant import DiffDrivePlant
+from drivers.plant_driver import PlantBase, PlantPoseSource
 from gains import GainTable
 from qbotd.config import Config
 from qbotd.control.modes import Mode
 from qbotd.control.table_source import open_table
 from qbotd.runtime.command_queue import CANCELLED_BY_STOP, TIMED_OUT, Request
 from qbotd.runtime.daemon import Daemon
-from qbotd.runtime.hal import PlantBase, PlantPoseSource
 from qbotd.runtime.records import Event, TickRecord
 from qbotd.telemetry import CommandReply, StartCommand, StopCommand
 from qbotd.telemetry.glue import CommandBridge
