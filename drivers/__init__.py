@@ -3,17 +3,36 @@
 from __future__ import annotations
 
 from drivers.errors import DeviceTimeoutError, DriverError, FrameError, NotConnectedError
-from drivers.hal import DriveCommand, DriveSink, Port, Pose2D, PoseSample, PoseSource
+from drivers.hal import (
+    Base,
+    BaseEvent,
+    BaseEventKind,
+    BaseHealth,
+    DriveCommand,
+    DriveSink,
+    Odometry,
+    Port,
+    Pose2D,
+    PoseSample,
+    PoseSource,
+    PoseSourceBase,
+)
 
 __all__ = [
+    "Base",
+    "BaseEvent",
+    "BaseEventKind",
+    "BaseHealth",
     "DeviceTimeoutError",
     "DriveCommand",
     "DriveSink",
     "DriverError",
     "FrameError",
     "NotConnectedError",
+    "Odometry",
     "Port",
     "Pose2D",
     "PoseSample",
     "PoseSource",
+    "PoseSourceBase",
 ]

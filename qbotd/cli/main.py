@@ -11,6 +11,7 @@ Exit status: 0 success, 1 a run or start-up failed, 2 bad arguments or configura
 from __future__ import annotations
 
 import argparse
+import inspect
 import logging
 import sys
 from collections.abc import Sequence
@@ -80,7 +81,7 @@ def make_parser() -> argparse.ArgumentParser:
     stop = sub.add_parser(
         "stop-base",
         help="command the base to stop (ExecStopPost)",
-        description=cmd_stop_base.__doc__,
+        description=inspect.cleandoc(cmd_stop_base.__doc__ or ""),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     stop.add_argument("--config", type=Path, required=True, help="the service's TOML config")

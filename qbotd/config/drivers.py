@@ -25,10 +25,17 @@ def _url(key: str, text: str) -> DriverUrl:
 
 @dataclass(frozen=True)
 class DriversSection:
-    """[drivers]: the base and the pose source, each a driver URL (parsed: ``base.scheme``)."""
+    """[drivers]: the base and the pose source, each a driver URL (parsed: ``base.scheme``;
+    a str given in code, as ``config.replace(drivers__base="kobuki:")``, is parsed)."""
 
     base: DriverUrl = field(default_factory=lambda: _url("drivers.base", "plant:"))
     pose: DriverUrl = field(default_factory=lambda: _url("drivers.pose", "plant:"))
+
+    def __post_init__(self) -> None:
+        for name in ("base", "pose"):
+            value: object = getattr(self, name)
+            if isinstance(value, str):
+                object.__setattr__(self, name, _url(f"drivers.{name}", value))
 
     @classmethod
     def of(cls, base: str, pose: str) -> DriversSection:

@@ -139,6 +139,11 @@ def test_the_registry_finds_it_and_lists_it_when_asked_wrong(site: Path, tmp_pat
                           capture_output=True, text=True, env=env_with(site), timeout=60)  # fmt: skip
     assert proc.returncode == 2
     assert "unknown driver scheme 'unicykle' (known: kobuki, natnet, odometry, plant, unicycle)" in proc.stderr
+    # qbotd stop-base goes through the same registry: it opens the base, stops and closes it
+    proc = subprocess.run([sys.executable, "-m", "qbotd", "stop-base", "--config", str(cfg)],
+                          capture_output=True, text=True, env=env_with(site), timeout=60)  # fmt: skip
+    assert proc.returncode == 0 and "stop sent to unicycle:" in proc.stderr, proc.stderr
+    assert json.loads((tmp_path / "commands.json").read_text())["commands"][-1][1:] == [0.0, 0.0]
 
 
 def test_every_safety_check_applies_to_it(site: Path, tmp_path: Path) -> None:

@@ -16,7 +16,7 @@ import pytest
 
 from drivers.hal import Pose2D
 from drivers.sim.world import WorldParams, WorldSim
-from qbotd.config import Config
+from qbotd.config import Config, DriversSection
 from qbotd.control.table_source import open_table
 from qbotd.runtime.service import Service, ServiceResult
 from tests.daemon.conftest import Capture
@@ -27,8 +27,7 @@ def hil_config(world: WorldSim, **changes: object) -> Config:
     base = Config()
     config = dataclasses.replace(
         base,
-        pose_source="natnet",
-        drive_sink="kobuki",
+        drivers=DriversSection.of(base="kobuki:", pose="natnet:"),
         kobuki=dataclasses.replace(base.kobuki, port=world.params.link_path, connect_timeout_s=5.0),
         natnet=dataclasses.replace(base.natnet, command_port=world.command_port, data_port=0),
         telemetry=dataclasses.replace(base.telemetry, enabled=False),
