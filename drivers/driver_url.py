@@ -2,14 +2,15 @@
 ``natnet://192.168.1.10?body=1``, ``odometry:``, ``plant:``).
 
 The scheme picks the driver (``drivers.registry``); what the rest means is the driver's.
+A DriverUrl is the text itself (a ``str``, so it is written, compared and recorded as the
+URL) with its parts as read-only attributes.
 """
 
 from __future__ import annotations
 
 import re
 from collections.abc import Mapping
-from dataclasses import dataclass, field
-from types import MappingProxyType
+from typing import Any
 from urllib.parse import parse_qsl, unquote, urlsplit
 
 from drivers.options import DriverOptionError, require
@@ -19,19 +20,34 @@ __all__ = ["DriverUrl"]
 _SCHEME = re.compile(r"[a-z][a-z0-9+.-]*")
 
 
-@dataclass(frozen=True)
-class DriverUrl:
-    """text: the URL as written; host, port: the authority (port None if absent); path:
-    unquoted (a device for ``kobuki:``); query: the ``?key=value`` pairs, each key once;
-    key: where the URL was written (``drivers.base``), named by every error about it."""
+class DriverUrl(str):
+    """scheme; host, port: the authority (port None if absent); path: unquoted (a device
+    for ``kobuki:``); query: the ``?key=value`` pairs, each key once; key: where the URL
+    was written (``drivers.base``), named by every error about it. Immutable."""
 
-    text: str
     scheme: str
-    key: str = "url"
-    host: str = ""
-    port: int | None = None
-    path: str = ""
-    query: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
+    key: str
+    host: str
+    port: int | None
+    path: str
+    query: Mapping[str, str]
+
+    def __new__(cls, text: str, key: str = "url", **parts: Any) -> DriverUrl:
+        url = super().__new__(cls, text)
+        for name, value in {"key": key, **parts}.items():
+            object.__setattr__(url, name, value)
+        return url
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise AttributeError(f"DriverUrl is immutable: cannot set {name}")
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (DriverUrl.parse, (str(self), self.key))
+
+    @property
+    def text(self) -> str:
+        """The URL as written."""
+        return str(self)
 
     @classmethod
     def parse(cls, text: str, key: str = "url") -> DriverUrl:
@@ -53,8 +69,8 @@ class DriverUrl:
         for name, value in pairs:
             require(name not in query, key, f"{text!r} gives {name!r} twice")
             query[name] = value
-        return cls(text, scheme, key, parts.hostname or "", port, unquote(parts.path),
-                   MappingProxyType(query))  # fmt: skip
+        return cls(str(text), key, scheme=scheme, host=parts.hostname or "", port=port,
+                   path=unquote(parts.path), query=query)  # fmt: skip
 
     def only(self, *, query: tuple[str, ...] = (), authority: bool = False,
              path: bool = False) -> None:  # fmt: skip
@@ -72,6 +88,3 @@ class DriverUrl:
     def error(self, message: str) -> DriverOptionError:
         """An error about this URL: ``key: 'url': message``."""
         return DriverOptionError(f"{self.key}: {self.text!r}: {message}")
-
-    def __str__(self) -> str:
-        return self.text

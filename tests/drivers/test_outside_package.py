@@ -87,8 +87,8 @@ def env_with(site: Path) -> dict[str, str]:
     return env
 
 
-def config(tmp_path: Path, base: str, pose: str) -> Path:
-    path = tmp_path / "robot.toml"
+def config(tmp_path: Path, base: str, pose: str, name: str = "robot.toml") -> Path:
+    path = tmp_path / name
     path.write_text(
         f'[drivers]\nbase = "{base}"\npose = "{pose}"\n'
         f'[unicycle]\nlog = "{tmp_path / "commands.json"}"\n'
@@ -111,6 +111,7 @@ def fault_of(proc: subprocess.Popen[bytes], log: Path, deadline_s: float = 30.0)
     while not fault and time.monotonic() < end and proc.poll() is None:
         time.sleep(0.05)
         fault = next((s for s in log.read_text().splitlines() if "mode fault:" in s), "")
+    time.sleep(0.3)  # ticks after the fault: they must command zero
     proc.send_signal(signal.SIGTERM)
     proc.wait(timeout=15)
     assert proc.returncode == 0, log.read_text()
@@ -123,6 +124,7 @@ def check_zero_after(log_path: Path, mark: str, margin_s: float) -> None:
     assert any(v for t, v, _ in log["commands"] if t < when), "it never drove"
     after = [(v, w) for t, v, w in log["commands"] if t >= when]
     assert after and all(u == (0.0, 0.0) for u in after), after[:5]
+    assert log["commands"][-1][1:] == [0.0, 0.0]
 
 
 def test_the_registry_finds_it_and_lists_it_when_asked_wrong(site: Path, tmp_path: Path) -> None:
@@ -134,7 +136,7 @@ def test_the_registry_finds_it_and_lists_it_when_asked_wrong(site: Path, tmp_pat
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          env=env_with(site), timeout=60, check=True).stdout.split()  # fmt: skip
     assert out == ["kobuki,natnet,odometry,plant,unicycle", "unicycle"]
-    bad = config(tmp_path, "unicykle:", "unicycle:")
+    bad = config(tmp_path, "unicykle:", "unicycle:", "typo.toml")
     proc = subprocess.run([sys.executable, "-m", "qbotd", "run", "--config", str(bad)],
                           capture_output=True, text=True, env=env_with(site), timeout=60)  # fmt: skip
     assert proc.returncode == 2
@@ -150,7 +152,7 @@ def test_every_safety_check_applies_to_it(site: Path, tmp_path: Path) -> None:
     cases = {
         "bump": ("unicycle:?bump_after=0.3", "unicycle:", "bumper pressed (front)", 0.0),
         "silent": ("unicycle:?silent_after=0.3", "unicycle:", "base feedback silent", 0.15),
-        "stale": ("unicycle:", "unicycle:?stale_after=0.3", "mocap lost", 0.7),
+        "stale": ("unicycle:", "unicycle:?stale_after=0.3", "mocap lost", 0.6),
     }
     procs = {}
     for name, (base, pose, _, _) in cases.items():  # in parallel: one start-up's wait for all
