@@ -14,9 +14,19 @@ from dataclasses import dataclass, field
 from drivers.driver_url import DriverUrl
 from drivers.kobuki.options import KobukiOptions as KobukiSection
 from drivers.natnet.options import NatNetOptions as NatNetSection
+from drivers.options import CheckedOptions, DriverOptionError
 from drivers.plant_options import PlantOptions as PlantSection
+from qbotd.config.errors import ConfigError
 
-__all__ = ["DriversSection", "KobukiSection", "NatNetSection", "PlantSection"]
+__all__ = ["DriversSection", "KobukiSection", "NatNetSection", "PlantSection", "check_section"]
+
+
+def check_section(section: CheckedOptions, key: str) -> None:
+    """``section.check(key)`` with a driver's error reported as a ConfigError."""
+    try:
+        section.check(key)
+    except DriverOptionError as exc:
+        raise ConfigError(str(exc)) from None
 
 
 def _url(key: str, text: str) -> DriverUrl:

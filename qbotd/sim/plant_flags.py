@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from drivers import cliargs
 from drivers.hal import Pose2D
 from qbotd.config import PlantSection
+from qbotd.config.drivers import check_section
 
 __all__ = ["PLANT_FLAGS", "PlantFlag", "add_plant_flags", "plant_from_args", "world_arguments"]
 
@@ -75,7 +76,7 @@ def plant_from_args(plant: PlantSection, args: argparse.Namespace) -> PlantSecti
     checked (a ConfigError names the key)."""
     given = {f.key: v for f in PLANT_FLAGS if (v := getattr(args, f.dest, None)) is not None}
     merged = dataclasses.replace(plant, **given)
-    merged.check("plant")
+    check_section(merged, "plant")
     return merged
 
 

@@ -201,12 +201,16 @@ def test_the_daemon_status_shows_the_foreign_datagrams_and_the_config_reaches_th
     """Through the factory, as the daemon builds it: natnet.resync_frames and
     natnet.diagnosis_log_period_s have their effect, and the spoofed-datagram counter is in
     the status a `qbotctl status` shows."""
+    import dataclasses
+
     from drivers.plant import DiffDrivePlant
     from drivers.plant_driver import PlantBase
+    from drivers.pose.source import MocapPoseSource
+    from drivers.registry import open_pose_source
     from qbotd.config import Config
     from qbotd.control.table_source import open_table
     from qbotd.runtime.daemon import Daemon
-    from qbotd.runtime.driver_factory import Drivers, _natnet
+    from qbotd.runtime.driver_factory import Drivers, driver_context
     from qbotd.runtime.loop_stats import LoopStats
     from qbotd.runtime.status import StatusBoard
 
@@ -217,12 +221,15 @@ def test_the_daemon_status_shows_the_foreign_datagrams_and_the_config_reaches_th
         natnet__command_port=server.command_address[1], natnet__data_port=0,
         natnet__resync_frames=4, natnet__rigid_body_id=9, natnet__diagnosis_log_period_s=0.2,
     )  # fmt: skip
-    source = _natnet(config)
+    base = PlantBase(DiffDrivePlant(pose=TRUE_POSE))
+    source = open_pose_source(
+        "natnet:", dataclasses.asdict(config.natnet), driver_context(config), base=base
+    )
     try:
+        assert isinstance(source, MocapPoseSource)
         client = source._client
         assert isinstance(client, NatNetClient)
         assert wait_until(lambda: client.stats().frames >= 10)
-        base = PlantBase(DiffDrivePlant(pose=TRUE_POSE))
         daemon = Daemon(config, open_table("builtin:circle_r0.5_T9"), base, source)
         board = StatusBoard(daemon, LoopStats(100.0), Drivers(base, source))
         with spoofer() as attacker:
