@@ -201,8 +201,6 @@ def test_the_daemon_status_shows_the_foreign_datagrams_and_the_config_reaches_th
     """Through the factory, as the daemon builds it: natnet.resync_frames and
     natnet.diagnosis_log_period_s have their effect, and the spoofed-datagram counter is in
     the status a `qbotctl status` shows."""
-    import dataclasses
-
     from drivers.plant import DiffDrivePlant
     from drivers.plant_driver import PlantBase
     from drivers.pose.source import MocapPoseSource
@@ -222,9 +220,7 @@ def test_the_daemon_status_shows_the_foreign_datagrams_and_the_config_reaches_th
         natnet__resync_frames=4, natnet__rigid_body_id=9, natnet__diagnosis_log_period_s=0.2,
     )  # fmt: skip
     base = PlantBase(DiffDrivePlant(pose=TRUE_POSE))
-    source = open_pose_source(
-        "natnet:", dataclasses.asdict(config.natnet), driver_context(config), base=base
-    )
+    source = open_pose_source("natnet:", vars(config.natnet), driver_context(config), base=base)
     try:
         assert isinstance(source, MocapPoseSource)
         client = source._client
