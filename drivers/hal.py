@@ -32,6 +32,7 @@ __all__ = [
     "PoseSample",
     "PoseSource",
     "PoseSourceBase",
+    "nearest_branch_offset_rad",
 ]
 
 
