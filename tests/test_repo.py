@@ -89,12 +89,6 @@ QBOTD_FORBIDDEN = {
     "basin": _PROGRAMS,
     "bench": {"cli"},
 }
-# Imports the hardware-abstraction rework removes (issue 13): the base's value types move to
-# drivers/, and the in-process plant becomes a driver the registry builds.
-_KNOWN = {
-    ("control", "runtime"),
-    ("runtime", "sim"),
-}
 
 
 def test_qbotd_subpackages_are_layered() -> None:
@@ -105,8 +99,7 @@ def test_qbotd_subpackages_are_layered() -> None:
     for package, banned in QBOTD_FORBIDDEN.items():
         for path in (ROOT / "qbotd" / package).rglob("*.py"):
             for name in sorted(qbotd_subpackages_imported_by(path) & banned):
-                if (package, name) not in _KNOWN:
-                    bad.append(f"{path.relative_to(ROOT)} imports qbotd.{name}")
+                bad.append(f"{path.relative_to(ROOT)} imports qbotd.{name}")
     assert not bad, "\n".join(bad)
 
 
@@ -116,8 +109,6 @@ def test_qbotd_top_level_holds_only_the_package_entry() -> None:
 
 
 MAX_MODULE_LINES = 300
-# Modules other branches of issue 13 are splitting; the lead empties this after merging.
-BEING_SPLIT = frozenset({"drivers/kobuki/driver.py"})
 
 
 def test_no_module_is_over_300_lines() -> None:
@@ -127,6 +118,5 @@ def test_no_module_is_over_300_lines() -> None:
         for package in ("qbotd", "drivers", "gains", "tests")
         for path in (ROOT / package).rglob("*.py")
         if (lines := len(path.read_text().splitlines())) > MAX_MODULE_LINES
-        and path.relative_to(ROOT).as_posix() not in BEING_SPLIT
     )
     assert not offenders, f"modules over {MAX_MODULE_LINES} lines: {', '.join(offenders)}"

@@ -11,6 +11,7 @@ Exit status: 0 success, 1 a run or start-up failed, 2 bad arguments or configura
 from __future__ import annotations
 
 import argparse
+import inspect
 import logging
 import sys
 from collections.abc import Sequence
@@ -46,7 +47,11 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_stop_base(args: argparse.Namespace) -> int:
-    """Send stop packets straight to the base, without the daemon."""
+    """Stop the configured base without the daemon (through its driver, [drivers] base).
+
+    Exit status: 0 stopped, or nothing to stop (an in-process plant); 1 the base could not
+    be opened or stopped; 2 a bad config; 3 the base's driver cannot stop it without the
+    daemon."""
     from qbotd.cli.stop_base import stop_base
 
     config = load_config(args.config)
@@ -76,7 +81,8 @@ def make_parser() -> argparse.ArgumentParser:
     stop = sub.add_parser(
         "stop-base",
         help="command the base to stop (ExecStopPost)",
-        description=cmd_stop_base.__doc__,
+        description=inspect.cleandoc(cmd_stop_base.__doc__ or ""),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     stop.add_argument("--config", type=Path, required=True, help="the service's TOML config")
     stop.set_defaults(func=cmd_stop_base)

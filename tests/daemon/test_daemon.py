@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from drivers.hal import Pose2D
+from drivers.hal import BaseEventKind, Pose2D
 from drivers.plant import PlantParams
 from gains import GainTable
 from qbotd.control.modes import Mode
@@ -106,7 +106,7 @@ def test_bumper_stops_at_once(table: GainTable) -> None:
     rig = Rig(table)
     rig.start()
     rig.step(200)
-    rig.base.inject("bumper_pressed", "centre")
+    rig.base.inject(BaseEventKind.BUMPER_PRESSED, "centre")
     rig.step(1)
     assert rig.mode() is Mode.FAULT and "bumper" in rig.daemon.reason
     assert rig.capture.ticks[-1].u == (0.0, 0.0)

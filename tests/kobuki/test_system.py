@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from drivers.hal import DriveCommand, DriveSink, Port
+from drivers.hal import BaseEventKind, DriveCommand, DriveSink, Port
 from drivers.kobuki.commands import BaseControl, GetControllerGain, RequestExtra
 from drivers.kobuki.driver import KobukiBase
 from drivers.kobuki.events import KobukiEvent
@@ -128,7 +128,8 @@ def test_unplug_and_replug_reconnects_within_2_s(firmware: KobukiFirmware, link:
         assert wait_for(lambda: base.health().online, 2.0), base.health()
         assert time.monotonic() - replugged < 2.0
         kinds = [e.kind for e in base.events()]
-        assert "offline" in kinds and kinds.index("online", kinds.index("offline")) > 0
+        offline, online = BaseEventKind.OFFLINE, BaseEventKind.ONLINE
+        assert offline in kinds and kinds.index(online, kinds.index(offline)) > 0
         assert base.health().reconnects >= 1
         x0 = plant.state().pose.x_m
         hold(base, DriveCommand(0.2, 0.0), 0.5)
