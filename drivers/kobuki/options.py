@@ -31,6 +31,17 @@ class KobukiOptions:
 
 
 def options_for_url(url: DriverUrl, options: KobukiOptions) -> KobukiOptions:
-    """``options`` with the URL's device, if it names one."""
-    url.only(path=True)
-    return dataclasses.replace(options, port=url.path) if url.path else options
+    """``options`` with the URL's device, if it names one, and its ``connect_timeout_s``."""
+    url.only(query=("connect_timeout_s",), path=True)
+    if url.path:
+        options = dataclasses.replace(options, port=url.path)
+    if "connect_timeout_s" in url.query:
+        text = url.query["connect_timeout_s"]
+        try:
+            timeout_s = float(text)
+        except ValueError:
+            raise url.error(f"connect_timeout_s must be a number, got {text!r}") from None
+        if not timeout_s > 0.0:
+            raise url.error(f"connect_timeout_s must be > 0, got {text!r}")
+        options = dataclasses.replace(options, connect_timeout_s=timeout_s)
+    return options

@@ -1,6 +1,7 @@
 """``python -m drivers.sim``: the world simulator as a process, for the daemon and for tests.
 
-It prints one line ``READY <pty device> <natnet command port>`` on stdout when serving,
+It prints one line ``READY <pty device> <natnet command port> base=<URL> pose=<URL>`` on
+stdout when serving (the URLs are the daemon's ``[drivers] base`` and ``pose`` for this world),
 reads fault commands from stdin, and exits cleanly on SIGTERM, SIGINT or ``quit``.
 """
 
@@ -157,7 +158,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"python -m drivers.sim: cannot start: {exc}", file=sys.stderr)
         return 1
     lock = threading.Lock()
-    print(f"READY {world.device_path} {world.command_port}", flush=True)
+    print(f"READY {world.device_path} {world.command_port} "
+          f"base={world.base_url()} pose={world.pose_url()}", flush=True)  # fmt: skip
 
     def read_commands() -> None:
         for line in sys.stdin:

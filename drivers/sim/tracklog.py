@@ -14,16 +14,23 @@ import logging
 import os
 import sys
 from array import array
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 from drivers.hal import Pose2D
+from drivers.kobuki.convert import speed_radius_from_velocity
 
-__all__ = ["MAX_ROWS", "TrackLog", "write_floats"]
+__all__ = ["MAX_ROWS", "TrackLog", "as_picked_up", "write_floats"]
 
 logger = logging.getLogger(__name__)
 
 MAX_ROWS = 1_000_000  # 2.3 h at 120 Hz, 32 MB: past it, recording stops (and says so once)
+
+
+def as_picked_up(commands: Iterable[Sequence[float]]) -> list[tuple[float, float]]:
+    """Commands (v_mps, omega_radps) as the world's base takes them, the pickup file's row
+    units: (speed mm/s, radius mm), converted exactly as the Kobuki driver converts them."""
+    return [speed_radius_from_velocity(v, w) for v, w in commands]
 
 
 class TrackLog:

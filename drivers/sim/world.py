@@ -21,6 +21,7 @@ import logging
 import math
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 from drivers.hal import Pose2D
 from drivers.kobuki.commands import BaseControl
@@ -170,6 +171,14 @@ class WorldSim:
     def command_port(self) -> int:
         """The Motive server's bound command port."""
         return self.motive.command_address[1]
+
+    def base_url(self) -> str:
+        """The driver URL of the simulated base (``qbotd``'s ``[drivers] base``)."""
+        return f"kobuki://{Path(self.params.link_path).absolute()}?connect_timeout_s=5"
+
+    def pose_url(self) -> str:
+        """The driver URL of the simulated mocap (``[drivers] pose``): unicast on loopback."""
+        return f"natnet://127.0.0.1:{self.command_port}?body={self.params.rigid_body_id}&data_port=0"
 
     def truth(self) -> Pose2D:
         """The plant's true pose now."""

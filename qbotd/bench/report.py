@@ -19,6 +19,7 @@ Figures of the code before issue 10 (3be07c8) that cannot be rerun here are prin
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import logging
 import os
@@ -123,8 +124,7 @@ def _section(name: str, fn: Callable[[], Any]) -> Any:
 
 def run_all(*, cpu_s: float, latency_s: float, flood_s: float, quick: bool) -> dict[str, Any]:
     """Every figure, as one JSON-able dict."""
-    from drivers.kobuki.bench import decode_rates as kobuki_rates
-    from drivers.natnet.bench import decode_rates as natnet_rates
+    from drivers.bench import DECODE_BENCHMARKS
     from qbotd.recording.bench import recording_bytes
 
     report: dict[str, Any] = {"machine": {"cpus": os.cpu_count(), "load": os.getloadavg()}}
@@ -142,8 +142,8 @@ def run_all(*, cpu_s: float, latency_s: float, flood_s: float, quick: bool) -> d
         )
     unit_s = 0.3 if quick else 1.0
     report["recording"] = _section("recording, new and old way", lambda: recording_bytes())
-    report["natnet"] = _section("NatNet decoding", lambda: natnet_rates(unit_s))
-    report["kobuki"] = _section("Kobuki decoding", lambda: kobuki_rates(unit_s))
+    for name, (title, rates) in DECODE_BENCHMARKS.items():
+        report[name] = _section(title, functools.partial(rates, unit_s))
     report["tick"] = _section(
         "one tick, back to back and in the loop",
         lambda: (lambda c: {**asdict(c), "ratio": c.ratio})(tick_cost(100 if quick else 300)),

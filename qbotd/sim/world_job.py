@@ -1,4 +1,4 @@
-"""``qbotd sim``: the main job. The world simulator in its own process (mock Kobuki on a pty,
+"""``qbotd sim``: the main job. The world simulator in its own process (simulated base on a pty,
 simulated Motive on loopback UDP), and the daemon against it through the real drivers.
 
 The world writes its true track and the firmware's command pickups into the job's
@@ -37,13 +37,16 @@ STOP_TIMEOUT_S = 10.0
 
 @dataclass
 class WorldProcess:
-    """A running ``python -m drivers.sim``: its pty link, NatNet port, stdin for faults,
-    and where it writes its truth and pickup logs on exit."""
+    """A running ``python -m drivers.sim``: its pty link, NatNet port, the driver URLs it
+    announced (the daemon's ``[drivers] base`` and ``pose``), stdin for faults, and where it
+    writes its truth and pickup logs on exit."""
 
     proc: subprocess.Popen[str]
     link: Path
     device: str
     command_port: int
+    base_url: str
+    pose_url: str
     truth_path: Path | None = None
     pickup_path: Path | None = None
 
@@ -72,7 +75,7 @@ def world_process(
 ) -> Iterator[WorldProcess]:
     """Start the world simulator, wait for READY, and stop it on exit."""
     with tempfile.TemporaryDirectory(prefix="qbotd-sim-") as tmp:
-        link = Path(directory or tmp) / "kobuki"
+        link = Path(directory or tmp) / "base.pty"
         truth, pickups = Path(tmp) / "truth.f64", Path(tmp) / "pickups.f64"
         cmd = [
             sys.executable,
@@ -90,13 +93,32 @@ def world_process(
             cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1
         )
         try:
-            device, port = _await_ready(proc)
-            yield WorldProcess(proc, link, device, port, truth, pickups)
+            ready = _await_ready(proc)
+            yield WorldProcess(proc, link, ready.device, ready.command_port, ready.base_url,
+                               ready.pose_url, truth, pickups)  # fmt: skip
         finally:
             _terminate(proc)
 
 
-def _await_ready(proc: subprocess.Popen[str]) -> tuple[str, int]:
+@dataclass(frozen=True)
+class _Ready:
+    """The world simulator's READY line: ``READY <pty> <port> base=<URL> pose=<URL>``."""
+
+    device: str
+    command_port: int
+    base_url: str
+    pose_url: str
+
+    @classmethod
+    def parse(cls, line: str) -> _Ready:
+        words = line.split()
+        urls = dict(w.split("=", 1) for w in words[3:] if "=" in w)
+        if len(words) < 3 or not {"base", "pose"} <= urls.keys():
+            raise StartupError(f"world simulator's READY line is not understood: {line!r}")
+        return cls(words[1], int(words[2]), urls["base"], urls["pose"])
+
+
+def _await_ready(proc: subprocess.Popen[str]) -> _Ready:
     if proc.stdout is None:
         raise StartupError("world simulator has no stdout")
     selector = selectors.DefaultSelector()
@@ -110,8 +132,7 @@ def _await_ready(proc: subprocess.Popen[str]) -> tuple[str, int]:
                 continue
             line = proc.stdout.readline()
             if line.startswith("READY "):
-                _, device, port = line.split()
-                return device, int(port)
+                return _Ready.parse(line)
     finally:
         selector.close()
     raise StartupError(f"world simulator not ready within {READY_TIMEOUT_S:g} s")
@@ -148,12 +169,8 @@ def sim_config(
     listen = (zenoh_listen,) if zenoh_listen else base.telemetry.listen
     config = dataclasses.replace(
         base,
-        drivers=DriversSection.of(base="kobuki:", pose="natnet:"),
+        drivers=DriversSection.of(base=world.base_url, pose=world.pose_url),
         base_dir=os.getcwd(),
-        kobuki=dataclasses.replace(base.kobuki, port=str(world.link), connect_timeout_s=5.0),
-        natnet=dataclasses.replace(
-            base.natnet, server="127.0.0.1", command_port=world.command_port, data_port=0
-        ),
         run=dataclasses.replace(base.run, autostart=True, max_duration_s=duration_s),
         telemetry=dataclasses.replace(base.telemetry, enabled=telemetry, listen=listen),
         recording=dataclasses.replace(base.recording, enabled=record, directory=recording_dir),

@@ -11,7 +11,7 @@ the wheels then hold it for F where the daemon's record holds each command for o
 period P. Against the recorded commands (each held from its tick's stamp, as a
 calibration takes them) the plant's input is late by mean(d) + (F - P) / 2: the link's
 own latency. The tick that sent a pickup is found by its command (the tick's (v, omega)
-in the Kobuki's (speed, radius), as the driver converts it), among the last few ticks
+in the pickup file's units, ``drivers.sim.tracklog.as_picked_up``), among the last few ticks
 before the pickup: the newest tick may not be written yet when the firmware reads. Only
 pickups whose command differs from the tick before count (an unchanged command says
 nothing of its delay), unless none does. F and P are the median spacings of the pickups
@@ -26,14 +26,14 @@ from pathlib import Path
 
 import numpy as np
 
-from drivers.kobuki.convert import speed_radius_from_velocity
+from drivers.sim.tracklog import as_picked_up
 from gains import GainTable
 from qbotd.control.modes import Mode
 from qbotd.runtime.records import Event, TickRecord
 from qbotd.sim.truth import TruthSummary, truth_summary
 
 __all__ = [
-    "RunWindow", "TickLog", "kobuki_commands", "link_latency_s", "read_floats", "run_window",
+    "RunWindow", "TickLog", "sent_commands", "link_latency_s", "read_floats", "run_window",
     "sim_truth",
 ]  # fmt: skip
 
@@ -72,9 +72,9 @@ class TickLog:
         return np.concatenate([self._rows[i:], self._rows[:i]])
 
 
-def kobuki_commands(ticks: np.ndarray) -> np.ndarray:
-    """The ticks' (v, omega) as the Kobuki driver sends them: (speed mm/s, radius mm)."""
-    pairs = [speed_radius_from_velocity(v, w) for v, w in ticks[:, 1:3].tolist()]
+def sent_commands(ticks: np.ndarray) -> np.ndarray:
+    """The ticks' (v, omega) as the world's base receives them: the pickup file's units."""
+    pairs = as_picked_up(ticks[:, 1:3].tolist())
     return np.array(pairs, dtype=float).reshape(len(pairs), 2)
 
 
@@ -119,7 +119,7 @@ def link_latency_s(pickups: np.ndarray, ticks: np.ndarray, window: RunWindow) ->
     inside = pickups[(pickups[:, 0] >= window.start_s) & (pickups[:, 0] <= window.end_s)]
     if len(ticks) < 2 or len(inside) < 2:
         return None
-    sent = kobuki_commands(ticks)
+    sent = sent_commands(ticks)
     newest = np.searchsorted(ticks[:, 0], inside[:, 0], side="right") - 1
     waits: list[float] = []
     informative: list[float] = []

@@ -15,10 +15,10 @@ from qbotd.runtime.records import Event
 from qbotd.sim.world_truth import (
     RunWindow,
     TickLog,
-    kobuki_commands,
     link_latency_s,
     read_floats,
     run_window,
+    sent_commands,
     sim_truth,
 )
 
@@ -42,7 +42,7 @@ def ticks_and_pickups(n: int, phase_s: float, write_delay_s: float = 0.0, seed: 
     stamps = 100.0 + 0.01 * np.arange(n) + rng.uniform(0.0, 2e-4, n)
     v = 0.3 + 0.001 * np.arange(n)  # every tick's command differs (1 mm/s steps)
     ticks = np.stack([stamps, v, np.full(n, 0.7)], axis=1)
-    sent = kobuki_commands(ticks)
+    sent = sent_commands(ticks)
     reads = 100.0 + phase_s + 0.02 * np.arange(n // 2 - 1)
     taken = np.searchsorted(stamps + write_delay_s, reads, side="right") - 1
     pickups = np.stack([reads, sent[taken, 0], sent[taken, 1]], axis=1)
