@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import logging
 import math
@@ -60,22 +61,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def feedback_json(fb: KobukiFeedback) -> str:
+    basic = {f.name: getattr(fb.basic, f.name) for f in dataclasses.fields(fb.basic)}
+    del basic["battery_dv"]  # printed in volts
     return json.dumps({
         "received_s": round(fb.received_s, 6),
-        "timestamp_ms": fb.timestamp_ms,
-        "left_encoder": fb.left_encoder,
-        "right_encoder": fb.right_encoder,
-        "bumper": fb.bumper,
-        "wheel_drop": fb.wheel_drop,
-        "cliff": fb.cliff,
-        "buttons": fb.buttons,
-        "charger": fb.charger,
+        **basic,
         "battery_v": fb.battery_v,
-        "over_current": fb.over_current,
         "heading_rad": fb.heading_rad,
         "angle_rate_radps": fb.angle_rate_radps,
-        "left_pwm": fb.left_pwm,
-        "right_pwm": fb.right_pwm,
         "cliff_adc": fb.cliff_adc,
         "current_a": fb.current_a,
     })

@@ -34,8 +34,9 @@ class Standstill:
         self._since_s, self._prev, self.confirmed = None, None, False
 
     def update(self, fb: KobukiFeedback) -> None:
-        basic = (fb.timestamp_ms, fb.bumper, fb.wheel_drop, fb.cliff, fb.left_encoder,
-                 fb.right_encoder, fb.left_pwm, fb.right_pwm)
+        b = fb.basic
+        basic = (b.timestamp_ms, b.bumper, b.wheel_drop, b.cliff, b.left_encoder,
+                 b.right_encoder, b.left_pwm, b.right_pwm)  # fmt: skip
         self.update_values(basic, fb.received_s)
 
     def update_values(self, basic: tuple[int, ...], received_s: float) -> None:

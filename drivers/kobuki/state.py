@@ -21,26 +21,18 @@ __all__ = ["KobukiFeedback", "KobukiHealth", "feedback_from_packet", "gyro_in_ro
 class KobukiFeedback:
     """One feedback packet, decoded.
 
-    received_s: host monotonic time of receipt; timestamp_ms: the firmware's 16-bit clock.
-    Encoders in ticks (wrapping), PWM as sent (signed), bit fields as on the wire (see
-    drivers.kobuki.protocol Bumper, Cliff, ...). heading_rad: the firmware's gyro heading
-    wrapped to (-pi, pi], None if the packet had no inertial block. gyro_radps: the raw gyro
-    samples rotated into the robot frame (x, y, z). The full decode is in ``packet``.
+    received_s: host monotonic time of receipt. basic: the basic sensors block as on the
+    wire (drivers.kobuki.feedback.BasicSensors: the firmware's 16-bit clock, encoders in
+    ticks (wrapping), PWM as sent (signed), bit fields as on the wire, see
+    drivers.kobuki.protocol Bumper, Cliff, ...); battery_v: its battery in volts.
+    heading_rad: the firmware's gyro heading wrapped to (-pi, pi], None if the packet had no
+    inertial block. gyro_radps: the raw gyro samples rotated into the robot frame (x, y, z).
+    The full decode is in ``packet``.
     """
 
     received_s: float
-    timestamp_ms: int
-    bumper: int
-    wheel_drop: int
-    cliff: int
-    left_encoder: int
-    right_encoder: int
-    left_pwm: int
-    right_pwm: int
-    buttons: int
-    charger: int
+    basic: BasicSensors
     battery_v: float
-    over_current: int
     heading_rad: float | None
     angle_rate_radps: float | None
     cliff_adc: tuple[int, int, int] | None
@@ -99,18 +91,8 @@ def feedback_from_packet(
     gpi = packet.gp_input
     return KobukiFeedback(
         received_s=received_s,
-        timestamp_ms=basic.timestamp_ms,
-        bumper=basic.bumper,
-        wheel_drop=basic.wheel_drop,
-        cliff=basic.cliff,
-        left_encoder=basic.left_encoder,
-        right_encoder=basic.right_encoder,
-        left_pwm=basic.left_pwm,
-        right_pwm=basic.right_pwm,
-        buttons=basic.buttons,
-        charger=basic.charger,
+        basic=basic,
         battery_v=basic.battery_dv / BATTERY_DV_PER_V,
-        over_current=basic.over_current,
         heading_rad=None if inertial is None else inertial.angle_cdeg * CDEG_TO_RAD,
         angle_rate_radps=None if inertial is None else inertial.angle_rate_cdeg_s * CDEG_TO_RAD,
         cliff_adc=None if cliff is None else (cliff.right, cliff.centre, cliff.left),

@@ -19,7 +19,7 @@ from tests.kobuki.conftest import wait_for
 def latest_stamp_ms(base: KobukiBase) -> int | None:
     """The firmware timestamp of the driver's newest feedback, None before any."""
     fb = base.latest()
-    return None if fb is None else fb.timestamp_ms
+    return None if fb is None else fb.basic.timestamp_ms
 
 
 def test_loop_url_decodes_what_is_written_and_survives_its_own_echo(vectors_dir: Path) -> None:
@@ -35,7 +35,7 @@ def test_loop_url_decodes_what_is_written_and_survives_its_own_echo(vectors_dir:
         port.write((vectors_dir / "tortuga_stream.bin").read_bytes())
         assert wait_for(lambda: latest_stamp_ms(base) == 61880, 1.0)
         fb = base.latest()
-        assert fb is not None and fb.battery_v == 15.9 and fb.charger == 18
+        assert fb is not None and fb.battery_v == 15.9 and fb.basic.charger == 18
         assert base.health().online
         base.command(DriveCommand(0.1, 0.0))  # echoed back: id 1 with length 4, skipped
         assert wait_for(lambda: base.health().undecodable_subpayloads > 0, 1.0)

@@ -19,11 +19,9 @@ from drivers.kobuki.state import KobukiFeedback, KobukiHealth, feedback_from_pac
 
 # Every sub-payload field, to the KobukiFeedback (or KobukiHealth) field that carries it.
 TO_STATE: dict[type, dict[str, str]] = {
+    # the block itself, as on the wire; its battery also in volts
     fbm.BasicSensors: {
-        **{name: name for name in (
-            "timestamp_ms", "bumper", "wheel_drop", "cliff", "left_encoder", "right_encoder",
-            "left_pwm", "right_pwm", "buttons", "charger", "over_current",
-        )},  # fmt: skip
+        **{f.name: "basic" for f in dataclasses.fields(fbm.BasicSensors)},
         "battery_dv": "battery_v",
     },
     fbm.Inertial: {"angle_cdeg": "heading_rad", "angle_rate_cdeg_s": "angle_rate_radps"},
@@ -98,9 +96,7 @@ def test_the_state_carries_each_mapped_value() -> None:
     packet = a_packet()
     assert packet.basic is not None
     fb = feedback_from_packet(packet.basic, packet, 12.5)
-    for name, target in TO_STATE[fbm.BasicSensors].items():
-        if name == target:
-            assert getattr(fb, target) == getattr(packet.basic, name), name
+    assert fb.basic == packet.basic
     assert fb.battery_v == packet.basic.battery_dv / 10.0
     assert fb.heading_rad is not None and math.isclose(fb.heading_rad, math.pi / 2)
     assert fb.angle_rate_radps is not None and math.isclose(fb.angle_rate_radps, math.radians(-15.0))
@@ -114,7 +110,11 @@ def test_the_probe_prints_every_state_field_but_the_listed_ones() -> None:
     packet = a_packet()
     assert packet.basic is not None
     printed = set(json.loads(feedback_json(feedback_from_packet(packet.basic, packet, 1.0))))
-    expected = names(KobukiFeedback) - set(NOT_PRINTED)
+    # the basic block is printed flat, its battery in volts only
+    flat = names(fbm.BasicSensors) - {"battery_dv"}
+    expected = (names(KobukiFeedback) - set(NOT_PRINTED) - {"basic"}) | flat
+    assert {"timestamp_ms", "left_encoder", "right_encoder", "bumper", "wheel_drop", "cliff",
+            "charger", "battery_v", "heading_rad", "left_pwm", "right_pwm"} <= printed  # fmt: skip
     assert printed == expected, (
         f"state fields the probe does not print: {sorted(expected - printed)}; "
         f"printed but not state fields: {sorted(printed - expected)}"

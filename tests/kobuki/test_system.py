@@ -108,10 +108,10 @@ def test_bumper_event_within_two_feedback_periods(tmp_path: Path, firmware: Kobu
         assert wait_for(lambda: seen_kind(base, log, "bumper_pressed"), 1.0)
         event = next(e for e in log if e.kind == "bumper_pressed")
         with lock:
-            first = next(fb for fb in seen if fb.bumper)
+            first = next(fb for fb in seen if fb.basic.bumper)
         assert event.detail == "centre"
         assert event.stamp_s == first.received_s
-        assert (first.timestamp_ms - injected_at_ms) % 65536 <= 40
+        assert (first.basic.timestamp_ms - injected_at_ms) % 65536 <= 40
         firmware.set_sensors(bumper=0)
         assert wait_for(lambda: seen_kind(base, log, "bumper_released"), 1.0)
 
