@@ -62,8 +62,9 @@ class StatusBoard:
                 "ticks": snap.ticks,
             },
             drivers={
-                "base": f"{self._drivers.names.get('base', '?')}: {base}",
-                "pose": f"{self._drivers.names.get('pose', '?')}: {pose}",
+                # a driver's URL, then its state: "plant: ok", "kobuki:///dev/kobuki: ok"
+                "base": f"{self._drivers.names.get('base', '?').rstrip(':')}: {base}",
+                "pose": f"{self._drivers.names.get('pose', '?').rstrip(':')}: {pose}",
             },
             extra=extra,
         )
