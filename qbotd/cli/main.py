@@ -25,6 +25,7 @@ from qbotd.cli import calibrate as cli_calibrate
 from qbotd.cli import compare as cli_compare
 from qbotd.cli import compare_gains as cli_gains
 from qbotd.cli import export as cli_export
+from qbotd.cli import router as cli_router
 from qbotd.cli import sim as cli_sim
 from qbotd.config import ConfigError, load_config
 from qbotd.control import table_load as tableload
@@ -92,6 +93,7 @@ def make_parser() -> argparse.ArgumentParser:
     cli_export.add_parser(sub)
     cli_compare.add_parser(sub)
     cli_basin.add_parser(sub)
+    cli_router.add_parser(sub)
     return parser
 
 
