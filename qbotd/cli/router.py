@@ -1,7 +1,8 @@
 """``qbotd router [--config FILE] [--listen ENDPOINT]``: a zenoh router (qbotd.telemetry.router).
 
-It prints ``READY <endpoint>`` on stdout once listening, logs sessions joining and leaving,
-and stops within a second on SIGTERM or SIGINT.
+It prints ``READY <endpoint>`` on stdout once listening (and tells systemd READY=1 under
+``Type=notify``), logs sessions joining and leaving, and stops within a second on SIGTERM or
+SIGINT.
 
 Exit status: 0 stopped by a signal, 1 the router could not open (a listen address taken),
 2 a bad config file or endpoint.
@@ -49,6 +50,7 @@ def cmd_router(args: argparse.Namespace) -> int:
 
 
 def _serve(args: argparse.Namespace, stop: threading.Event, received: list[int]) -> int:
+    from qbotd.runtime.notify import Notifier
     from qbotd.telemetry import router
     from qbotd.telemetry.errors import TelemetryConfigError, TelemetryError
 
@@ -62,16 +64,20 @@ def _serve(args: argparse.Namespace, stop: threading.Event, received: list[int])
     except TelemetryError as exc:  # EndpointInUseError, or zenoh's own refusal
         print(f"qbotd router: {exc}", file=sys.stderr)
         return 1
+    notifier = Notifier.from_env()  # systemd's Type=notify; a no-op elsewhere
     try:
         listener = router.log_sessions(session)  # referenced until the session closes
         shown = " ".join(endpoints)
         logger.info("zenoh router %s listening on %s", session.zid(), shown)
         print(f"{router.READY} {shown}", flush=True)
+        notifier.ready(f"listening on {shown}")
         stop.wait()
         logger.info("%s: stopping", signal.Signals(received[0]).name)
+        notifier.stopping()
         del listener
     finally:
         session.close()  # type: ignore[no-untyped-call]
+        notifier.close()
     return 0
 
 

@@ -14,13 +14,14 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import selectors
 import signal
 import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import IO, Final
 
@@ -120,15 +121,18 @@ class RouterProcess:
     ``start`` returns once the child printed READY (``endpoint`` is what it listens on) and
     raises RouterError with the child's stderr if it ended or did not get ready in
     ``ready_timeout_s``. ``close`` sends SIGTERM, waits ``stop_timeout_s``, then kills.
+    ``env``: variables set for the child on top of this process's environment.
     Owner: the thread that made it (start and close are not for several threads)."""
 
     def __init__(self, listen: str | None = None, config_path: Path | None = None, *,
-                 ready_timeout_s: float = 10.0, stop_timeout_s: float = 3.0) -> None:  # fmt: skip
+                 ready_timeout_s: float = 10.0, stop_timeout_s: float = 3.0,
+                 env: Mapping[str, str] | None = None) -> None:  # fmt: skip
         self.argv = [sys.executable, "-m", "qbotd", "router"]
         if listen is not None:
             self.argv += ["--listen", listen]
         if config_path is not None:
             self.argv += ["--config", str(config_path)]
+        self.env = None if env is None else {**os.environ, **env}
         self.ready_timeout_s = ready_timeout_s
         self.stop_timeout_s = stop_timeout_s
         self.endpoint = listen or ""
@@ -142,7 +146,7 @@ class RouterProcess:
         """Start the child and wait for its READY line."""
         self._stderr = tempfile.TemporaryFile("w+")  # noqa: SIM115 - closed in close()
         proc = subprocess.Popen(self.argv, stdout=subprocess.PIPE, stderr=self._stderr,
-                                stdin=subprocess.DEVNULL, text=True)  # fmt: skip
+                                stdin=subprocess.DEVNULL, text=True, env=self.env)  # fmt: skip
         self._proc = proc
         assert proc.stdout is not None
         endpoint = _read_ready(proc.stdout, time.monotonic() + self.ready_timeout_s)

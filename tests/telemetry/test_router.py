@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import socket
+import sys
 from pathlib import Path
 
 import pytest
@@ -27,9 +29,15 @@ def loopback() -> str:
     return f"tcp/127.0.0.1:{free_port()}"
 
 
-def test_router_process_carries_a_daemon_and_stops_on_sigterm() -> None:
-    """The daemon and a client are both clients of the router; SIGTERM ends it cleanly."""
-    with RouterProcess(loopback(), stop_timeout_s=3.0) as router:
+def test_router_process_carries_a_daemon_and_stops_on_sigterm(tmp_path: Path) -> None:
+    """The daemon and a client are both clients of the router; SIGTERM ends it cleanly;
+    under systemd (NOTIFY_SOCKET) it says READY=1 and STOPPING=1."""
+    manager = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+    manager.bind(str(tmp_path / "notify"))
+    manager.settimeout(1.0)
+    env = {"NOTIFY_SOCKET": str(tmp_path / "notify")}
+    with manager, RouterProcess(loopback(), stop_timeout_s=3.0, env=env) as router:
+        assert manager.recv(4096).startswith(b"READY=1")
         assert router.endpoint.startswith("tcp/127.0.0.1:")
         config = live_config(zenoh_config=CLIENT, telemetry__listen=(),
                              telemetry__connect=(router.endpoint,), daemon__robot_id="qbot7")  # fmt: skip
@@ -38,6 +46,8 @@ def test_router_process_carries_a_daemon_and_stops_on_sigterm() -> None:
             with QbotClient(settings=settings, timeout_s=1.0) as client:
                 assert live.wait_for(lambda: client.alive() == ["qbot7"], 3.0)
                 assert client.status("qbot7")["mode"] == "idle"
+        router.close()
+        assert manager.recv(4096).startswith(b"STOPPING=1")
     # Exit status 0 means it stopped on the SIGTERM itself (a kill after the wait is -9).
     assert router.returncode == 0, router.stderr_text()
     assert "session" in router.stderr_text() and "joined" in router.stderr_text()
@@ -91,6 +101,11 @@ def test_bad_or_missing_config_is_one_line_exit_2(
         router_config(["udp/127.0.0.1:70000"], None)
 
 
-def test_router_process_reports_why_it_did_not_start(tmp_path: Path) -> None:
-    with pytest.raises(RouterError, match=r"did not get ready: .*does not exist"):
-        RouterProcess(loopback(), tmp_path / "nope.json5").start()
+def test_router_process_reports_why_it_did_not_start() -> None:
+    """RouterProcess's own wait: a child that ends before READY is reported by its last
+    stderr line (the router's errors themselves are the tests above, through main)."""
+    process = RouterProcess(loopback())
+    process.argv = [sys.executable, "-c", "import sys; sys.exit('qbotd router: no such file')"]
+    with pytest.raises(RouterError, match=r"^qbotd router did not get ready: qbotd router: no"):
+        process.start()
+    assert process.returncode == 1
