@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from qbotd.runtime.driver_factory import StartupError
 from qbotd.telemetry import QbotClient, ZenohSettings
 from qbotd.telemetry.errors import AccessDeniedError
 from qbotd.telemetry.router import RouterProcess
@@ -97,3 +98,14 @@ def test_operator_commands_every_robot_viewer_none(fleet: Fleet) -> None:
         assert operator.command("qbot1", "stop").mode == "stopped"
         assert operator.command("qbot2", "stop").ok
     assert fleet.commands_received("qbot1") == 2
+
+
+def test_a_second_daemon_with_a_taken_id_is_refused(fleet: Fleet) -> None:
+    """The daemons' rules let each see the others' liveliness tokens: the id check works
+    through the router."""
+    config = live_config(
+        zenoh_config=DEPLOY / "daemon-via-router.json5", telemetry__listen=(),
+        telemetry__connect=(fleet.endpoint,), daemon__robot_id="qbot2", telemetry__id_check_s=0.5,
+    )  # fmt: skip
+    with pytest.raises(StartupError, match="robot id .qbot2. is already served"):
+        LiveDaemon(config).start()
