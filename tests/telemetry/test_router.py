@@ -10,6 +10,8 @@ from pathlib import Path
 import pytest
 
 from qbotd.cli.main import main
+from qbotd.config import Config
+from qbotd.runtime.driver_factory import StartupError
 from qbotd.telemetry import QbotClient, ZenohSettings
 from qbotd.telemetry.errors import EndpointInUseError, TelemetryConfigError
 from qbotd.telemetry.router import (
@@ -109,3 +111,26 @@ def test_router_process_reports_why_it_did_not_start() -> None:
     with pytest.raises(RouterError, match=r"^qbotd router did not get ready: qbotd router: no"):
         process.start()
     assert process.returncode == 1
+
+
+def test_shipped_router_keeps_robot_ids_unique(tmp_path: Path) -> None:
+    """router.json5 as shipped (example credentials), opened by open_router: a second
+    daemon serving a robot id already served through the router refuses to start."""
+    text = (DEPLOY / "router.json5").read_text()
+    credentials = DEPLOY / "credentials.example.txt"
+    path = tmp_path / "router.json5"
+    path.write_text(text.replace("/etc/qbotd/zenoh-credentials.txt", str(credentials)))
+    endpoint = loopback()
+    router = open_router([endpoint], path)
+    try:
+
+        def config() -> Config:
+            return live_config(zenoh_config=DEPLOY / "daemon-via-router.json5",
+                               telemetry__listen=(), telemetry__connect=(endpoint,),
+                               telemetry__id_check_s=0.5)  # fmt: skip
+
+        taken = pytest.raises(StartupError, match="robot id 'qbot' is already served")
+        with LiveDaemon(config()), taken:
+            LiveDaemon(config()).start()
+    finally:
+        router.close()  # type: ignore[no-untyped-call]
