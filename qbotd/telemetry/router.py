@@ -31,18 +31,24 @@ from qbotd.telemetry.config import DEFAULT_ENDPOINT, ZenohSettings, make_zenoh_c
 from qbotd.telemetry.diagnose import endpoints_of, open_session
 from qbotd.telemetry.errors import EndpointInUseError, TelemetryError
 
-__all__ = ["READY", "RouterError", "RouterProcess", "listen_endpoints", "log_sessions",
-           "open_configured", "open_router",
-           "router_config"]  # fmt: skip
+__all__ = [
+    "READY",
+    "RouterError",
+    "RouterProcess",
+    "listen_endpoints",
+    "log_sessions",
+    "open_configured",
+    "open_router",
+    "router_config",
+]
 
 logger = logging.getLogger(__name__)
 
-READY: Final = "READY"
-_STOP_S: Final = 1.0  # a router asked to stop is gone within this (qbotd router's promise)
+READY: Final = "READY"  # qbotd router's stdout line once listening: READY <endpoint> ...
 
 
 class RouterError(TelemetryError):
-    """The router process did not come up, or did not stop when asked."""
+    """The router process ended, or did not print READY in time, instead of listening."""
 
 
 def router_config(listen: Sequence[str] | None, config_path: Path | None) -> zenoh.Config:
@@ -88,7 +94,7 @@ def open_configured(config: zenoh.Config) -> zenoh.Session:
         ) from None
 
 
-def log_sessions(session: zenoh.Session) -> object:
+def log_sessions(session: zenoh.Session) -> zenoh.TransportEventsListener[None]:
     """Log each session joining and leaving the router (keep the returned listener)."""
 
     def on_event(event: zenoh.TransportEvent) -> None:  # zenoh's thread; logging only
@@ -118,9 +124,10 @@ def _read_ready(stdout: IO[str], deadline: float) -> str | None:
 class RouterProcess:
     """``python -m qbotd router`` as a child process: ``with RouterProcess(ep) as r: ...``.
 
-    ``start`` returns once the child printed READY (``endpoint`` is what it listens on) and
-    raises RouterError with the child's stderr if it ended or did not get ready in
-    ``ready_timeout_s``. ``close`` sends SIGTERM, waits ``stop_timeout_s``, then kills.
+    ``start`` returns once the child printed READY (``endpoints``: what it listens on,
+    ``endpoint`` the first) and raises RouterError with the child's last stderr line if it
+    ended or did not get ready in ``ready_timeout_s``. ``close`` sends SIGTERM, waits
+    ``stop_timeout_s``, then kills.
     ``env``: variables set for the child on top of this process's environment.
     Owner: the thread that made it (start and close are not for several threads)."""
 
@@ -135,16 +142,17 @@ class RouterProcess:
         self.env = None if env is None else {**os.environ, **env}
         self.ready_timeout_s = ready_timeout_s
         self.stop_timeout_s = stop_timeout_s
-        self.endpoint = listen or ""
+        self.endpoints: tuple[str, ...] = () if listen is None else (listen,)
         self.returncode: int | None = None
         self._proc: subprocess.Popen[str] | None = None
-        # The child's stderr goes to a file, not a pipe nobody drains during a long run.
+        # The child's stderr goes to a file, not a pipe nobody drains during a long run;
+        # opened for appending, so our reads (seek, read) never move the child's writes.
         self._stderr: IO[str] | None = None
         self._stderr_kept = ""
 
     def start(self) -> RouterProcess:
         """Start the child and wait for its READY line."""
-        self._stderr = tempfile.TemporaryFile("w+")  # noqa: SIM115 - closed in close()
+        self._stderr = tempfile.TemporaryFile("a+")  # noqa: SIM115 - closed in close()
         proc = subprocess.Popen(self.argv, stdout=subprocess.PIPE, stderr=self._stderr,
                                 stdin=subprocess.DEVNULL, text=True, env=self.env)  # fmt: skip
         self._proc = proc
@@ -155,8 +163,13 @@ class RouterProcess:
             why = self.stderr_text().strip().splitlines()
             detail = why[-1] if why else f"no READY within {self.ready_timeout_s:g} s"
             raise RouterError(f"qbotd router did not get ready: {detail}")
-        self.endpoint = endpoint
+        self.endpoints = tuple(endpoint.split())
         return self
+
+    @property
+    def endpoint(self) -> str:
+        """The first endpoint the router listens on ("" before it is ready)."""
+        return self.endpoints[0] if self.endpoints else ""
 
     @property
     def pid(self) -> int | None:
