@@ -26,8 +26,16 @@ logger = logging.getLogger("qbotd.router")
 EPILOG = """\
 examples:
   qbotd router --listen tcp/127.0.0.1:7447
+  qbotctl --config deploy/zenoh/client.json5 --connect tcp/127.0.0.1:7447 list
   qbotd router --config /etc/qbotd/fleet-router.json5     (deploy/FLEET.md)
-  qbotctl --connect tcp/127.0.0.1:7447 list
+"""
+
+DESCRIPTION = """\
+Run a zenoh router (eclipse-zenoh in router mode) with a lab config of deploy/zenoh/
+(authentication, access control); daemons and tools connect to it as clients (mode
+"client": peers see nothing through a router). Prints 'READY <endpoint>' on stdout once
+listening; stops on SIGTERM or SIGINT. Without --config: listens on tcp/127.0.0.1:7447,
+no authentication.
 """
 
 
@@ -86,14 +94,11 @@ def add_parser(sub: Any) -> None:
     parser = sub.add_parser(
         "router",
         help="a zenoh router for several robots and their clients",
-        description="Run a zenoh router (eclipse-zenoh in router mode) with a lab config of "
-        "deploy/zenoh/ (authentication, access control); daemons and tools connect to it as "
-        "clients. Prints 'READY <endpoint>' on stdout once listening; stops on SIGTERM or "
-        "SIGINT. Without --config: listens on tcp/127.0.0.1:7447, no authentication.",
+        description=DESCRIPTION,
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--config", type=Path, default=None,
+    parser.add_argument("--config", type=Path, default=None, metavar="FILE",
                         help="zenoh JSON5 config (e.g. deploy/zenoh/router.json5)")  # fmt: skip
     parser.add_argument("--listen", action="append", default=None, metavar="ENDPOINT",
                         help="listen here instead of the config's endpoints (repeatable), "
