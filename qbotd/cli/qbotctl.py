@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from drivers.cliargs import pose, pose_argv, positive
+from qbotd.cli.qbotctl_record import add_record_parser, run_record
 from qbotd.telemetry import (
     DEFAULT_ENDPOINT,
     DEFAULT_ROBOT_ID,
@@ -37,6 +38,7 @@ EPILOG = """examples:
   qbotctl load /var/lib/qbotd/tables/circle_r0.5_T9.npz
   qbotctl start --x0 0.4,0,1.5708
   qbotctl watch --interval-ms 200
+  qbotctl record --out fleet.rrd --duration 60
   qbotctl --config deploy/zenoh/operator.json5 --connect tcp/192.168.1.20:7447 stop
 """
 
@@ -75,6 +77,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="one line every MS milliseconds (default 100)")  # fmt: skip
     watch.add_argument("--seconds", type=positive, metavar="S", help="stop after S seconds")
     watch.add_argument("--count", type=int, metavar="N", help="stop after N lines")
+    add_record_parser(sub)
     return parser
 
 
@@ -164,6 +167,8 @@ def run(args: argparse.Namespace) -> int:
     settings = ZenohSettings(
         connect=tuple(args.connect) if args.connect else None, config_path=args.config
     )
+    if args.command == "record":
+        return run_record(args, settings)
     with QbotClient(settings=settings, timeout_s=args.timeout) as client:
         match args.command:
             case "list":

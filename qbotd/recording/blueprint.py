@@ -11,10 +11,10 @@ __all__ = ["TIMELINE", "make_blueprint", "whole_run"]
 TIMELINE: Final = "trajectory_time"
 
 
-def whole_run() -> rrb.VisibleTimeRange:
-    """A view's time range: the run from its start up to the time cursor."""
+def whole_run(timeline: str = TIMELINE) -> rrb.VisibleTimeRange:
+    """A view's time range on ``timeline``: the run from its start up to the time cursor."""
     return rrb.VisibleTimeRange(
-        TIMELINE,
+        timeline,
         start=rrb.TimeRangeBoundary.infinite(),
         end=rrb.TimeRangeBoundary.cursor_relative(),
     )
