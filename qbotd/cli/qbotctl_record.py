@@ -30,7 +30,7 @@ from qbotd.telemetry.keys import ROOT
 if TYPE_CHECKING:
     from qbotd.recording.fleet import FleetCounters
 
-__all__ = ["DEFAULT_QUEUE", "add_record_parser", "run_record"]
+__all__ = ["DEFAULT_QUEUE", "add_record_parser", "run_record", "wait_for_stop"]
 
 _SIGNALS = (signal.SIGINT, signal.SIGTERM)
 # qbotd.recording.fleet.DEFAULT_QUEUE (tests/telemetry/test_qbotctl_record.py holds them
@@ -92,8 +92,9 @@ def _report(counters: FleetCounters, out: Path, duration_s: float, *, as_json: b
         print(f"  samples on keys of no robot: {counters.bad_keys}")
 
 
-def _wait(duration_s: float | None) -> None:
-    """Until ``duration_s`` passed or SIGINT/SIGTERM came (handlers only set a flag)."""
+def wait_for_stop(duration_s: float | None) -> None:
+    """Until ``duration_s`` passed (None: for good) or SIGINT/SIGTERM came (the handlers,
+    only setting a flag, are in place meanwhile; the previous ones are put back)."""
     stop = threading.Event()
 
     def on_signal(_signum: int, _frame: FrameType | None) -> None:
@@ -134,7 +135,7 @@ def run_record(args: argparse.Namespace, settings: ZenohSettings) -> int:
             for key in _keys(args.robots)]  # fmt: skip
         began = time.monotonic()
         try:
-            _wait(args.duration)
+            wait_for_stop(args.duration)
         finally:
             for sub in subs:
                 sub.undeclare()  # type: ignore[no-untyped-call]

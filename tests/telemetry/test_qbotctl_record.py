@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -14,47 +17,70 @@ from qbotd.recording import fleet
 from tests.recording.fleet_read import blueprint_views, read_fleet
 from tests.telemetry.live import LiveDaemon
 
-RECORD_S = 1.5
 SUBSCRIBED_S = 0.4  # the file exists; its subscribers follow within ms
+ONE_S = 1.0
+
+
+def _record(connect: list[str], *args: str) -> subprocess.Popen[str]:
+    return subprocess.Popen(
+        [sys.executable, "-m", "qbotd.cli.qbotctl", *connect, *args],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
 
 
 def test_record_three_robots_in_one_file(
     fresh_daemon: Callable[..., LiveDaemon], tmp_path: Path
 ) -> None:
     robots = [fresh_daemon(daemon__robot_id=f"qbot{i}") for i in (1, 2, 3)]
-    out = tmp_path / "fleet.rrd"
+    every, one = tmp_path / "fleet.rrd", tmp_path / "qbot2.rrd"
     connect = [arg for live in robots for arg in ("--connect", live.endpoint)]
-    recording = subprocess.Popen(
-        [sys.executable, "-m", "qbotd.cli.qbotctl", *connect, "--json", "record",
-         "--out", str(out), "--duration", str(RECORD_S)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
+    recording = _record(connect, "--json", "record", "--out", str(every))  # until SIGTERM
+    only = _record(connect, "record", "--out", str(one), "--robots", "qbot2",
+                   "--duration", str(ONE_S))  # fmt: skip
     with robots[1].client() as client:  # a run on qbot2: its mode changes are events
-        assert robots[1].wait_for(out.exists, 10.0)
+        assert robots[1].wait_for(lambda: every.exists() and one.exists(), 10.0)
         time.sleep(SUBSCRIBED_S)
         assert client.command("qbot2", "start", {"x0": [0.4, 0.0, 1.5708]}).ok
         robots[1].wait_mode("running")
         assert client.command("qbot2", "stop").ok
+    text, why = only.communicate(timeout=30)
+    assert only.returncode == 0, why
+    recording.send_signal(signal.SIGTERM)
     stdout, stderr = recording.communicate(timeout=30)
     assert recording.returncode == 0, stderr
+
     report = json.loads(stdout)
     by_id = {r["robot_id"]: r for r in report["robots"]}
     assert sorted(by_id) == ["qbot1", "qbot2", "qbot3"] and report["dropped"] == 0
-
-    rrd = read_fleet(out)
+    rrd = read_fleet(every)
     for robot, r in by_id.items():
         assert r["dropped"] == 0 and r["bad"] == 0 and r["missed"] <= 0.02 * r["states"], r
-        assert r["states"] >= 20, r  # 150 at 100 Hz; fewer only on a very loaded machine
+        assert r["states"] >= 50, r  # 200 and more at 100 Hz; fewer only on a loaded machine
         for entity in ("pose", "reference", "error", "u"):
             assert rrd.rows[f"robots/{robot}/{entity}"] == r["written_states"] == r["states"]
         seqs = [s[0] for s in rrd.columns[f"robots/{robot}/pose"]["seq"]]
         assert seqs == sorted(seqs) and seqs[-1] - seqs[0] + 1 == len(seqs) + r["missed"]
         stamps = rrd.columns[f"robots/{robot}/error"]["stamp"]
         assert stamps == sorted(stamps)  # on the daemons' monotonic stamps
-    assert by_id["qbot2"]["events"] >= 1
+    assert by_id["qbot2"]["events"] >= 2  # the start's and the stop's
     assert rrd.rows["robots/qbot2/events"] == by_id["qbot2"]["written_events"]
     assert "robots/qbot1/events" not in rrd.rows
-    assert max(blueprint_views(out)) == 2 + 2 * 3  # the xy view, events, 2 plots a robot
+    assert max(blueprint_views(every)) == 2 + 2 * 3  # the xy view, events, 2 plots a robot
+
+    assert "recorded 1 robot(s)" in text and "  qbot2: received " in text, text
+    assert "dropped 0" in text and "qbot1" not in text
+    assert {e.split("/")[1] for e in read_fleet(one).rows} == {"qbot2"}
+
+
+def test_a_signal_ends_the_wait_and_the_handlers_are_put_back() -> None:
+    before = signal.getsignal(signal.SIGTERM)
+    timer = threading.Timer(0.05, os.kill, (os.getpid(), signal.SIGTERM))
+    timer.start()
+    began = time.monotonic()
+    qbotctl_record.wait_for_stop(None)
+    timer.join()
+    assert time.monotonic() - began < 5.0 and signal.getsignal(signal.SIGTERM) is before
+    qbotctl_record.wait_for_stop(0.01)  # and a duration ends it too
 
 
 def test_the_parser_default_queue_is_the_recorder_s() -> None:
