@@ -68,6 +68,9 @@ def add_record_parser(sub: Any) -> None:
     record.add_argument("--queue", type=_size, default=DEFAULT_QUEUE, metavar="N",
                         help=f"samples waiting for the writer before the oldest are dropped "
                         f"(default {DEFAULT_QUEUE})")  # fmt: skip
+    # also after the subcommand; SUPPRESS keeps a --json given before it
+    record.add_argument("--json", action="store_true", default=argparse.SUPPRESS,
+                        help="print the summary as one JSON object")  # fmt: skip
 
 
 def _keys(robots: frozenset[str] | None) -> list[str]:

@@ -45,7 +45,9 @@ logger = logging.getLogger(__name__)
 DEFAULT_QUEUE: Final = 16384  # 2 s of 8 robots at 100 Hz, a few MB of payloads
 DEFAULT_FLUSH_PERIOD_S: Final = 0.25
 MAX_BATCH: Final = 2048
-_KINDS: Final = ("state", "event")
+_KINDS: Final = {"state": 0, "event": 1}  # a key's last chunk, as the queue's items carry it
+# what a payload that does not decode raises (decode_map turns msgpack's errors into the first)
+_UNDECODABLE: Final = (TelemetryError, ValueError, TypeError, OverflowError, RecursionError)
 
 
 @dataclass(frozen=True, slots=True)
@@ -189,8 +191,9 @@ class FleetRecorder:
     def feed(self, key: str, payload: bytes) -> None:
         """One sample from zenoh: ``qbot/<id>/state`` or ``qbot/<id>/event``."""
         robot = robot_id_from_key(key)
-        kind = _KINDS.index(key[key.rfind("/") + 1 :]) if key.endswith(_KINDS) else -1
-        if robot is None or kind < 0 or key.count("/") != 2:
+        parts = key.split("/")
+        kind = _KINDS.get(parts[-1], -1)
+        if robot is None or kind < 0 or len(parts) != 3:
             with self._lock:
                 self._bad_keys += 1
             return
@@ -261,7 +264,7 @@ class FleetRecorder:
                     states.setdefault(robot, []).append(state)
                 else:
                     events.setdefault(robot, []).append(decode_event(payload))
-            except TelemetryError:
+            except _UNDECODABLE:
                 tally.bad += 1
         for robot in sorted(states.keys() | events.keys(), key=lambda r: tallies[r].index):
             if robot not in self._shown:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import random
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +37,7 @@ def test_a_burst_past_the_queue_drops_the_oldest_and_counts_per_robot(tmp_path: 
     recorder.feed("qbot/b/event", b"\x80")  # an empty map: no kind
     recorder.feed("qbot/a/b/state", _state(0))  # not a robot's key
     recorder.feed("qbot/a/status", _state(0))
+    recorder.feed("qbot/a/mystate", _state(0))
     counters = recorder.close()
 
     a, b = counters.robots
@@ -43,7 +45,7 @@ def test_a_burst_past_the_queue_drops_the_oldest_and_counts_per_robot(tmp_path: 
     assert a.dropped == 153 and a.missed == 0  # the oldest went: seq 0..152
     assert (b.robot_id, b.states, b.events, b.written_events, b.bad, b.dropped) == (
         "b", 1, 2, 1, 2, 0)  # fmt: skip
-    assert counters.bad_keys == 2 and counters.dropped == 153 and counters.failure is None
+    assert counters.bad_keys == 3 and counters.dropped == 153 and counters.failure is None
 
     rrd = read_fleet(out)
     assert [s[0] for s in rrd.columns["robots/a/pose"]["seq"]] == list(range(153, 250))
@@ -95,3 +97,21 @@ def _layout(robots: list[str]) -> list[list[tuple[str, str]]]:
     root: Any = make_fleet_blueprint(robots).root_container
     return [[(type(v).__name__, str(v.origin)) for v in column.contents]
             for column in root.contents]  # fmt: skip
+
+
+def test_garbage_is_counted_as_bad_and_the_recording_goes_on(tmp_path: Path) -> None:
+    rng = random.Random(14)
+    good = _state(0)
+    recorder = FleetRecorder(tmp_path / "garbage.rrd", flush_period_s=0.01)
+    recorder.start()
+    for i in range(400):  # random bytes, cut and flipped messages, then one good state
+        junk = bytearray(good[: rng.randrange(len(good))])
+        if junk and i % 2:
+            junk[rng.randrange(len(junk))] ^= 1 << rng.randrange(8)
+        recorder.feed("qbot/a/state" if i % 3 else "qbot/a/event",
+                      bytes(junk) if i % 4 else rng.randbytes(rng.randrange(64)))  # fmt: skip
+    recorder.feed("qbot/a/state", _state(1))
+    counters = recorder.close()
+    (a,) = counters.robots
+    assert counters.failure is None and a.dropped == 0 and a.written_states >= 1
+    assert a.bad + a.written_states + a.written_events == 401

@@ -12,7 +12,10 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+import pytest
+
 from qbotd.cli import qbotctl_record
+from qbotd.cli.qbotctl import build_parser
 from qbotd.recording import fleet
 from tests.recording.fleet_read import blueprint_views, read_fleet
 from tests.telemetry.live import LiveDaemon
@@ -85,3 +88,18 @@ def test_a_signal_ends_the_wait_and_the_handlers_are_put_back() -> None:
 
 def test_the_parser_default_queue_is_the_recorder_s() -> None:
     assert qbotctl_record.DEFAULT_QUEUE == fleet.DEFAULT_QUEUE
+
+
+def test_the_record_flags_parse_and_bad_ones_say_why(capsys: pytest.CaptureFixture[str]) -> None:
+    parser = build_parser()
+    args = parser.parse_args(["record", "--out", "f.rrd", "--robots", "qbot1, qbot2",
+                              "--queue", "5", "--duration", "2", "--json"])  # fmt: skip
+    assert (args.out, args.robots, args.queue, args.duration, args.json) == (
+        Path("f.rrd"), frozenset({"qbot1", "qbot2"}), 5, 2.0, True)  # fmt: skip
+    assert parser.parse_args(["--json", "record", "--out", "f.rrd"]).json
+    assert not parser.parse_args(["record", "--out", "f.rrd"]).json
+    for bad, why in ((["--robots", "a/b"], "robot id 'a/b'"), (["--robots", ","], "at least one"),
+                     (["--queue", "0"], "at least 1"), (["--duration", "-1"], "--duration")):
+        with pytest.raises(SystemExit):
+            parser.parse_args(["record", "--out", "f.rrd", *bad])
+        assert why in capsys.readouterr().err
