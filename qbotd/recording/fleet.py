@@ -20,7 +20,6 @@ the queue's own count. Samples on keys that are not a robot's state or event are
 from __future__ import annotations
 
 import logging
-import math
 import threading
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,14 +30,14 @@ import rerun as rr
 from qbotd.recording.errors import RecordingError
 from qbotd.recording.fleet_blueprint import make_fleet_blueprint
 from qbotd.recording.fleet_columns import log_robot_static, send_events, send_states
+from qbotd.recording.fleet_decode import UNDECODABLE, decode_event
 from qbotd.recording.sinks import DISCONNECT_TIMEOUT_S, disconnect
 from qbotd.runtime.dropqueue import DropOldestQueue
 from qbotd.runtime.records import Event, TickState
-from qbotd.telemetry import TelemetryError, decode_state
+from qbotd.telemetry import decode_state
 from qbotd.telemetry.keys import robot_id_from_key
-from qbotd.telemetry.schema import decode_map
 
-__all__ = ["FleetCounters", "FleetRecorder", "RobotCounters", "decode_event"]
+__all__ = ["FleetCounters", "FleetRecorder", "RobotCounters"]
 
 logger = logging.getLogger(__name__)
 
@@ -46,8 +45,6 @@ DEFAULT_QUEUE: Final = 16384  # 2 s of 8 robots at 100 Hz, a few MB of payloads
 DEFAULT_FLUSH_PERIOD_S: Final = 0.25
 MAX_BATCH: Final = 2048
 _KINDS: Final = {"state": 0, "event": 1}  # a key's last chunk, as the queue's items carry it
-# what a payload that does not decode raises (decode_map turns msgpack's errors into the first)
-_UNDECODABLE: Final = (TelemetryError, ValueError, TypeError, OverflowError, RecursionError)
 
 
 @dataclass(frozen=True, slots=True)
@@ -88,22 +85,6 @@ class _Tally:
         self.states = self.events = self.written_states = self.written_events = 0
         self.bad = self.missed = 0
         self.last_seq: int | None = None
-
-
-def decode_event(payload: bytes) -> Event:
-    """Decode a ``qbot/<id>/event`` message; TelemetryError when a field is missing or wrong."""
-    msg = decode_map(payload)
-    kind, stamp, detail, t = msg.get("kind"), msg.get("stamp"), msg.get("detail"), msg.get("t", 0.0)
-    if not isinstance(kind, str) or not isinstance(detail, str):
-        raise TelemetryError("event fields 'kind' and 'detail' must be strings")
-    numbers: list[float] = []
-    for name, value in (("stamp", stamp), ("t", t)):
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise TelemetryError(f"event field {name!r} must be a finite number")
-        if not math.isfinite(value):
-            raise TelemetryError(f"event field {name!r} must be a finite number")
-        numbers.append(float(value))
-    return Event(kind=kind, stamp_s=numbers[0], detail=detail, t_s=numbers[1])
 
 
 class FleetRecorder:
@@ -264,7 +245,7 @@ class FleetRecorder:
                     states.setdefault(robot, []).append(state)
                 else:
                     events.setdefault(robot, []).append(decode_event(payload))
-            except _UNDECODABLE:
+            except UNDECODABLE:
                 tally.bad += 1
         for robot in sorted(states.keys() | events.keys(), key=lambda r: tallies[r].index):
             if robot not in self._shown:

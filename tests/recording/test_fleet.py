@@ -10,8 +10,9 @@ from typing import Any
 import pytest
 
 from qbotd.recording import RecordingError
-from qbotd.recording.fleet import FleetRecorder, decode_event
+from qbotd.recording.fleet import FleetRecorder
 from qbotd.recording.fleet_blueprint import make_fleet_blueprint
+from qbotd.recording.fleet_decode import decode_event
 from qbotd.runtime.records import Event, TickRecord
 from qbotd.telemetry import TelemetryError
 from qbotd.telemetry.schema import encode_event, encode_tick
