@@ -28,7 +28,7 @@ from qbotd.telemetry.diagnose import connected, endpoints_of, not_connected, ope
 from qbotd.telemetry.keys import ROOT
 
 if TYPE_CHECKING:
-    from qbotd.recording.fleet import FleetCounters
+    from qbotd.recording.fleet import FleetCounters, FleetRecorder
 
 __all__ = ["DEFAULT_QUEUE", "add_record_parser", "run_record", "wait_for_stop"]
 
@@ -132,20 +132,11 @@ def run_record(args: argparse.Namespace, settings: ZenohSettings) -> int:
         except RecordingError as exc:
             print(f"qbotctl: error: {exc}", file=sys.stderr)
             return 1
-        feed = recorder.feed
-        subs = [session.declare_subscriber(
-            key, lambda sample: feed(str(sample.key_expr), sample.payload.to_bytes()))
-            for key in _keys(args.robots)]  # fmt: skip
         began = time.monotonic()
-        try:
-            wait_for_stop(args.duration)
-        finally:
-            for sub in subs:
-                sub.undeclare()  # type: ignore[no-untyped-call]
-            counters = recorder.close()
+        counters = _record(session, recorder, args)
         _report(counters, args.out, time.monotonic() - began, as_json=args.json)
     finally:
-        _close(session)
+        session.close()  # type: ignore[no-untyped-call]
     if counters.failure is not None:
         print(f"qbotctl: error: writing {args.out} failed: {counters.failure}", file=sys.stderr)
         return 1
@@ -155,5 +146,22 @@ def run_record(args: argparse.Namespace, settings: ZenohSettings) -> int:
     return 0
 
 
-def _close(session: zenoh.Session) -> None:
-    session.close()  # type: ignore[no-untyped-call]
+def _record(
+    session: zenoh.Session, recorder: FleetRecorder, args: argparse.Namespace
+) -> FleetCounters:
+    """Subscribe, wait for the end, unsubscribe, then close the recorder (whatever failed)."""
+    feed = recorder.feed
+
+    def on_sample(sample: zenoh.Sample) -> None:  # on zenoh's threads
+        feed(str(sample.key_expr), sample.payload.to_bytes())
+
+    subs: list[zenoh.Subscriber[None]] = []
+    try:
+        for key in _keys(args.robots):
+            subs.append(session.declare_subscriber(key, on_sample))
+        wait_for_stop(args.duration)
+    finally:
+        for sub in subs:  # no sample comes in after this: the counts are final at close
+            sub.undeclare()  # type: ignore[no-untyped-call]
+        counters = recorder.close()
+    return counters

@@ -199,10 +199,10 @@ class FleetRecorder:
             bad_keys = self._bad_keys
         robots = tuple(
             RobotCounters(robot, t.states, t.events, t.written_states, t.written_events, t.bad,
-                          t.missed, t.states + t.events - t.written_states - t.written_events
-                          - t.bad)  # fmt: skip
+                          t.missed, dropped=t.states + t.events - t.written_states
+                          - t.written_events - t.bad)
             for robot, t in tallies
-        )
+        )  # fmt: skip
         failure = None if self.failure is None else str(self.failure)
         return FleetCounters(robots, bad_keys, self._queue.dropped, failure)
 

@@ -25,8 +25,9 @@ def make_fleet_blueprint(robot_ids: Sequence[str]) -> rrb.Blueprint:
     """The xy view of all robots (paths and references) over the events, then one column
     per robot (in ``robot_ids``' order) of its errors over its commands."""
     left = rrb.Vertical(
-        rrb.Spatial2DView(origin=f"/{ROOT}", name="xy (world frame, m)",
-                          time_ranges=whole_run(FLEET_TIMELINE)),  # fmt: skip
+        rrb.Spatial2DView(
+            origin=f"/{ROOT}", name="xy (world frame, m)", time_ranges=whole_run(FLEET_TIMELINE)
+        ),
         rrb.TextLogView(origin=f"/{ROOT}", name="events"),
         row_shares=[3, 1],
     )

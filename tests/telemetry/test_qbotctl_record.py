@@ -101,8 +101,12 @@ def test_the_record_flags_parse_and_bad_ones_say_why(capsys: pytest.CaptureFixtu
         Path("f.rrd"), frozenset({"qbot1", "qbot2"}), 5, 2.0, True)  # fmt: skip
     assert parser.parse_args(["--json", "record", "--out", "f.rrd"]).json
     assert not parser.parse_args(["record", "--out", "f.rrd"]).json
-    for bad, why in ((["--robots", "a/b"], "robot id 'a/b'"), (["--robots", ","], "at least one"),
-                     (["--queue", "0"], "at least 1"), (["--duration", "-1"], "--duration")):
+    for bad, why in (
+        (["--robots", "a/b"], "robot id 'a/b'"),
+        (["--robots", ","], "at least one"),
+        (["--queue", "0"], "at least 1"),
+        (["--duration", "-1"], "--duration"),
+    ):
         with pytest.raises(SystemExit):
             parser.parse_args(["record", "--out", "f.rrd", *bad])
         assert why in capsys.readouterr().err
