@@ -175,6 +175,11 @@ class SafetySection:
     stop_on_cliff: bool = True
     stop_on_wheel_drop: bool = True
     stop_on_overcurrent: bool = True
+    # another robot (its qbot/<id>/state) closer than this, centre to centre, stops a run
+    # and refuses a start; 0 disables (no subscription). Its state older than the timeout
+    # is forgotten (an event says so once).
+    separation_m: float = 0.4
+    neighbour_timeout_s: float = 0.5
 
     def check(self, key: str) -> None:
         """Validate the values."""
@@ -188,4 +193,12 @@ class SafetySection:
             x0 < x1 and y0 < y1,
             f"{key}.geofence_m",
             "must be [x_min, x_max, y_min, y_max] with min < max",
+        )
+        _require(
+            0.0 <= self.separation_m <= 10.0, f"{key}.separation_m", "must be in [0, 10] m (0: off)"
+        )
+        _require(
+            0.0 < self.neighbour_timeout_s <= 10.0,
+            f"{key}.neighbour_timeout_s",
+            "must be in (0, 10] s",
         )

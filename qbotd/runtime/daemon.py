@@ -25,6 +25,7 @@ from qbotd.control.estimate import PoseEstimator
 from qbotd.control.fusion import FusedPose
 from qbotd.control.modes import ACTIVE_MODES, Mode
 from qbotd.control.safety import base_event_reason, base_health_reason, geofence_reason, pose_reason
+from qbotd.control.separation import SeparationGuard
 from qbotd.runtime.command_queue import CANCELLED_BY_STOP, Request, is_stale
 from qbotd.runtime.records import Event, Output, TickRecord
 from qbotd.runtime.request_port import RequestPort
@@ -83,6 +84,7 @@ class Daemon(RequestPort):
         self._halt = False  # after a fault: zero until the base's feedback shows it at rest
         self._log = RunLog(self._capacity(table))
         self._prime_heading()
+        self.separation = SeparationGuard(config.safety, self._emit)  # source: the service's
 
     @property
     def run_duration_s(self) -> float:
@@ -117,6 +119,7 @@ class Daemon(RequestPort):
                 self._fault(reason, now_s)
         est = self._estimator.update(self.pose_source.latest(), odometry, now_s)
         fused = self.last_fused = est.fused
+        self.separation.update(fused.pose, now_s)  # the other robots: seen, lost, too close
         if self.mode in ACTIVE_MODES:
             self._check_safety(fused, now_s)
         if self.mode is Mode.STARTING:
@@ -190,6 +193,8 @@ class Daemon(RequestPort):
             reason = pose_reason(fused, safety)
         if reason is None and fused.pose is not None:
             reason = geofence_reason(fused.pose, safety)
+        if reason is None:
+            reason = self.separation.violation(now_s)
         if reason is not None:
             self._fault(reason, now_s)
 
@@ -244,6 +249,8 @@ class Daemon(RequestPort):
         reason, event = start_verdict(
             request, self.config, self.table, self.base, self.pose_source, pose=pose
         )
+        if reason is None:
+            reason, event = self.separation.start_refusal(pose, self.table, now_s), True
         if reason is not None:
             if event:
                 self._emit("start_refused", reason.removeprefix("refused: "), now_s)

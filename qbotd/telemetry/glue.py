@@ -46,6 +46,7 @@ from qbotd.telemetry import (
     ZenohSettings,
 )
 from qbotd.telemetry.commands import Respond
+from qbotd.telemetry.neighbours import watch_neighbours
 
 __all__ = ["CommandBridge", "TelemetryOutput", "start_telemetry"]
 
@@ -234,6 +235,9 @@ def start_telemetry(
             command_burst=t.command_burst,
         )
         telemetry.start()
+        neighbours = watch_neighbours(telemetry, config)  # [safety] separation_m
+        if neighbours is not None:  # set before the loop runs; read by the loop thread
+            daemon.separation.source = neighbours
     except BaseException:
         bridge.close(timeout_s=0.2)
         raise

@@ -177,6 +177,14 @@ class Telemetry:
         self._session.close()  # type: ignore[no-untyped-call]
         self._session = None
 
+    def subscribe_remote(self, key: str, on_sample: Callable[[zenoh.Sample], None]) -> None:
+        """Subscribe, on the telemetry session, to samples of ``key`` from other sessions
+        (called on zenoh's threads; undeclared by ``close``)."""
+        if self._session is None:
+            raise TelemetryError("telemetry not started")
+        sub = self._session.declare_subscriber(key, on_sample, allowed_origin=zenoh.Locality.REMOTE)
+        self._declared.append(sub)
+
     def __enter__(self) -> Telemetry:
         self.start()
         return self
