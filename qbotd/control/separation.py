@@ -101,8 +101,10 @@ class SeparationGuard:
         self._known: set[str] = set()  # neighbours heard within the timeout, as last ticked
         self._violation: str | None = None
 
-    def update(self, pose: Pose2D | None, now_s: float) -> None:
-        """Once per tick: note neighbours seen and lost, and whether one is too close."""
+    def update(self, pose: tuple[float, float, float], now_s: float) -> None:
+        """Once per tick: note neighbours seen and lost, and whether one is too close to
+        ``pose`` (x_m, y_m, theta_rad; NaN when there is none): the estimate at the moment
+        this tick's command acts, so the check leads the robot rather than trails it."""
         self._violation = None
         if self._limit_m <= 0.0:
             return
@@ -114,9 +116,9 @@ class SeparationGuard:
                 changed = changed or robot_id not in self._known
         if changed or fresh != len(self._known):
             self._track(table, now_s)
-        if pose is None:
+        if not (math.isfinite(pose[0]) and math.isfinite(pose[1])):
             return
-        near = nearest(pose.x_m, pose.y_m, table, now_s, self._timeout_s)
+        near = nearest(pose[0], pose[1], table, now_s, self._timeout_s)
         if near is not None and near[1] < self._limit_m:
             self._violation = separation_detail(near[0], near[1], self._limit_m)
 

@@ -119,7 +119,7 @@ class Daemon(RequestPort):
                 self._fault(reason, now_s)
         est = self._estimator.update(self.pose_source.latest(), odometry, now_s)
         fused = self.last_fused = est.fused
-        self.separation.update(fused.pose, now_s)  # the other robots: seen, lost, too close
+        self.separation.update(est.predicted, now_s)  # the other robots: seen, lost, near
         if self.mode in ACTIVE_MODES:
             self._check_safety(fused, now_s)
         if self.mode is Mode.STARTING:

@@ -48,7 +48,7 @@ class Rig:
 
     def tick(self, x_m: float, y_m: float, dt_s: float = 0.01) -> str | None:
         self.clock.now_s += dt_s
-        self.guard.update(Pose2D(x_m, y_m, 0.0), self.clock.now_s)
+        self.guard.update((x_m, y_m, 0.0), self.clock.now_s)
         return self.guard.violation(self.clock.now_s)
 
     def kinds(self) -> list[str]:
@@ -158,3 +158,10 @@ def test_bad_separation_keys_are_named(key: str, value: float, words: str) -> No
 def test_defaults() -> None:
     safety = Config().safety
     assert safety.separation_m == 0.4 and math.isclose(safety.neighbour_timeout_s, 0.5)
+
+
+def test_without_a_pose_nothing_is_too_close_but_neighbours_are_still_tracked() -> None:
+    rig = Rig(separation_m=0.4)
+    rig.hear("qbot2", 0.0, 0.0)
+    assert rig.tick(math.nan, math.nan) is None
+    assert rig.kinds() == ["neighbour_seen"]

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import time
 from collections.abc import Iterator
 
@@ -50,6 +51,15 @@ class Ghost:
 
     def close(self) -> None:
         self._session.close()  # type: ignore[no-untyped-call]
+
+
+def heard(detail: str) -> tuple[float, tuple[float, float]]:
+    """The distance and the neighbour's position a separation event names."""
+    found = re.fullmatch(
+        r"\S+ at ([0-9.]+) m, closer than .* \(it is at \((\S+), (\S+)\) m\)", detail
+    )
+    assert found is not None, detail
+    return float(found[1]), (float(found[2]), float(found[3]))
 
 
 def events_of(live: LiveDaemon, kind: str) -> list[Event]:
@@ -98,7 +108,7 @@ def test_a_run_stops_short_of_a_parked_robot_and_it_cannot_start_beside_it() -> 
                 assert first.wait_for(lambda: first.daemon.base.stopped(), 1.0)
                 refused = second.client().command("qbot2", "start")
             (sep,) = events_of(first, "separation")
-            assert sep.detail.startswith("qbot2 at 0.3"), sep.detail
+            assert sep.detail.startswith("qbot2 at ") and heard(sep.detail)[0] <= LIMIT_M
             assert first.daemon.reason == f"separation: {sep.detail}"
             last = first.tap.last
             assert last is not None and last.u == (0.0, 0.0)
@@ -133,12 +143,13 @@ def test_a_neighbour_driving_closer_stops_the_run_before_the_limit(
         time.sleep(0.01)
     assert solo.mode == "fault", solo.tap.kinds()
     (sep,) = events_of(solo, "separation")
-    assert sep.detail.startswith("ghost at 0.3"), sep.detail
+    assert sep.detail.startswith("ghost at ") and heard(sep.detail)[0] <= LIMIT_M
     truth = [p for p in ghost.puts if p[0] <= sep.stamp_s][-1]  # where the ghost was then
     last = solo.tap.last
     assert last is not None and last.u == (0.0, 0.0)
     gap_m = math.dist(last.pose[:2], truth[1:])
-    assert gap_m >= LIMIT_M - (MAX_SPEED_MPS + 0.1) * PERIOD_S, gap_m
+    behind_m = math.dist(heard(sep.detail)[1], truth[1:])  # how old what it heard was
+    assert gap_m >= LIMIT_M - (MAX_SPEED_MPS + 0.1) * PERIOD_S, (gap_m, behind_m)
 
 
 def test_a_start_beside_a_neighbour_is_refused_until_it_is_forgotten(
