@@ -106,13 +106,14 @@ def test_a_run_stops_short_of_a_parked_robot_and_it_cannot_start_beside_it() -> 
                 assert client.command("qbot1", "start").ok
                 first.wait_mode("fault", timeout_s=5.0)
                 assert first.wait_for(lambda: first.daemon.base.stopped(), 1.0)
-                refused = second.client().command("qbot2", "start")
+                with second.client() as other:
+                    refused = other.command("qbot2", "start")
             (sep,) = events_of(first, "separation")
             assert sep.detail.startswith("qbot2 at ") and heard(sep.detail)[0] <= LIMIT_M
             assert first.daemon.reason == f"separation: {sep.detail}"
             last = first.tap.last
             assert last is not None and last.u == (0.0, 0.0)
-            gap_m = math.dist(last.pose[:2], ON_THE_PATH)
+            gap_m = math.dist(last.pose_measured[:2], ON_THE_PATH)  # the plant's, at rest
             assert LIMIT_M - MAX_SPEED_MPS * PERIOD_S <= gap_m < LIMIT_M, gap_m
             assert refused.error is not None and refused.error.startswith(
                 "refused: the robot (0.250, 0.433) m is 0.3"
@@ -147,7 +148,7 @@ def test_a_neighbour_driving_closer_stops_the_run_before_the_limit(
     truth = [p for p in ghost.puts if p[0] <= sep.stamp_s][-1]  # where the ghost was then
     last = solo.tap.last
     assert last is not None and last.u == (0.0, 0.0)
-    gap_m = math.dist(last.pose[:2], truth[1:])
+    gap_m = math.dist(last.pose_measured[:2], truth[1:])  # the plant's, at rest
     behind_m = math.dist(heard(sep.detail)[1], truth[1:])  # how old what it heard was
     assert gap_m >= LIMIT_M - (MAX_SPEED_MPS + 0.1) * PERIOD_S, (gap_m, behind_m)
 
@@ -170,7 +171,10 @@ def test_a_start_beside_a_neighbour_is_refused_until_it_is_forgotten(
         assert solo.wait_for(lambda: events_of(solo, "neighbour_lost"), 2.0)
         (lost,) = events_of(solo, "neighbour_lost")
         assert lost.stamp_s - silent_s >= 0.3  # neighbour_timeout_s
-        assert lost.detail.startswith("ghost: no state for 0.3") and "forgotten" in lost.detail
+        quiet = re.fullmatch(
+            r"ghost: no state for ([0-9.]+) s \(neighbour_timeout_s 0.3 s\); forgotten", lost.detail
+        )
+        assert quiet is not None and float(quiet[1]) >= 0.3, lost.detail
         assert client.command("qbot", "start").ok  # forgotten: nothing beside it now
         solo.wait_mode("running")
         assert client.command("qbot", "stop").ok
