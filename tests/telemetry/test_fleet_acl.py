@@ -7,6 +7,7 @@ commands every robot; everyone reads every robot."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -16,10 +17,14 @@ from qbotd.runtime.driver_factory import StartupError
 from qbotd.telemetry import QbotClient, ZenohSettings
 from qbotd.telemetry.errors import AccessDeniedError
 from qbotd.telemetry.router import RouterProcess
-from tests.telemetry.live import LiveDaemon, free_port, live_config
+from tests.telemetry.live import TABLE, LiveDaemon, free_port, live_config
 from tests.telemetry.test_acl import raw_command_replies
 
 DEPLOY = Path(__file__).resolve().parents[2] / "deploy" / "zenoh"
+PLACES = (  # robot, table, plant start: more than separation_m from the other and its start
+    ("qbot1", "builtin:circle_r1.0_T18", (1.0, 0.0, math.pi / 2)),
+    ("qbot2", TABLE, (0.4, 0.0, math.pi / 2)),
+)
 
 
 class Fleet:
@@ -49,12 +54,14 @@ def fleet(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Fleet]:
     with RouterProcess(f"tcp/127.0.0.1:{free_port()}", config) as router:
         robots: dict[str, LiveDaemon] = {}
         try:
-            for robot in ("qbot1", "qbot2"):
+            # apart, each on its own circle: the daemons hear each other ([safety] separation_m)
+            for robot, table, start in PLACES:
                 daemon_config = live_config(
                     zenoh_config=DEPLOY / "daemon-via-router.json5", telemetry__listen=(),
                     telemetry__connect=(router.endpoint,), daemon__robot_id=robot,
+                    plant__start_pose=start,
                 )  # fmt: skip
-                robots[robot] = LiveDaemon(daemon_config).start()
+                robots[robot] = LiveDaemon(daemon_config, table=table).start()
             yield Fleet(router.endpoint, robots)
         finally:
             for live in robots.values():
