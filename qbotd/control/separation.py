@@ -10,8 +10,8 @@ forgotten (event ``neighbour_lost``, once); heard again, it counts again
 
 Ownership: the table is written by zenoh's threads, which only ever swap in a new mapping
 (one reference store); :class:`SeparationGuard` is the loop thread's (one owner, no lock)
-and reads that reference once per tick. Per tick it walks the few entries and allocates
-nothing unless a neighbour is seen, lost or too close.
+and reads that reference once per tick. Per tick it walks the few entries (about 3 us
+for 8 neighbours) and words nothing unless a neighbour is seen, lost or stops a run.
 """
 
 from __future__ import annotations
@@ -99,13 +99,13 @@ class SeparationGuard:
         self._emit = emit
         self.source: NeighbourSource = NO_NEIGHBOURS
         self._known: set[str] = set()  # neighbours heard within the timeout, as last ticked
-        self._violation: str | None = None
+        self._too_close: tuple[Neighbour, float] | None = None  # this tick's, if any
 
     def update(self, pose: tuple[float, float, float], now_s: float) -> None:
         """Once per tick: note neighbours seen and lost, and whether one is too close to
         ``pose`` (x_m, y_m, theta_rad; NaN when there is none): the estimate at the moment
         this tick's command acts, so the check leads the robot rather than trails it."""
-        self._violation = None
+        self._too_close = None
         if self._limit_m <= 0.0:
             return
         table = self.source.snapshot()  # one reference read: zenoh swaps, never edits
@@ -120,7 +120,7 @@ class SeparationGuard:
             return
         near = nearest(pose[0], pose[1], table, now_s, self._timeout_s)
         if near is not None and near[1] < self._limit_m:
-            self._violation = separation_detail(near[0], near[1], self._limit_m)
+            self._too_close = near  # worded only if it stops a run (violation)
 
     def _track(self, table: Mapping[str, Neighbour], now_s: float) -> None:
         fresh = {k for k, n in table.items() if now_s - n.heard_s <= self._timeout_s}
@@ -141,10 +141,11 @@ class SeparationGuard:
     def violation(self, now_s: float) -> str | None:
         """The fault reason when a neighbour is too close at this tick (a ``separation``
         event is emitted with it), else None."""
-        if self._violation is None:
+        if self._too_close is None:
             return None
-        self._emit("separation", self._violation, now_s)
-        return f"separation: {self._violation}"
+        detail = separation_detail(*self._too_close, self._limit_m)
+        self._emit("separation", detail, now_s)
+        return f"separation: {detail}"
 
     def start_refusal(self, pose: Pose2D | None, table: GainTable, now_s: float) -> str | None:
         """Why a start must not go: the robot's pose or the table's start pose within
