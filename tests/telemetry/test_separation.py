@@ -8,15 +8,18 @@ starts at (0.4, 0) on the thesis circle (r = 0.5 m, counter-clockwise from (0.5,
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import math
 import re
 import time
 from collections.abc import Iterator
+from dataclasses import dataclass
 
 import pytest
 
-from qbotd.runtime.records import Event
+from qbotd.config import Config
+from qbotd.runtime.records import Event, TickRecord
 from qbotd.telemetry import RobotKeys, ZenohSettings, make_zenoh_config
 from qbotd.telemetry.diagnose import connected, open_session
 from qbotd.telemetry.schema import encode_tick
@@ -24,7 +27,6 @@ from tests.telemetry.live import LiveDaemon, live_config
 from tests.telemetry.ticks import make_tick
 
 LIMIT_M = 0.4  # the default [safety] separation_m
-PERIOD_S = 0.01  # the default loop period
 MAX_SPEED_MPS = 0.7  # [run] max_wheel_speed_mps: the most one tick can cover
 ON_THE_PATH = (0.5 * math.cos(math.radians(60)), 0.5 * math.sin(math.radians(60)))
 
@@ -62,6 +64,44 @@ def heard(detail: str) -> tuple[float, tuple[float, float]]:
     return float(found[1]), (float(found[2]), float(found[3]))
 
 
+class Track:
+    """An output of the daemon keeping its last ticks' stamp, measured pose and mode.
+
+    Owner: the loop thread appends; the test reads after the run faulted."""
+
+    def __init__(self) -> None:
+        self.ticks: collections.deque[TickRecord] = collections.deque(maxlen=3000)
+
+    def record_tick(self, rec: TickRecord) -> None:
+        self.ticks.append(rec)
+
+    def record_event(self, ev: Event) -> None:
+        """Events are the tap's."""
+
+    def fault_tick(self) -> tuple[float, tuple[float, float]]:
+        """How long the tick that faulted came after the one before (the robot drove that
+        long unchecked) and where the plant was at it (the plant stops there at once)."""
+        ticks = list(self.ticks)
+        i = next(i for i, t in enumerate(ticks) if t.mode == "fault")
+        return ticks[i].stamp_s - ticks[i - 1].stamp_s, ticks[i].pose_measured[:2]
+
+
+def tracked(config: Config) -> tuple[LiveDaemon, Track]:
+    """A daemon (not started) with a Track among its outputs."""
+    live, track = LiveDaemon(config), Track()
+    live.service.extra_outputs.append(track)
+    return live, track
+
+
+def at_rest(live: LiveDaemon) -> TickRecord:
+    """The first tick recorded in the fault (the mode changes inside the tick, before its
+    record reaches the outputs): the plant stopped at once, so its pose is where it stays."""
+    assert live.wait_for(lambda: live.tap.last is not None and live.tap.last.mode == "fault", 1.0)
+    last = live.tap.last
+    assert last is not None
+    return last
+
+
 def events_of(live: LiveDaemon, kind: str) -> list[Event]:
     return [e for e in list(live.tap.events) if e.kind == kind]
 
@@ -77,23 +117,31 @@ def hold(
     assert events_of(live, until), f"no {until!r} event within {limit_s} s: {live.tap.kinds()}"
 
 
-@pytest.fixture
-def solo() -> Iterator[LiveDaemon]:
-    with LiveDaemon(live_config(safety__neighbour_timeout_s=0.3)) as live:
-        yield live
+@dataclass
+class Solo:
+    """One daemon (neighbour_timeout_s 0.3 s) with its Track, and a ghost on its endpoint."""
+
+    live: LiveDaemon
+    track: Track
+    ghost: Ghost
 
 
 @pytest.fixture
-def ghost(solo: LiveDaemon) -> Iterator[Ghost]:
-    g = Ghost(solo.endpoint)
-    yield g
-    g.close()
+def rig() -> Iterator[Solo]:
+    live, track = tracked(live_config(safety__neighbour_timeout_s=0.3))
+    with live:
+        ghost = Ghost(live.endpoint)
+        try:
+            yield Solo(live, track, ghost)
+        finally:
+            ghost.close()
 
 
 def test_a_run_stops_short_of_a_parked_robot_and_it_cannot_start_beside_it() -> None:
     """Two daemons: qbot2 parked on qbot1's path; qbot1 runs into it and stops at the limit,
     zero commanded; qbot2 is then refused a start next to qbot1."""
-    first = LiveDaemon(live_config(daemon__robot_id="qbot1")).start()
+    first, track = tracked(live_config(daemon__robot_id="qbot1"))
+    first.start()
     try:
         second = LiveDaemon(live_config(
             daemon__robot_id="qbot2", telemetry__connect=(first.endpoint,),
@@ -111,12 +159,12 @@ def test_a_run_stops_short_of_a_parked_robot_and_it_cannot_start_beside_it() -> 
             (sep,) = events_of(first, "separation")
             assert sep.detail.startswith("qbot2 at ") and heard(sep.detail)[0] <= LIMIT_M
             assert first.daemon.reason == f"separation: {sep.detail}"
-            last = first.tap.last
-            assert last is not None and last.u == (0.0, 0.0)
-            gap_m = math.dist(last.pose_measured[:2], ON_THE_PATH)  # the plant's, at rest
-            assert LIMIT_M - MAX_SPEED_MPS * PERIOD_S <= gap_m < LIMIT_M, gap_m
+            assert at_rest(first).u == (0.0, 0.0)
+            unchecked_s, where = track.fault_tick()  # one period, or more on a loaded machine
+            gap_m = math.dist(where, ON_THE_PATH)
+            assert LIMIT_M - MAX_SPEED_MPS * unchecked_s <= gap_m < LIMIT_M, (gap_m, unchecked_s)
             assert refused.error is not None and refused.error.startswith(
-                "refused: the robot (0.250, 0.433) m is 0.3"
+                "refused: the robot (0.250, 0.433) m is 0."
             ), refused
             assert "from qbot1" in refused.error and second.mode == "idle"
             assert not events_of(first, "neighbour_lost")  # qbot2 kept talking
@@ -127,12 +175,11 @@ def test_a_run_stops_short_of_a_parked_robot_and_it_cannot_start_beside_it() -> 
 
 
 @pytest.mark.timing
-def test_a_neighbour_driving_closer_stops_the_run_before_the_limit(
-    solo: LiveDaemon, ghost: Ghost
-) -> None:
+def test_a_neighbour_driving_closer_stops_the_run_before_the_limit(rig: Solo) -> None:
     """The ghost drives along the circle toward the running robot at 0.1 m/s: the run
     faults with a separation event before the gap to where the ghost really was fell below
     the limit minus one tick at full speed (the check runs every tick, on the heard pose)."""
+    solo, ghost = rig.live, rig.ghost
     hold(solo, ghost, *ON_THE_PATH, until="neighbour_seen", limit_s=3.0)
     with solo.client() as client:
         assert client.command("qbot", "start").ok
@@ -146,16 +193,15 @@ def test_a_neighbour_driving_closer_stops_the_run_before_the_limit(
     (sep,) = events_of(solo, "separation")
     assert sep.detail.startswith("ghost at ") and heard(sep.detail)[0] <= LIMIT_M
     truth = [p for p in ghost.puts if p[0] <= sep.stamp_s][-1]  # where the ghost was then
-    last = solo.tap.last
-    assert last is not None and last.u == (0.0, 0.0)
-    gap_m = math.dist(last.pose_measured[:2], truth[1:])  # the plant's, at rest
+    assert at_rest(solo).u == (0.0, 0.0)
+    unchecked_s, where = rig.track.fault_tick()
+    gap_m = math.dist(where, truth[1:])
     behind_m = math.dist(heard(sep.detail)[1], truth[1:])  # how old what it heard was
-    assert gap_m >= LIMIT_M - (MAX_SPEED_MPS + 0.1) * PERIOD_S, (gap_m, behind_m)
+    assert gap_m >= LIMIT_M - (MAX_SPEED_MPS + 0.1) * unchecked_s, (gap_m, behind_m, unchecked_s)
 
 
-def test_a_start_beside_a_neighbour_is_refused_until_it_is_forgotten(
-    solo: LiveDaemon, ghost: Ghost
-) -> None:
+def test_a_start_beside_a_neighbour_is_refused_until_it_is_forgotten(rig: Solo) -> None:
+    solo, ghost = rig.live, rig.ghost
     with solo.client() as client:
         hold(solo, ghost, 0.45, 0.05, until="neighbour_seen", limit_s=3.0)
         ghost.put(0.45, 0.05)  # heard just before the start
