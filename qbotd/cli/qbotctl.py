@@ -1,5 +1,8 @@
 """qbotctl: a command-line client for qbotd over zenoh (list, status, start, stop, load, watch).
 
+Every robot at once: ``status --all``, ``start --all [--at TIME]``, ``stop --all``,
+``watch --all`` (qbotd.cli.qbotctl_fleet); several ``--connect`` endpoints all count.
+
 Exit status: 0 done, 1 no daemon answered / command refused / no data, 2 bad arguments.
 Errors say what failed: nothing listening at the endpoint, credentials refused, access
 denied by the daemon's access control, or no daemon with that robot id.
@@ -12,9 +15,10 @@ import sys
 import threading
 import time
 from pathlib import Path
-from typing import Any
 
 from drivers.cliargs import pose, pose_argv, positive
+from qbotd.cli.qbotctl_fleet import run_fleet, wants_fleet
+from qbotd.cli.qbotctl_format import format_sample, format_status
 from qbotd.telemetry import (
     DEFAULT_ENDPOINT,
     DEFAULT_ROBOT_ID,
@@ -28,6 +32,7 @@ from qbotd.telemetry import (
     to_json,
 )
 from qbotd.telemetry.endpoints import connect_endpoint
+from qbotd.telemetry.fleet import parse_start_at
 
 __all__ = ["main"]
 
@@ -37,6 +42,10 @@ EPILOG = """examples:
   qbotctl load /var/lib/qbotd/tables/circle_r0.5_T9.npz
   qbotctl start --x0 0.4,0,1.5708
   qbotctl watch --interval-ms 200
+  qbotctl --connect tcp/10.0.0.11:7447 --connect tcp/10.0.0.12:7447 list
+  qbotctl start --all --at +5          (every robot, trajectory time 0 in 5 s)
+  qbotctl stop --all
+  qbotctl watch --all
   qbotctl --config deploy/zenoh/operator.json5 --connect tcp/192.168.1.20:7447 stop
 """
 
@@ -61,21 +70,36 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--json", action="store_true", help="print JSON (one object per line)")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     sub.add_parser("list", help="robots alive (their liveliness tokens)")
-    sub.add_parser("status", help="mode, loop statistics, driver health, pose age, table")
+    status = sub.add_parser("status", help="mode, loop statistics, driver health, pose age, table")
     start = sub.add_parser("start", help="start a run")
+    start.add_argument("--at", type=_start_at, metavar="TIME",
+                       help="trajectory time 0 at this wall-clock instant: +S (seconds from "
+                       "now) or an ISO time; with --all the default is the next whole second "
+                       "at least 0.5 s ahead")  # fmt: skip
     start.add_argument("--table", help="gain table path on the robot to load first")
     start.add_argument("--x0", type=pose, metavar="X,Y,THETA", help="expected initial pose")
     start.add_argument("--no-check-x0", action="store_true",
                        help="do not refuse to start outside the safe start region")  # fmt: skip
-    sub.add_parser("stop", help="stop the run now")
+    stop = sub.add_parser("stop", help="stop the run now")
     load = sub.add_parser("load", help="load a gain table (a path on the robot)")
     load.add_argument("table", metavar="PATH")
     watch = sub.add_parser("watch", help="print the live state: t, pose, error, u, mode")
-    watch.add_argument("--interval-ms", type=positive, default=100.0, metavar="MS",
-                       help="one line every MS milliseconds (default 100)")  # fmt: skip
+    watch.add_argument("--interval-ms", type=positive, metavar="MS",
+                       help="one line (with --all: one per robot) every MS milliseconds "
+                       "(default 100; with --all 500)")  # fmt: skip
     watch.add_argument("--seconds", type=positive, metavar="S", help="stop after S seconds")
     watch.add_argument("--count", type=int, metavar="N", help="stop after N lines")
+    for command in (status, start, stop, watch):
+        command.add_argument("--all", action="store_true",
+                             help="every robot alive on the endpoints (not only --id)")  # fmt: skip
     return parser
+
+
+def _start_at(text: str) -> float:
+    try:
+        return parse_start_at(text, time.time())
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _fail(message: str) -> int:
@@ -94,27 +118,6 @@ def _print_reply(reply: CommandReply, verb: str, *, as_json: bool) -> int:
     return 0 if reply.ok else 1
 
 
-def _format_status(status: dict[str, Any]) -> str:
-    lines = [f"robot {status.get('robot')}: mode {status.get('mode')}"]
-    age = status.get("pose_age")
-    lines.append(f"  pose age: {'none' if age is None else f'{age * 1e3:.1f} ms'}")
-    lines.append(f"  table: {status.get('table') or 'none'}")
-    for group in ("loop", "drivers", "telemetry"):
-        values = status.get(group) or {}
-        if isinstance(values, dict) and values:
-            shown = ", ".join(f"{k}={v}" for k, v in values.items())
-            lines.append(f"  {group}: {shown}")
-    return "\n".join(lines)
-
-
-def _format_sample(s: StateSample) -> str:
-    x, y, th = s.pose
-    ex, ey, eth = s.error
-    return (f"t={s.t_s:7.2f}s  pose=({x:+.3f}, {y:+.3f}, {th:+.3f})  "
-            f"err=({ex:+.4f}, {ey:+.4f}, {eth:+.4f})  "
-            f"u=({s.u[0]:+.3f}, {s.u[1]:+.3f})  {s.mode}")  # fmt: skip
-
-
 def _watch(client: QbotClient, args: argparse.Namespace) -> int:
     latest: list[StateSample] = []
     bad = [0]
@@ -130,7 +133,7 @@ def _watch(client: QbotClient, args: argparse.Namespace) -> int:
             latest[:] = [sample]
 
     sub = client.subscribe(RobotKeys(args.id).state, on_state)
-    interval_s = args.interval_ms / 1000.0
+    interval_s = (args.interval_ms or 100.0) / 1000.0
     start = time.monotonic()
     last_seq, lines, last_data = -1, 0, start
     try:
@@ -148,7 +151,7 @@ def _watch(client: QbotClient, args: argparse.Namespace) -> int:
                        "error": sample.error, "u": sample.u, "mode": sample.mode}  # fmt: skip
                 print(to_json(row))
             else:
-                print(_format_sample(sample))
+                print(format_sample(sample))
             sys.stdout.flush()
             lines += 1
             if args.count is not None and lines >= args.count:
@@ -156,8 +159,19 @@ def _watch(client: QbotClient, args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         pass
     finally:
-        sub.undeclare()  # type: ignore[no-untyped-call]
+        sub.undeclare()
     return 0
+
+
+def _start_fields(args: argparse.Namespace) -> dict[str, object]:
+    fields: dict[str, object] = {}
+    if getattr(args, "table", None):
+        fields["table"] = args.table
+    if getattr(args, "x0", None) is not None:
+        fields["x0"] = [args.x0.x_m, args.x0.y_m, args.x0.theta_rad]
+    if getattr(args, "no_check_x0", False):
+        fields["check_x0"] = False
+    return fields
 
 
 def run(args: argparse.Namespace) -> int:
@@ -165,6 +179,8 @@ def run(args: argparse.Namespace) -> int:
         connect=tuple(args.connect) if args.connect else None, config_path=args.config
     )
     with QbotClient(settings=settings, timeout_s=args.timeout) as client:
+        if wants_fleet(args):
+            return run_fleet(client, args, _start_fields(args))
         match args.command:
             case "list":
                 robots = client.alive()
@@ -177,18 +193,11 @@ def run(args: argparse.Namespace) -> int:
                 return 0 if robots else 1
             case "status":
                 status = client.status(args.id)
-                print(to_json(status) if args.json else _format_status(status))
+                print(to_json(status) if args.json else format_status(status))
                 return 0
             case "start":
-                fields: dict[str, object] = {}
-                if args.table:
-                    fields["table"] = args.table
-                if args.x0 is not None:
-                    fields["x0"] = [args.x0.x_m, args.x0.y_m, args.x0.theta_rad]
-                if args.no_check_x0:
-                    fields["check_x0"] = False
-                return _print_reply(client.command(args.id, "start", fields), "start",
-                                    as_json=args.json)  # fmt: skip
+                return _print_reply(client.command(args.id, "start", _start_fields(args)),
+                                    "start", as_json=args.json)  # fmt: skip
             case "stop":
                 return _print_reply(client.command(args.id, "stop"), "stop", as_json=args.json)
             case "load":

@@ -77,6 +77,8 @@ class RunSection:
     max_wheel_speed_mps: float = 0.7
     wheel_base_m: float = 0.235
     path_floor_m: float = 0.1  # the summary's odometer counts steps of at least this (noise)
+    # a timed start (start command's ``at``) this far ahead at most; one further is refused
+    max_start_delay_s: float = 60.0
 
     def check(self, key: str) -> None:
         """Validate the values."""
@@ -95,6 +97,11 @@ class RunSection:
             "must be in (0, 0.7]",
         )
         _require(0.1 < self.wheel_base_m < 1.0, f"{key}.wheel_base_m", "must be in (0.1, 1.0) m")
+        _require(
+            0.0 < self.max_start_delay_s <= 3600.0,
+            f"{key}.max_start_delay_s",
+            "must be in (0, 3600] s",
+        )
 
 
 @dataclass(frozen=True)

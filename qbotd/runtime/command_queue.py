@@ -37,6 +37,8 @@ class Request:
 
     stop_generation: for a start, :meth:`RequestQueue.stop_generation` when the command
     arrived; a stop submitted after that cancels it. None: not tied to any arrival.
+    start_at_wall_s: for a start, the wall-clock instant trajectory time 0 begins at
+    (qbotd.runtime.start_at); None: at once.
     """
 
     verb: str
@@ -46,6 +48,7 @@ class Request:
     expected_x0: tuple[float, float, float] | None = None
     reason: str = ""
     stop_generation: int | None = None
+    start_at_wall_s: float | None = None
 
 
 class _State(enum.Enum):

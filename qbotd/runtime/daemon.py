@@ -29,6 +29,7 @@ from qbotd.runtime.command_queue import CANCELLED_BY_STOP, Request, is_stale
 from qbotd.runtime.records import Event, Output, TickRecord
 from qbotd.runtime.request_port import RequestPort
 from qbotd.runtime.run_start import MotionStart, start_verdict
+from qbotd.runtime.start_at import TimedStart
 from qbotd.runtime.summary import RunLog, RunSummary
 
 __all__ = ["Daemon", "Output", "Request"]
@@ -78,6 +79,7 @@ class Daemon(RequestPort):
         self.on_run_end: Callable[[Daemon], None] | None = None
         self._estimator = PoseEstimator(config)
         self._motion = MotionStart(config.run)
+        self.timed = TimedStart(config.run)  # timed starts, run and stop instants (wall clock)
         self._t0_s = 0.0
         self._overrun_fault = False
         self._halt = False  # after a fault: zero until the base's feedback shows it at rest
@@ -130,7 +132,7 @@ class Daemon(RequestPort):
         pose, t_s = est.pose, self.t_s
         if finishing:  # the estimate at the trajectory's end, not a late tick's overshoot
             pose = self._estimator.pose_at(self._t0_s + t_s, pose)
-        if self.mode in ACTIVE_MODES and fused.pose is not None:
+        if self.mode in ACTIVE_MODES and fused.pose is not None and not self.timed.pending:
             # the law at the moment its command acts: predicted pose, t + the same horizon
             out = control(est.predicted, t_s + est.horizon_s, self.table, self.params)
             cmd = _STOP if finishing else DriveCommand(out.v_mps, out.omega_radps)
@@ -194,12 +196,15 @@ class Daemon(RequestPort):
             self._fault(reason, now_s)
 
     def _maybe_begin(self, left_m: float, right_m: float, now_s: float) -> None:
-        verdict = self._motion.poll(left_m, right_m, now_s)
-        if verdict == "begin":
-            self._t0_s = now_s
-            self.t_s = 0.0
-            waited_s = now_s - self._motion.start_s
-            self._set_mode(Mode.RUNNING, f"base moving after {waited_s:.2f} s", now_s)
+        if self.timed.pending:  # trajectory time 0 at the instant, not at this tick
+            t0_s = self.timed.due(now_s)
+            verdict = None if t0_s is None else "begin"
+        else:
+            t0_s, verdict = now_s, self._motion.poll(left_m, right_m, now_s)
+        if verdict == "begin" and t0_s is not None:
+            why = f"base moving after {now_s - self._motion.start_s:.2f} s"
+            self._t0_s, self.t_s = t0_s, now_s - t0_s
+            self._set_mode(Mode.RUNNING, self.timed.begin(self.runs, t0_s, now_s, why), now_s)
         elif verdict is not None:
             self._fault(verdict, now_s)
 
@@ -208,6 +213,7 @@ class Daemon(RequestPort):
     def _apply(self, request: Request, now_s: float) -> str | None:
         match request.verb:
             case "stop":
+                self.timed.stopped(now_s)
                 if self.mode in ACTIVE_MODES:
                     self._end(Mode.STOPPED, request.reason or "stopped by command", now_s)
                 return None
@@ -242,8 +248,9 @@ class Daemon(RequestPort):
         fused = self._estimator.update(self.pose_source.latest(), self.base.odometry(), now_s).fused
         pose = None if fused.pose is None or fused.source != "mocap" else fused.pose
         reason, event = start_verdict(
-            request, self.config, self.table, self.base, self.pose_source, pose=pose
-        )
+            request, self.config, self.table, self.base, self.pose_source, pose=pose,
+            timed=self.timed, now_s=now_s,
+        )  # fmt: skip
         if reason is not None:
             if event:
                 self._emit("start_refused", reason.removeprefix("refused: "), now_s)
@@ -270,6 +277,7 @@ class Daemon(RequestPort):
 
     def _end(self, mode: Mode, reason: str, now_s: float) -> None:
         self.base.stop()
+        self.timed.cancel()
         self._set_mode(mode, reason, now_s)
         self.summary = self._log.summary(
             finished=mode is Mode.FINISHED, path_floor_m=self.config.run.path_floor_m

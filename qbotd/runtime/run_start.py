@@ -1,5 +1,6 @@
 """How a run starts: whether a start may go (base health, start gate, expected pose), and
-when its trajectory time begins (at the command, or when the base is seen moving).
+when its trajectory time begins (at the command, when the base is seen moving, or at a
+timed start's instant: qbotd.runtime.start_at).
 
 Pure decisions on the loop thread's values; :class:`qbotd.runtime.daemon.Daemon` applies them.
 """
@@ -12,6 +13,7 @@ from qbotd.config import Config, RunSection
 from qbotd.control.safety import base_health_reason
 from qbotd.control.start_gate import start_mismatch, start_refusal, untracked_reason
 from qbotd.runtime.command_queue import Request
+from qbotd.runtime.start_at import TimedStart
 
 __all__ = ["MotionStart", "start_verdict"]
 
@@ -24,9 +26,13 @@ def start_verdict(
     pose_source: PoseSource,
     *,
     pose: Pose2D | None,
+    timed: TimedStart | None = None,
+    now_s: float = 0.0,
 ) -> tuple[str | None, bool]:
     """(refusal or None, whether the refusal is a ``start_refused`` event) for a start from
-    ``pose`` (the fresh mocap pose, None when there is none)."""
+    ``pose`` (the fresh mocap pose, None when there is none). timed: the daemon's
+    TimedStart, where a start with an instant that may go is armed at ``now_s`` (and
+    refused if its instant is past or too far ahead)."""
     reason = base_health_reason(base.health(), config.safety)  # every base
     if reason is not None:
         return f"refused: {reason}", False
@@ -42,6 +48,8 @@ def start_verdict(
         reason = start_mismatch(xyt, request.expected_x0, config.start_gate)
         if reason is not None:
             return f"refused: {reason}", True
+    if request.start_at_wall_s is not None and timed is not None:
+        return timed.arm(request.start_at_wall_s, now_s), False
     return None, False
 
 

@@ -46,6 +46,8 @@ class StatusBoard:
             extra["mocap"] = mocap()
         if d.summary is not None:
             extra["last_run"] = {k: v for k, v in d.summary.to_dict().items() if k != "final_error"}
+        if d.timed.info is not None:  # when the latest run began (qbotd.runtime.start_at)
+            extra["run_start"] = d.timed.info.to_dict()
         rec = self._recordings
         extra["recording"] = {"state": "off"} if rec is None else rec.state.to_dict()
         return Status(

@@ -1,11 +1,20 @@
-"""Client side of the protocol (used by qbotctl and tests): find robots, query, command, watch."""
+"""Client side of the protocol (used by qbotctl and tests): find robots, query, command, watch.
+
+Several endpoints all count. A peer-mode session connects to every endpoint it is given,
+but a zenoh 1.x client-mode session (``deploy/zenoh/operator.json5``, every client of a
+router) holds one connection, to the first endpoint that answers: that is why
+``qbotctl --config operator.json5 --connect A --connect B list`` saw only A's robots. A
+client-mode config with several endpoints therefore opens one session per endpoint
+(:mod:`qbotd.telemetry.sessions`); robots are listed from all of them, and a query goes out
+once, on the first session that sees its queryable.
+"""
 
 from __future__ import annotations
 
 import json
 import math
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Final
 
 import msgpack
@@ -13,18 +22,13 @@ import zenoh
 
 from qbotd.telemetry.commands import CommandReply, decode_reply
 from qbotd.telemetry.config import ZenohSettings, make_zenoh_config
-from qbotd.telemetry.diagnose import (
-    connected,
-    endpoints_of,
-    explain_no_answer,
-    not_connected,
-    open_session,
-)
+from qbotd.telemetry.diagnose import connected, endpoints_of, explain_no_answer, not_connected
 from qbotd.telemetry.errors import NoReplyError, TelemetryConfigError, TelemetryError
 from qbotd.telemetry.keys import ALL_ALIVE, RobotKeys, robot_id_from_key
 from qbotd.telemetry.schema import decode_map
+from qbotd.telemetry.sessions import Subscription, open_sessions
 
-__all__ = ["QbotClient", "to_json"]
+__all__ = ["QbotClient", "Subscription", "to_json"]
 
 DEFAULT_TIMEOUT_S: Final = 2.0
 _POLL_S: Final = 0.02
@@ -41,6 +45,8 @@ class QbotClient:
 
     settings: endpoints and credentials (embedded default: connect to tcp/127.0.0.1:7447,
     listen nowhere). timeout_s: how long to wait for a daemon to answer.
+    ``unreached`` holds why endpoints of a several-session client could not be opened
+    (the others are used; with none reached the constructor raises).
     """
 
     def __init__(
@@ -49,12 +55,15 @@ class QbotClient:
         if not timeout_s > 0:
             raise TelemetryConfigError("timeout_s must be positive")
         self.timeout_s = timeout_s
-        config = make_zenoh_config(settings or ZenohSettings(), client=True)
+        settings = settings or ZenohSettings()
+        config = make_zenoh_config(settings, client=True)
         self._connect = endpoints_of(config, "connect")
-        self._session = open_session(config)
+        self._sessions, self.unreached = open_sessions(settings, config, self._connect)
+        self._session = self._sessions[0]
 
     def close(self) -> None:
-        self._session.close()  # type: ignore[no-untyped-call]
+        for session in self._sessions:
+            session.close()  # type: ignore[no-untyped-call]
 
     def __enter__(self) -> QbotClient:
         return self
@@ -67,43 +76,74 @@ class QbotClient:
         deadline = time.monotonic() + self.timeout_s
         while True:
             found: set[str] = set()
-            for reply in self._session.liveliness().get(ALL_ALIVE, timeout=self.timeout_s):
-                if reply.ok is not None:
-                    robot = robot_id_from_key(str(reply.ok.key_expr))
-                    if robot is not None:
-                        found.add(robot)
+            handlers = [s.liveliness().get(ALL_ALIVE, timeout=self.timeout_s)
+                        for s in self._sessions]  # fmt: skip
+            for handler in handlers:
+                for reply in handler:
+                    if reply.ok is not None:
+                        robot = robot_id_from_key(str(reply.ok.key_expr))
+                        if robot is not None:
+                            found.add(robot)
             if found or time.monotonic() >= deadline:
                 return sorted(found)
             time.sleep(_POLL_S * 5)
 
     def connected(self) -> bool:
-        """Whether this session reached any zenoh peer or router."""
-        return connected(self._session)
+        """Whether this client reached any zenoh peer or router."""
+        return any(connected(session) for session in self._sessions)
 
     def not_connected(self) -> TelemetryError:
         """The error saying why this session reached nobody."""
         return not_connected(self._connect)
 
     def _query(self, key: str, payload: bytes | None) -> bytes:
-        querier = self._session.declare_querier(key, timeout=self.timeout_s)
+        answer = self.query_many([key], payload)[0]
+        if isinstance(answer, TelemetryError):
+            raise answer
+        return answer
+
+    def query_many(
+        self, keys: Sequence[str], payload: bytes | None
+    ) -> list[bytes | TelemetryError]:
+        """Query every key with ``payload``, together: the reply payload or the error, per key.
+
+        Each query is sent only once a queryable for it is known (a command is never
+        retried blindly), and once every key has one (or the timeout passed) all are sent
+        back to back without waiting for replies, so commands to many robots leave within
+        microseconds of each other; then the replies are collected.
+        """
+        declared = [[s.declare_querier(k, timeout=self.timeout_s) for s in self._sessions]
+                    for k in keys]  # fmt: skip
         try:
             deadline = time.monotonic() + self.timeout_s
-            # Send only once a queryable is known: a command is never retried blindly.
-            while not _matching(querier):
-                if time.monotonic() >= deadline:
-                    robot = robot_id_from_key(key) or "?"
-                    raise explain_no_answer(
-                        self._session, key, robot, self._connect, self.timeout_s
-                    )
+            chosen: dict[int, zenoh.Querier] = {}
+            while True:
+                for i, queriers in enumerate(declared):
+                    found = None if i in chosen else next(filter(_matching, queriers), None)
+                    if found is not None:  # the first session that sees it; only there
+                        chosen[i] = found
+                if len(chosen) == len(keys) or time.monotonic() >= deadline:
+                    break
                 time.sleep(_POLL_S)
-            for reply in querier.get(payload=payload):
-                if reply.ok is not None:
-                    return reply.ok.payload.to_bytes()
-                if reply.err is not None:
-                    raise TelemetryError(f"{key}: {reply.err.payload.to_bytes()[:200]!r}")
-            raise NoReplyError(f"no reply on {key} within {self.timeout_s:g} s")
+            sent = {i: querier.get(payload=payload) for i, querier in chosen.items()}
+            return [self._answer(k, sent.get(i)) for i, k in enumerate(keys)]
         finally:
-            querier.undeclare()  # type: ignore[no-untyped-call]
+            for queriers in declared:
+                for querier in queriers:
+                    querier.undeclare()  # type: ignore[no-untyped-call]
+
+    def _answer(self, key: str, replies: Any) -> bytes | TelemetryError:
+        if replies is None:  # no queryable seen: say why
+            robot = robot_id_from_key(key) or "?"
+            session = next((s for s in self._sessions if connected(s)), self._session)
+            return explain_no_answer(session, key, robot, self._connect, self.timeout_s)
+        for reply in replies:
+            if reply.ok is not None:
+                payload: bytes = reply.ok.payload.to_bytes()
+                return payload
+            if reply.err is not None:
+                return TelemetryError(f"{key}: {reply.err.payload.to_bytes()[:200]!r}")
+        return NoReplyError(f"no reply on {key} within {self.timeout_s:g} s")
 
     def status(self, robot_id: str) -> dict[str, Any]:
         """The decoded status map of ``robot_id``."""
@@ -120,11 +160,46 @@ class QbotClient:
         payload = msgpack.packb(dict(args), use_bin_type=True) if args else b""
         return decode_reply(self.command_raw(robot_id, verb, payload))
 
-    def subscribe(self, key: str, on_payload: Callable[[bytes], None]) -> zenoh.Subscriber[None]:
-        """Call ``on_payload`` with each sample's bytes (from a zenoh thread)."""
-        return self._session.declare_subscriber(
-            key, lambda sample: on_payload(sample.payload.to_bytes())
-        )
+    def subscribe(self, key: str, on_payload: Callable[[bytes], None]) -> Subscription:
+        """Call ``on_payload`` with each sample's bytes (from a zenoh thread), on every
+        session (a robot two endpoints both reach is heard twice: dedupe by ``seq``)."""
+        return Subscription([
+            s.declare_subscriber(key, lambda sample: on_payload(sample.payload.to_bytes()))
+            for s in self._sessions
+        ])  # fmt: skip
+
+    def subscribe_keyed(self, key: str, on_sample: Callable[[str, bytes], None]) -> Subscription:
+        """As :meth:`subscribe`, calling ``on_sample(key, payload)`` (for wildcard keys)."""
+        return Subscription([
+            s.declare_subscriber(
+                key, lambda sample: on_sample(str(sample.key_expr), sample.payload.to_bytes())
+            )
+            for s in self._sessions
+        ])  # fmt: skip
+
+    def command_many(
+        self, robot_ids: Sequence[str], verb: str, args: Mapping[str, Any] | None = None
+    ) -> list[CommandReply | TelemetryError]:
+        """Send one command to every robot together (:meth:`query_many`); a reply or error each."""
+        payload = msgpack.packb(dict(args), use_bin_type=True) if args else b""
+        answers = self.query_many([RobotKeys(r).cmd(verb) for r in robot_ids], payload)
+        out: list[CommandReply | TelemetryError] = []
+        for answer in answers:
+            try:
+                out.append(answer if isinstance(answer, TelemetryError) else decode_reply(answer))
+            except TelemetryError as exc:
+                out.append(exc)
+        return out
+
+    def status_many(self, robot_ids: Sequence[str]) -> list[dict[str, Any] | TelemetryError]:
+        """Every robot's status map (queried together), or the error."""
+        out: list[dict[str, Any] | TelemetryError] = []
+        for answer in self.query_many([RobotKeys(r).status for r in robot_ids], None):
+            try:
+                out.append(answer if isinstance(answer, TelemetryError) else decode_map(answer))
+            except TelemetryError as exc:
+                out.append(exc)
+        return out
 
 
 def to_json(value: object) -> str:

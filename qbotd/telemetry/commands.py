@@ -47,11 +47,14 @@ class Verb(StrEnum):
 class StartCommand:
     """Start a run. table: gain table to load first (None: the loaded one);
     x0: the initial pose (x_m, y_m, theta_rad) the operator expects; check_x0: whether the
-    daemon must refuse to start when the measured pose is outside the safe start region."""
+    daemon must refuse to start when the measured pose is outside the safe start region;
+    at_wall_s: the instant (wall clock, seconds since the epoch) at which trajectory time 0
+    begins (None: at once, the old form), so robots started with one instant run together."""
 
     table: str | None = None
     x0: tuple[float, float, float] | None = None
     check_x0: bool = True
+    at_wall_s: float | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -73,13 +76,16 @@ Command = StartCommand | StopCommand | LoadCommand
 class CommandReply:
     """The answer to a command: ok, or refused/failed with ``error`` saying why.
 
-    mode: the daemon's mode after the command; detail: an optional human sentence.
+    mode: the daemon's mode after the command; detail: an optional human sentence;
+    applied_wall_s: when the daemon's loop applied it (wall clock, seconds since the epoch;
+    None: not said), which compares stops and starts across robots.
     """
 
     ok: bool
     error: str | None = None
     mode: str | None = None
     detail: str | None = None
+    applied_wall_s: float | None = None
 
     @classmethod
     def refused(cls, reason: str, *, mode: str | None = None) -> CommandReply:
@@ -104,7 +110,7 @@ class AsyncCommandHandler(Protocol):
 
 
 _FIELDS: Final[Mapping[Verb, frozenset[str]]] = {
-    Verb.START: frozenset({"table", "x0", "check_x0"}),
+    Verb.START: frozenset({"table", "x0", "check_x0", "at"}),
     Verb.STOP: frozenset(),
     Verb.LOAD: frozenset({"table"}),
 }
@@ -176,6 +182,15 @@ def _pose(value: object, name: str) -> tuple[float, float, float]:
     return (out[0], out[1], out[2])
 
 
+def _instant(value: object, name: str) -> float:
+    if not isinstance(value, int | float) or isinstance(value, bool):
+        raise CommandError(f"field {name!r} must be a number (wall clock s since the epoch)")
+    number = float(value)
+    if not math.isfinite(number) or number <= 0.0:
+        raise CommandError(f"field {name!r} must be a finite, positive wall-clock time")
+    return number
+
+
 def parse_command(verb: str, payload: bytes) -> Command:
     """Validate ``payload`` (a msgpack map, or empty for no arguments) for ``verb``."""
     checked = _verb(verb)
@@ -186,6 +201,7 @@ def parse_command(verb: str, payload: bytes) -> Command:
                 table=_path(args["table"], "table") if "table" in args else None,
                 x0=_pose(args["x0"], "x0") if "x0" in args else None,
                 check_x0=_bool(args["check_x0"], "check_x0") if "check_x0" in args else True,
+                at_wall_s=_instant(args["at"], "at") if "at" in args else None,
             )
         case Verb.STOP:
             return StopCommand()
@@ -200,6 +216,8 @@ def encode_reply(reply: CommandReply, *, verb: str) -> bytes:
         body["mode"] = reply.mode
     if reply.detail is not None:
         body["detail"] = reply.detail
+    if reply.applied_wall_s is not None:
+        body["applied_wall_s"] = reply.applied_wall_s
     payload: bytes = msgpack.packb(body, use_bin_type=True)
     return payload
 
@@ -213,9 +231,13 @@ def decode_reply(payload: bytes) -> CommandReply:
     if not isinstance(body, dict) or not isinstance(body.get("ok"), bool):
         raise CommandError("reply must be a map with a bool 'ok'")
     error, mode, detail = body.get("error"), body.get("mode"), body.get("detail")
+    applied = body.get("applied_wall_s")  # absent from older daemons' replies
     return CommandReply(
         ok=body["ok"],
         error=error if isinstance(error, str) else None,
         mode=mode if isinstance(mode, str) else None,
         detail=detail if isinstance(detail, str) else None,
+        applied_wall_s=(
+            float(applied) if isinstance(applied, int | float) and applied is not True else None
+        ),
     )

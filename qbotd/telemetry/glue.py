@@ -135,10 +135,12 @@ class CommandBridge:
 
     # -- the bridge's threads ------------------------------------------------------------
 
-    def _answer(self, respond: Respond, error: str | None) -> None:
+    def _answer(
+        self, respond: Respond, error: str | None, *, applied_wall_s: float | None = None
+    ) -> None:
         mode = self._daemon.mode.value
         respond(
-            CommandReply(ok=True, mode=mode)
+            CommandReply(ok=True, mode=mode, applied_wall_s=applied_wall_s)
             if error is None
             else CommandReply.refused(error, mode=mode)
         )
@@ -148,8 +150,10 @@ class CommandBridge:
             with self._lock:  # from here on, a new stop makes a new request
                 senders, self._pending_stop = self._pending_stop or [], None
             error = self._daemon.submit(Request("stop"), timeout_s=self._timeout_s)
+            # written by the loop thread before it finished the request (submit returned)
+            applied_wall_s = self._daemon.timed.last_stop_wall_s
             for respond in senders:
-                self._answer(respond, error)
+                self._answer(respond, error, applied_wall_s=applied_wall_s)
 
     def _run_work(self) -> None:
         while True:
@@ -183,7 +187,7 @@ class CommandBridge:
         match item.command:
             case LoadCommand():
                 request = Request("load", table=table, table_name=spec)
-            case StartCommand(x0=x0, check_x0=check):
+            case StartCommand(x0=x0, check_x0=check, at_wall_s=at_wall_s):
                 request = Request(
                     "start",
                     table=table,
@@ -191,6 +195,7 @@ class CommandBridge:
                     check_gate=check,
                     expected_x0=x0,
                     stop_generation=item.stop_generation,
+                    start_at_wall_s=at_wall_s,
                 )
         return daemon.submit(request, timeout_s=remaining_s)
 

@@ -104,7 +104,7 @@ def test_a_full_disk_is_reported_and_the_next_run_records(
         assert c.command(ROBOT, "start").ok
         wait_status(c, lambda s: s["runs"] == 2 and s["mode"] == "finished", 20.0)
         recorded = wait_status(c, lambda s: s["recording"]["state"] != "recording", 10.0)
-        subscriber.undeclare()  # type: ignore[no-untyped-call]
+        subscriber.undeclare()
     assert recorded["recording"]["state"] == "recorded", recorded
     second = Path(recorded["recording"]["path"])
     assert second != first and has_footer(second)

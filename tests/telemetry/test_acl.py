@@ -66,7 +66,7 @@ def check_policy(live: LiveDaemon, endpoint: str) -> None:
         assert raw_command_replies(viewer, "qbot/qbot/cmd/start") == 0
         assert raw_command_replies(viewer, "qbot/qbot/cmd/**") == 0
         assert live.wait_for(lambda: states, 3.0), "a viewer must receive state"
-        sub.undeclare()  # type: ignore[no-untyped-call]
+        sub.undeclare()
     assert commands_received("viewer", endpoint) == 0 and live.mode == "idle"
 
     with client_as(None, endpoint) as stranger:

@@ -71,7 +71,7 @@ def test_slow_subscriber_never_blocks_publish_tick(port: int, mode: StatePublish
         durations = run_ticks(telemetry, count=400, rate_hz=200.0)
         wait_for(lambda: telemetry.counters().published_ticks >= 400, 2.0)
         counters = telemetry.counters()
-        sub.undeclare()  # type: ignore[no-untyped-call]
+        sub.undeclare()
     durations.sort()
     p99, worst = durations[int(0.99 * len(durations))], durations[-1]
     # Generous: a put with DROP is an enqueue into zenoh's pipeline, 20 to 200 us measured
@@ -133,7 +133,7 @@ def test_subscriber_gets_every_tick_at_the_loop_rate(
     dropped = counters(client)["dropped_ticks"]
     first, count = len(received), 200
     assert wait_for(lambda: len(received) >= first + count, 5.0), f"got {len(received) - first}"
-    sub.undeclare()  # type: ignore[no-untyped-call]
+    sub.undeclare()
     window = received[first : first + count]
     seqs = [msg["seq"] for _, msg in window]
     gaps = [(a, b) for a, b in zip(seqs, seqs[1:], strict=False) if b != a + 1]
@@ -158,7 +158,7 @@ def test_events_status_and_liveliness(daemon: LiveDaemon, client: QbotClient) ->
     daemon.wait_mode("running")
     assert client.command("qbot", "stop").mode == "stopped"
     assert wait_for(lambda: len(events) >= 3)
-    sub.undeclare()  # type: ignore[no-untyped-call]
+    sub.undeclare()
     assert [e["kind"] for e in events] == ["starting", "running", "stopped"], events
     assert all(set(e) == {"kind", "stamp", "detail", "t"} for e in events)
     assert events[0]["detail"].endswith(f"on {TABLE}")

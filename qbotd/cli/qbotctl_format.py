@@ -1,0 +1,30 @@
+"""How qbotctl shows one robot's status and one state sample as text."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from qbotd.telemetry import StateSample
+
+__all__ = ["format_sample", "format_status"]
+
+
+def format_status(status: dict[str, Any]) -> str:
+    lines = [f"robot {status.get('robot')}: mode {status.get('mode')}"]
+    age = status.get("pose_age")
+    lines.append(f"  pose age: {'none' if age is None else f'{age * 1e3:.1f} ms'}")
+    lines.append(f"  table: {status.get('table') or 'none'}")
+    for group in ("loop", "drivers", "telemetry"):
+        values = status.get(group) or {}
+        if isinstance(values, dict) and values:
+            shown = ", ".join(f"{k}={v}" for k, v in values.items())
+            lines.append(f"  {group}: {shown}")
+    return "\n".join(lines)
+
+
+def format_sample(s: StateSample) -> str:
+    x, y, th = s.pose
+    ex, ey, eth = s.error
+    return (f"t={s.t_s:7.2f}s  pose=({x:+.3f}, {y:+.3f}, {th:+.3f})  "
+            f"err=({ex:+.4f}, {ey:+.4f}, {eth:+.4f})  "
+            f"u=({s.u[0]:+.3f}, {s.u[1]:+.3f})  {s.mode}")  # fmt: skip
