@@ -51,15 +51,15 @@ def _print_outcome(outcome: FleetOutcome, *, as_json: bool, period_s: float | No
             print(f"qbotctl: {r.robot_id}: {outcome.verb} refused: {r.error}", file=sys.stderr)
     line = f"{outcome.verb} spread: {_ms(outcome.spread_s)} over {len(outcome.robots)} robot(s)"
     if period_s is not None:
-        line += f" (one control period: {_ms(period_s)})"
+        line += f" (one control period, from the measured loop rate: {_ms(period_s)})"
     print(line)
     return 0 if outcome.ok else 1
 
 
 def _period_s(client: QbotClient, robots: list[str]) -> float | None:
     """One control period, from the robots' measured loop rate (the slowest)."""
-    rates = [s.get("loop", {}).get("rate_hz") for s in client.status_many(robots)
-             if not isinstance(s, TelemetryError)]  # fmt: skip
+    loops = [s.get("loop") for s in client.status_many(robots) if isinstance(s, dict)]
+    rates = [loop.get("rate_hz") for loop in loops if isinstance(loop, dict)]
     known = [r for r in rates if isinstance(r, int | float) and r > 0]
     return 1.0 / min(known) if known else None
 
