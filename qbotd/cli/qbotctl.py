@@ -179,6 +179,8 @@ def run(args: argparse.Namespace) -> int:
         connect=tuple(args.connect) if args.connect else None, config_path=args.config
     )
     with QbotClient(settings=settings, timeout_s=args.timeout) as client:
+        for why in client.unreached:  # the other endpoints are used
+            print(f"qbotctl: warning: {why}", file=sys.stderr)
         if wants_fleet(args):
             return run_fleet(client, args, _start_fields(args))
         match args.command:

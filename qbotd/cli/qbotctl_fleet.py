@@ -134,8 +134,6 @@ def _row(s: StateSample) -> dict[str, Any]:
 def run_fleet(client: QbotClient, args: argparse.Namespace, fields: dict[str, object]) -> int:
     """Run a many-robot command; ``fields``: a start's other fields."""
     robots = _robots(client, args)
-    for why in client.unreached:
-        print(f"qbotctl: warning: {why}", file=sys.stderr)
     match args.command:
         case "status":
             return _status_all(client, robots, args)
