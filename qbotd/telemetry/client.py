@@ -32,6 +32,7 @@ __all__ = ["QbotClient", "Subscription", "to_json"]
 
 DEFAULT_TIMEOUT_S: Final = 2.0
 _POLL_S: Final = 0.02
+GATHER_S: Final = 0.1  # query_many waits this long at most for the laggards before sending
 
 
 def _matching(querier: zenoh.Querier) -> bool:
@@ -108,24 +109,33 @@ class QbotClient:
         """Query every key with ``payload``, together: the reply payload or the error, per key.
 
         Each query is sent only once a queryable for it is known (a command is never
-        retried blindly), and once every key has one (or the timeout passed) all are sent
-        back to back without waiting for replies, so commands to many robots leave within
-        microseconds of each other; then the replies are collected.
+        retried blindly). Those known together are sent back to back without waiting for
+        replies, so commands to many robots leave within microseconds of each other; one
+        not known within GATHER_S of the first is not waited for: the others go, and it
+        goes when its queryable shows up (until the timeout). Then the replies are read.
         """
         declared = [[s.declare_querier(k, timeout=self.timeout_s) for s in self._sessions]
                     for k in keys]  # fmt: skip
         try:
-            deadline = time.monotonic() + self.timeout_s
+            start = time.monotonic()
+            first_s: float | None = None  # when the first queryable was seen
             chosen: dict[int, zenoh.Querier] = {}
+            sent: dict[int, Any] = {}
             while True:
                 for i, queriers in enumerate(declared):
                     found = None if i in chosen else next(filter(_matching, queriers), None)
                     if found is not None:  # the first session that sees it; only there
                         chosen[i] = found
-                if len(chosen) == len(keys) or time.monotonic() >= deadline:
+                now = time.monotonic()
+                if chosen and first_s is None:
+                    first_s = now
+                everyone = len(chosen) == len(keys) or now - start >= self.timeout_s
+                if everyone or (first_s is not None and now - first_s >= GATHER_S):
+                    for i in chosen.keys() - sent.keys():
+                        sent[i] = chosen[i].get(payload=payload)
+                if everyone:
                     break
                 time.sleep(_POLL_S)
-            sent = {i: querier.get(payload=payload) for i, querier in chosen.items()}
             return [self._answer(k, sent.get(i)) for i, k in enumerate(keys)]
         finally:
             for queriers in declared:

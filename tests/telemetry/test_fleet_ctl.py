@@ -108,7 +108,7 @@ def test_timed_start_waits_at_zero_and_a_stop_cancels_it(
     fresh_daemon: Callable[..., LiveDaemon],
 ) -> None:
     live = fresh_daemon(daemon__robot_id="solo")
-    with live.client() as client:
+    with live.client(timeout_s=1.5) as client:  # the missing robot's wait, below
         past = start_all(client, ["solo"], at_wall_s=time.time() - 1.0)
         assert not past.ok and "in the past" in str(past.robots[0].error)
         pending = client.command("solo", "start", {"at": time.time() + 1.0})
@@ -116,9 +116,12 @@ def test_timed_start_waits_at_zero_and_a_stop_cancels_it(
         assert live.wait_for(lambda: live.tap.ticks > 0 and live.mode == "starting", 0.3)
         tick = live.tap.last
         assert tick is not None and tick.u == (0.0, 0.0) and tick.t_s == 0.0  # held at zero
-        outcome = stop_all(client, ["solo"])
-        assert outcome.ok and outcome.robots[0].wall_s is not None
-        assert abs(outcome.robots[0].wall_s - time.time()) < 1.0
+        sent_s = time.time()
+        outcome = stop_all(client, ["solo", "ghost"])  # a robot that is not there
+        solo, ghost = outcome.robots
+        assert solo.ok and solo.wall_s is not None and not ghost.ok
+        assert "no daemon with robot id 'ghost'" in str(ghost.error)
+        assert 0.0 < solo.wall_s - sent_s < 0.5  # not held back for the missing one
         time.sleep(1.1)  # past the instant: the cancelled start never runs
         assert live.mode == "stopped" and "running" not in live.tap.kinds()
 
