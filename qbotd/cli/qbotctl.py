@@ -19,6 +19,7 @@ from pathlib import Path
 from drivers.cliargs import pose, pose_argv, positive
 from qbotd.cli.qbotctl_fleet import run_fleet, wants_fleet
 from qbotd.cli.qbotctl_format import format_sample, format_status
+from qbotd.cli.qbotctl_record import add_record_parser, run_record
 from qbotd.telemetry import (
     DEFAULT_ENDPOINT,
     DEFAULT_ROBOT_ID,
@@ -46,6 +47,7 @@ EPILOG = """examples:
   qbotctl start --all --at +5          (every robot, trajectory time 0 in 5 s)
   qbotctl stop --all
   qbotctl watch --all
+  qbotctl record --out fleet.rrd --duration 60
   qbotctl --config deploy/zenoh/operator.json5 --connect tcp/192.168.1.20:7447 stop
 """
 
@@ -92,6 +94,7 @@ def build_parser() -> argparse.ArgumentParser:
     for command in (status, start, stop, watch):
         command.add_argument("--all", action="store_true",
                              help="every robot alive on the endpoints (not only --id)")  # fmt: skip
+    add_record_parser(sub)
     return parser
 
 
@@ -178,6 +181,8 @@ def run(args: argparse.Namespace) -> int:
     settings = ZenohSettings(
         connect=tuple(args.connect) if args.connect else None, config_path=args.config
     )
+    if args.command == "record":
+        return run_record(args, settings)
     with QbotClient(settings=settings, timeout_s=args.timeout) as client:
         for why in client.unreached:  # the other endpoints are used
             print(f"qbotctl: warning: {why}", file=sys.stderr)
