@@ -10,10 +10,14 @@ from __future__ import annotations
 import math
 
 from drivers.hal import BaseEvent, BaseEventKind, BaseHealth, Pose2D
-from qbotd.config import SafetySection
+from qbotd.config import Config, SafetySection
 from qbotd.control.fusion import FusedPose
+from qbotd.control.separation import SeparationGuard
 
-__all__ = ["base_event_reason", "base_health_reason", "geofence_reason", "pose_reason"]
+__all__ = [
+    "active_run_reason", "base_event_reason", "base_health_reason", "geofence_reason",
+    "pose_reason",
+]  # fmt: skip
 
 
 def base_event_reason(event: BaseEvent, safety: SafetySection) -> str | None:
@@ -76,3 +80,19 @@ def geofence_reason(pose: Pose2D, safety: SafetySection) -> str | None:
             f"x in [{x0}, {x1}], y in [{y0}, {y1}]"
         )
     return None
+
+
+def active_run_reason(
+    overran: bool, silence: BaseHealth, fused: FusedPose, separation: SeparationGuard,
+    *, config: Config, now_s: float,
+) -> str | None:  # fmt: skip
+    """Why an active run must stop this tick, the first of the checks in order, or None:
+    a loop overrun streak, a silent base (every base: one that cannot go silent says so in
+    its health), a lost pose, the geofence, another robot too close."""
+    safety = config.safety
+    if overran:
+        return f"loop overran {config.daemon.overrun_streak} periods in a row"
+    reason = base_health_reason(silence, safety) or pose_reason(fused, safety)
+    if reason is None and fused.pose is not None:
+        reason = geofence_reason(fused.pose, safety)
+    return reason if reason is not None else separation.violation(now_s)

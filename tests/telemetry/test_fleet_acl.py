@@ -77,7 +77,7 @@ def test_student_commands_their_own_robot_only(fleet: Fleet) -> None:
         states: list[bytes] = []
         sub = student.subscribe("qbot/qbot1/state", states.append)
         assert qbot1.wait_for(lambda: states, 3.0), "a student reads every robot's state"
-        sub.undeclare()  # type: ignore[no-untyped-call]
+        sub.undeclare()
         for verb in ("start", "stop"):
             with pytest.raises(AccessDeniedError, match="access denied"):
                 student.command("qbot1", verb)
