@@ -57,7 +57,8 @@ def _open(
         client.close()
         raise NotConnectedError(f"no NatNet server info from {n.server}:{n.command_port}: {causes}")
     projection = GroundProjection(
-        up_axis=UpAxis.Y if n.up_axis == "y" else UpAxis.Z, yaw_offset_rad=n.yaw_offset_rad
+        up_axis=UpAxis.Y if n.up_axis == "y" else UpAxis.Z, yaw_offset_rad=n.yaw_offset_rad,
+        frame_rotation_rad=n.frame_rotation_rad,
     )
     pipeline = PosePipeline(projection, max_age_s=max(0.1, 2 * context.pose_fresh_s))
     source = MocapPoseSource(client, n.rigid_body_id, pipeline)

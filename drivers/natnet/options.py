@@ -1,5 +1,6 @@
 """NatNetOptions: the NatNet pose source's options (the config's ``[natnet]``), and what a
-``natnet://HOST[:COMMAND_PORT]?body=ID&multicast=GROUP&data_port=P&local=IP`` URL changes.
+``natnet://HOST[:COMMAND_PORT]?body=ID&multicast=GROUP&data_port=P&local=IP&rotation=RAD``
+URL changes.
 
 ``check`` validates the values' form at load time; ``check_host`` what depends on this
 machine (the server's name resolves, the local interface is one of its addresses),
@@ -10,6 +11,7 @@ elsewhere never depend on the network.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Final
@@ -45,6 +47,7 @@ class NatNetOptions:
     resync_frames: int = 3
     first_pose_timeout_s: float = 20.0
     diagnosis_log_period_s: float = 30.0
+    frame_rotation_rad: float = 0.0
 
     def check(self, key: str) -> None:
         """Validate the values."""
@@ -56,6 +59,8 @@ class NatNetOptions:
             _address(check_multicast_group, self.multicast_group, f"{key}.multicast_group")
         require(self.rigid_body_id >= 0, f"{key}.rigid_body_id", "must be >= 0")
         require(self.up_axis in ("y", "z"), f"{key}.up_axis", "must be 'y' or 'z'")
+        require(math.isfinite(self.frame_rotation_rad), f"{key}.frame_rotation_rad",
+                "must be a finite angle, rad")  # fmt: skip
         require(self.fixed_latency_s >= 0.0, f"{key}.fixed_latency_s", "must be >= 0")
         require(self.connect_timeout_s > 0.0, f"{key}.connect_timeout_s", "must be > 0")
         require(
@@ -87,6 +92,7 @@ URL_PARAMETERS: Final = {
     "multicast": ("multicast_group", str),
     "data_port": ("data_port", int),
     "local": ("local_interface", str),
+    "rotation": ("frame_rotation_rad", float),
 }
 
 

@@ -35,14 +35,21 @@ class GroundProjection:
     the heading of the body's +X axis, counter-clockwise seen from above.
     Z-up: (x, y) = (X, Y), psi = atan2(2(qw qz + qx qy), 1 - 2(qy^2 + qz^2)).
     yaw_offset_rad is added to psi (a body not created facing +x); the result is wrapped.
+    frame_rotation_rad then turns the whole ground frame about its origin: the pose (x, y,
+    psi) becomes (R(a) (x, y), psi + a). A fleet on one path uses it (each robot's daemon
+    sees the shared circle turned back by its own phase, so it tracks the table as shipped;
+    the unicycle's kinematics and the law are the same in every rotated frame).
     """
 
     up_axis: UpAxis = UpAxis.Y
     yaw_offset_rad: float = 0.0
+    frame_rotation_rad: float = 0.0
 
     def __post_init__(self) -> None:
         if not math.isfinite(self.yaw_offset_rad):
             raise ValueError("yaw_offset_rad must be finite")
+        if not math.isfinite(self.frame_rotation_rad):
+            raise ValueError("frame_rotation_rad must be finite")
 
     def project(self, position: Vec3, orientation: Quat) -> Pose2D | None:
         """The ground pose, or None for a non-finite position or a degenerate quaternion."""
@@ -58,4 +65,8 @@ class GroundProjection:
         else:
             ground_x, ground_y = x, y
             psi = math.atan2(2.0 * (qw * qz + qx * qy), norm2 - 2.0 * (qy * qy + qz * qz))
-        return Pose2D(ground_x, ground_y, wrap_angle(psi + self.yaw_offset_rad))
+        turn = self.frame_rotation_rad
+        if turn != 0.0:
+            c, s = math.cos(turn), math.sin(turn)
+            ground_x, ground_y = c * ground_x - s * ground_y, s * ground_x + c * ground_y
+        return Pose2D(ground_x, ground_y, wrap_angle(psi + self.yaw_offset_rad + turn))

@@ -1,19 +1,23 @@
 """``python -m drivers.sim``: the world simulator as a process, for the daemon and for tests.
 
 It prints one line ``READY <pty device> <natnet command port> base=<URL> pose=<URL>`` on
-stdout when serving (the URLs are the daemon's ``[drivers] base`` and ``pose`` for this world),
+stdout when serving (the URLs are the daemon's ``[drivers] base`` and ``pose`` for this world;
+with ``--robot`` given N times, a fleet: N pairs, robot k's base on the pty ``<link>-k``
+and its pose rigid body k of the one Motive stream),
 reads fault commands from stdin, and exits cleanly on SIGTERM, SIGINT or ``quit``.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import logging
 import math
 import signal
 import sys
 import threading
+from pathlib import Path
 from types import FrameType
 
 from drivers import cliargs
@@ -79,11 +83,20 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     plant.add_argument(
         "--bump-period", type=cliargs.non_negative, default=0.0, help="floor bumps, s (0: none)"
     )
+    p.add_argument(
+        "--robot",
+        action="append",
+        type=cliargs.pose,
+        default=[],
+        metavar="X,Y,THETA",
+        help="a fleet: one robot at this start pose per --robot (robot k: rigid body k, pty "
+        "<link>-k, logs <log>-k; --x0 and --rigid-body-id then do not apply)",
+    )
     p.add_argument("--truth-log", help="on exit, write the true track here (drivers.sim.tracklog)")
     p.add_argument("--pickup-log", help="on exit, write the firmware's command pickups here")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("-v", "--verbose", action="store_true", help="log to stderr")
-    args = p.parse_args(cliargs.pose_argv(argv))
+    args = p.parse_args(cliargs.pose_argv(argv, (*cliargs.POSE_FLAGS, "--robot")))
     if args.drop >= 1.0:
         p.error("--drop must be < 1 (every frame lost is no mocap at all)")
     return args
@@ -115,36 +128,58 @@ def _command(world: WorldSim, line: str, stop: threading.Event) -> str:
     return f"OK {line.strip()}"
 
 
+def _numbered(path: str | None, k: int) -> str | None:
+    """Robot k's file in a fleet: ``dir/name-k.ext``."""
+    if path is None:
+        return None
+    p = Path(path)
+    return str(p.with_name(f"{p.stem}-{k}{p.suffix}"))
+
+
+def _world(args: argparse.Namespace) -> WorldSim:
+    """The world the command line asks for: one robot, or (--robot given) a fleet."""
+    major, minor = (int(v) for v in args.version.split("."))
+    params = WorldParams(
+        link_path=args.link,
+        command_port=args.command_port,
+        data_port=args.data_port,
+        multicast_group=args.multicast,
+        natnet_version=(major, minor),
+        mocap_rate_hz=args.mocap_rate,
+        rigid_body_id=args.rigid_body_id,
+        start_pose=args.x0,
+        forward_speed_scale=args.speed_scale,
+        omega_scale=args.omega_scale,
+        # Applied by the plant, exactly; the firmware's own option would round it up to
+        # its next 20 ms tick (WorldParams.kobuki_latency_s).
+        actuation_latency_s=args.kobuki_latency,
+        start_delay_s=args.start_delay,
+        pose_noise_m=args.pose_noise,
+        pose_noise_rad=args.angle_noise,
+        drop_fraction=args.drop,
+        bump_period_s=args.bump_period,
+        seed=args.seed,
+        truth_log=args.truth_log,
+        pickup_log=args.pickup_log,
+    )
+    if not args.robot:
+        return WorldSim(params)
+    fleet = [
+        dataclasses.replace(
+            params, link_path=str(_numbered(args.link, k)), rigid_body_id=k, start_pose=pose,
+            seed=args.seed + k - 1, truth_log=_numbered(args.truth_log, k),
+            pickup_log=_numbered(args.pickup_log, k),
+        )  # fmt: skip
+        for k, pose in enumerate(args.robot, start=1)
+    ]
+    return WorldSim(fleet[0], others=[WorldSim(p) for p in fleet[1:]])
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run until SIGTERM, SIGINT or ``quit``."""
     args = parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, stream=sys.stderr)
-    major, minor = (int(v) for v in args.version.split("."))
-    world = WorldSim(
-        WorldParams(
-            link_path=args.link,
-            command_port=args.command_port,
-            data_port=args.data_port,
-            multicast_group=args.multicast,
-            natnet_version=(major, minor),
-            mocap_rate_hz=args.mocap_rate,
-            rigid_body_id=args.rigid_body_id,
-            start_pose=args.x0,
-            forward_speed_scale=args.speed_scale,
-            omega_scale=args.omega_scale,
-            # Applied by the plant, exactly; the firmware's own option would round it up to
-            # its next 20 ms tick (WorldParams.kobuki_latency_s).
-            actuation_latency_s=args.kobuki_latency,
-            start_delay_s=args.start_delay,
-            pose_noise_m=args.pose_noise,
-            pose_noise_rad=args.angle_noise,
-            drop_fraction=args.drop,
-            bump_period_s=args.bump_period,
-            seed=args.seed,
-            truth_log=args.truth_log,
-            pickup_log=args.pickup_log,
-        )
-    )
+    world = _world(args)
     stop = threading.Event()
 
     def on_signal(_sig: int, _frame: FrameType | None) -> None:
@@ -158,8 +193,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"python -m drivers.sim: cannot start: {exc}", file=sys.stderr)
         return 1
     lock = threading.Lock()
-    print(f"READY {world.device_path} {world.command_port} "
-          f"base={world.base_url()} pose={world.pose_url()}", flush=True)  # fmt: skip
+    print(f"READY {world.device_path} {world.command_port} {world.ready_urls()}", flush=True)
 
     def read_commands() -> None:
         for line in sys.stdin:

@@ -20,6 +20,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -84,9 +85,15 @@ class WorldParams:
 
 
 class WorldSim:
-    """Start, fault and stop the simulated world; see :class:`WorldParams`."""
+    """Start, fault and stop the simulated world; see :class:`WorldParams`.
 
-    def __init__(self, params: WorldParams) -> None:
+    others: more robots in the same world (a fleet): each its own plant behind its own
+    firmware and pty, streamed as its own rigid body in every frame of this world's Motive
+    server (their own servers are never started). Started, stopped and logged with it.
+    """
+
+    def __init__(self, params: WorldParams, others: Sequence[WorldSim] = ()) -> None:
+        self.others = tuple(others)
         self.params = params
         self.plant = DiffDrivePlant(
             PlantParams(
@@ -116,6 +123,7 @@ class WorldSim:
             rate_hz=params.mocap_rate_hz,
             rigid_body_id=params.rigid_body_id,
             latency_s=params.mocap_latency_s,
+            more_bodies=[(o.params.rigid_body_id, o._measured_pose) for o in self.others],
             seed=params.seed,
             faults=FaultOptions(
                 position_noise_m=params.pose_noise_m,
@@ -130,13 +138,19 @@ class WorldSim:
     def start(self) -> None:
         """Start the firmware's pty and the Motive server (the plant's clock already runs)."""
         self._start_s = time.monotonic()
-        self.firmware.start()
+        for robot in (self, *self.others):
+            robot._start_s = self._start_s
+            robot.firmware.start()
         self.motive.start()
 
     def stop(self) -> None:
         """Stop everything, remove the pty link, and write the logs asked for."""
         self.motive.stop()
-        self.firmware.stop()
+        for robot in (self, *self.others):
+            robot.firmware.stop()
+            robot._write_logs()
+
+    def _write_logs(self) -> None:
         params = self.params
         try:
             if self._track is not None and params.truth_log:
@@ -176,9 +190,18 @@ class WorldSim:
         """The driver URL of the simulated base (``qbotd``'s ``[drivers] base``)."""
         return f"kobuki://{Path(self.params.link_path).absolute()}?connect_timeout_s=5"
 
-    def pose_url(self) -> str:
-        """The driver URL of the simulated mocap (``[drivers] pose``): unicast on loopback."""
-        return f"natnet://127.0.0.1:{self.command_port}?body={self.params.rigid_body_id}&data_port=0"
+    def pose_url(self, rigid_body_id: int | None = None) -> str:
+        """The driver URL of the simulated mocap (``[drivers] pose``): unicast on loopback,
+        this world's rigid body (or ``rigid_body_id``, one of its fleet's)."""
+        body = self.params.rigid_body_id if rigid_body_id is None else rigid_body_id
+        return f"natnet://127.0.0.1:{self.command_port}?body={body}&data_port=0"
+
+    def ready_urls(self) -> str:
+        """``base=<URL> pose=<URL>`` for each robot of the world, in order (the READY line)."""
+        return " ".join(
+            f"base={robot.base_url()} pose={self.pose_url(robot.params.rigid_body_id)}"
+            for robot in (self, *self.others)
+        )
 
     def truth(self) -> Pose2D:
         """The plant's true pose now."""

@@ -1,16 +1,20 @@
-"""What the simulated Motive sees: one rigid body, its descriptions and its frames."""
+"""What the simulated Motive sees: one rigid body (or a fleet of them), its descriptions and
+its frames."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Final
 
 from drivers.hal import Pose2D
 from drivers.natnet.frame import FrameOfData, RigidBody
+from drivers.natnet.frame_codec import write_frame
+from drivers.natnet.messages import encode_packet
 from drivers.natnet.models import MarkerSetDescription, ModelDefinitions, RigidBodyDescription
-from drivers.natnet.protocol import FrameParams
+from drivers.natnet.protocol import FrameParams, MessageId
 from drivers.natnet.sim.encoder import FrameEncoder, SceneBody
 from drivers.natnet.sim.faults import Faults
-from drivers.natnet.sim.truth import motive_pose
+from drivers.natnet.sim.truth import TruthReader, motive_pose
 
 __all__ = ["Scene"]
 
@@ -31,6 +35,11 @@ class Scene:
 
     Frame times map to the wire as: timestamp = t_s; mid-exposure = (t_s + 1) * clock ticks;
     transmit = mid-exposure + latency_s; the precision (PTP) clock = epoch + t_s.
+
+    more_bodies: further rigid bodies in every frame (a fleet), as (id, truth reader): each
+    is read at the frame's send time and taken back to its exposure time like the first,
+    with the same noise; the first body's faults (dropouts, removal) apply to it alone.
+    A frame with more bodies is built by ``write_frame`` (not the one-body fast pack).
     """
 
     def __init__(
@@ -42,6 +51,7 @@ class Scene:
         height_m: float,
         latency_s: float,
         clock_hz: int,
+        more_bodies: Sequence[tuple[int, TruthReader]] = (),
     ) -> None:
         self.faults = faults
         self.rigid_body_id, self.rigid_body_name = rigid_body_id, rigid_body_name
@@ -50,6 +60,7 @@ class Scene:
         self._transmit_ticks = int(latency_s * clock_hz)
         self._last_valid_pose: Pose2D | None = None
         self._models_changed_left = 0
+        self._more = tuple(more_bodies)
 
     def set_removed(self, removed: bool) -> None:
         """Take the body out of (or put it back into) frames and descriptions."""
@@ -60,13 +71,17 @@ class Scene:
         """The data descriptions of the current scene."""
         names = tuple(f"Marker{i + 1}" for i in range(len(MARKERS_IN_BODY)))
         markers = MarkerSetDescription(self.rigid_body_name, names)
-        if self.faults.removed:
-            return ModelDefinitions((markers,))
-        body = RigidBodyDescription(
-            self.rigid_body_name, self.rigid_body_id, -1, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0),
-            MARKERS_IN_BODY, (0,) * len(names), names,
-        )  # fmt: skip
-        return ModelDefinitions((body, markers))
+        ids = [] if self.faults.removed else [self.rigid_body_id]
+        ids += [body_id for body_id, _ in self._more]
+        bodies = tuple(
+            RigidBodyDescription(
+                self.rigid_body_name if i == self.rigid_body_id else f"{self.rigid_body_name}{i}",
+                i, -1, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), MARKERS_IN_BODY,
+                (0,) * len(names), names,
+            )  # fmt: skip
+            for i in ids
+        )
+        return ModelDefinitions((*bodies, markers))
 
     def _body(self, t_s: float, truth: Pose2D) -> SceneBody | None:
         """The rigid body at ``t_s`` as Motive would stream it (faults applied), or None."""
@@ -81,6 +96,11 @@ class Scene:
             measured = self._last_valid_pose  # Motive passes a stale pose with the bit clear
         position, orientation = motive_pose(measured, self._height_m)
         return (self.rigid_body_id, position, orientation, MEAN_ERROR_M, int(valid))
+
+    def _more_body(self, body_id: int, reader: TruthReader, t_s: float) -> RigidBody:
+        reader.read(t_s + self._latency_s)  # the send time, as the server reads the first
+        position, orientation = motive_pose(self.faults.noisy(reader.at(t_s)), self._height_m)
+        return RigidBody(body_id, position, orientation, MEAN_ERROR_M, 1)
 
     def _params(self) -> int:
         if self._models_changed_left > 0:
@@ -100,7 +120,9 @@ class Scene:
     def frame(self, number: int, t_s: float, truth: Pose2D) -> FrameOfData:
         """Frame ``number``, exposed at simulated time ``t_s`` with the body at ``truth``."""
         body = self._body(t_s, truth)
-        bodies = () if body is None else (RigidBody(*body),)
+        bodies: tuple[RigidBody, ...] = () if body is None else (RigidBody(*body),)
+        if self._more:
+            bodies += tuple(self._more_body(body_id, reader, t_s) for body_id, reader in self._more)
         params = self._params()
         mid, received, transmit = self._ticks(t_s)
         precision_s, precision_fraction = self._precision(t_s)
@@ -113,6 +135,9 @@ class Scene:
     def packet(self, number: int, t_s: float, truth: Pose2D, encoder: FrameEncoder) -> bytes:
         """``frame``'s whole NAT_FRAMEOFDATA packet, in ``encoder``'s version, built in one
         pack (the server's path: the same faults, the same bytes as ``write_frame``)."""
+        if self._more:
+            frame = self.frame(number, t_s, truth)
+            return encode_packet(MessageId.FRAME_OF_DATA, write_frame(frame, encoder.version))
         body = self._body(t_s, truth)
         return encoder.encode(
             number, body, timestamp_s=t_s, ticks=self._ticks(t_s),

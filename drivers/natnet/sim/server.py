@@ -17,7 +17,7 @@ import select
 import socket
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Final
 
 from drivers.hal import Pose2D
@@ -54,6 +54,7 @@ class MotiveServer:
     version: the bitstream version streamed (a unicast client may switch it with
     "Bitstream,X.Y"). client_timeout_s: unicast clients silent this long are dropped.
     truth_log: called with (frame number, frame time, true pose) for every frame produced.
+    more_bodies: (rigid body id, truth) of further bodies streamed in every frame (a fleet).
     """
 
     def __init__(
@@ -75,6 +76,7 @@ class MotiveServer:
         client_timeout_s: float = 5.0,
         high_res_clock_hz: int = 10_000_000,
         truth_log: TruthLog | None = None,
+        more_bodies: Sequence[tuple[int, TruthSource]] = (),
     ) -> None:
         self._version = version if isinstance(version, NatNetVersion) else NatNetVersion(*version)
         if self._version not in SUPPORTED_VERSIONS:
@@ -95,6 +97,7 @@ class MotiveServer:
         self._scene = Scene(
             self.faults, rigid_body_id=rigid_body_id, rigid_body_name=rigid_body_name,
             height_m=height_m, latency_s=latency_s, clock_hz=high_res_clock_hz,
+            more_bodies=[(i, TruthReader(t)) for i, t in more_bodies],
         )  # fmt: skip
         self._clients = UnicastClients(client_timeout_s)
         self._multicast: tuple[tuple[str, int], ...] = ()
