@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from drivers import cliargs
+from qbotd.cli.fleet import add_fleet_flags
 from qbotd.cli.helpfmt import ExampleHelpFormatter
 from qbotd.config import Config, load_config
 from qbotd.control import table_load as tableload
@@ -87,6 +88,12 @@ def cmd_sim(args: argparse.Namespace) -> int:
     if args.view:  # the address a viewer connects to, on stderr even with --json
         logging.getLogger("qbotd.recording.live").setLevel(logging.INFO)
     base = _config(args)
+    if args.robots is not None:
+        from qbotd.cli.fleet import cmd_fleet
+
+        return cmd_fleet(args, base)
+    if args.robot_id:
+        base = base.replace(daemon__robot_id=args.robot_id)
     table = tableload.open_gains(args.table, base, ".")
     world_args = world_arguments(base.plant, x0=args.x0) + ["--version", args.natnet_version]
     with world_process(world_args) as world:
@@ -211,6 +218,7 @@ def _add_sim(sub: Any) -> None:
         help="the simulated Motive's bitstream (default 4.1)",
     )  # fmt: skip
     sim.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    add_fleet_flags(sim)
     sim.set_defaults(func=cmd_sim)
 
 
