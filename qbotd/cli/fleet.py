@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import tomllib
 from typing import Any
 
 from qbotd.config import Config
@@ -70,6 +71,7 @@ def cmd_fleet(args: argparse.Namespace, config: Config) -> int:
     opts = FleetOptions(
         robots=args.robots, formation=args.formation, table=args.table, x0=x0, ids=ids,
         run=params, world_args=(*world, "--version", args.natnet_version),
+        base_config=tomllib.loads(args.config.read_text()) if args.config else None,
     )  # fmt: skip
     try:
         result = run_fleet(opts)

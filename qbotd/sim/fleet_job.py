@@ -67,6 +67,7 @@ class FleetOptions:
     run: FleetRunParams = FleetRunParams()
     world_args: tuple[str, ...] = ()
     ready_timeout_s: float = 60.0
+    base_config: dict[str, Any] | None = None  # a --config file's sections, parsed
 
 
 @dataclass
@@ -105,20 +106,23 @@ def run_fleet(opts: FleetOptions) -> dict[str, Any]:
     with tempfile.TemporaryDirectory(prefix="qbotd-fleet-") as tmp:
         directory = Path(tmp)
         endpoint = free_endpoint()
-        with router_process(endpoint), fleet_world(
+        with router_process(endpoint) as router, fleet_world(
             [p.start_pose for p in plans], directory, opts.world_args
         ) as world:
+            router.ready()  # started first, it came up beside the world
+            logger.info("fleet: router and world up; starting %d daemons", len(plans))
             zconf = write_zenoh_client(directory / "zenoh-client.json5", endpoint)
             daemons: list[subprocess.Popen[str]] = []
             try:
                 for k, (plan, urls) in enumerate(zip(plans, world.pairs, strict=True), 1):
                     path = directory / f"robot-{k}.toml"
-                    write_robot_config(path, plan, urls, zconf, opts.run)
+                    write_robot_config(path, plan, urls, zconf, opts.run, base=opts.base_config)
                     daemons.append(_start_daemon(path, directory / f"robot-{k}.log"))
                 events, statuses = _drive(opts, plans, tables, endpoint, daemons)
             finally:
                 for proc in daemons:
                     terminate(proc, timeout_s=_DAEMON_STOP_S)
+            logger.info("fleet: daemons stopped; stopping the world")
             world.stop()
             tracks = [world.truth_track(k) for k in range(1, len(plans) + 1)]
     robots = [
@@ -148,6 +152,7 @@ def _drive(
                 for p in plans]  # fmt: skip
         try:
             _await_idle(client, plans, daemons, opts.ready_timeout_s)
+            logger.info("fleet: %d daemons idle with a pose; starting them", len(plans))
             _start_together(client, plans)
             longest_s = max(tables[p.table].duration for p in plans)
             if opts.run.duration_s > 0.0:
@@ -160,6 +165,7 @@ def _drive(
                     break
                 time.sleep(_POLL_S)
             statuses = [_status(client, p.robot_id) for p in plans]
+            logger.info("fleet: every run ended; stopping the daemons")
         finally:
             for sub in subs:
                 sub.undeclare()  # type: ignore[no-untyped-call]
@@ -186,14 +192,16 @@ def _await_idle(
                 raise StartupError(f"the daemon of robot {k} exited with status {proc.returncode}")
         if time.monotonic() >= deadline:
             raise StartupError(f"daemons not idle with a pose within {timeout_s:g} s: {waiting}")
-        try:
-            status = client.status(waiting[0])
-            if status.get("mode") == Mode.IDLE.value and status.get("pose_age") is not None:
-                waiting.pop(0)
+        up = set(client.alive())  # one look for all: a daemon's token comes with its queryables
+        for robot in [r for r in waiting if r in up]:
+            try:
+                status = client.status(robot)
+            except TelemetryError:
                 continue
-        except TelemetryError:
-            pass
-        time.sleep(_POLL_S)
+            if status.get("mode") == Mode.IDLE.value and status.get("pose_age") is not None:
+                waiting.remove(robot)
+        if waiting:
+            time.sleep(_POLL_S)
 
 
 def _start_together(client: QbotClient, plans: Sequence[RobotPlan]) -> None:

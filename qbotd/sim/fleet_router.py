@@ -22,7 +22,7 @@ from types import FrameType
 from qbotd.runtime.driver_factory import StartupError
 from qbotd.sim.fleet_world import await_line, terminate
 
-__all__ = ["free_endpoint", "main", "router_process"]
+__all__ = ["Router", "free_endpoint", "main", "router_process"]
 
 READY_TIMEOUT_S = 10.0
 
@@ -34,20 +34,32 @@ def free_endpoint() -> str:
         return f"tcp/127.0.0.1:{s.getsockname()[1]}"
 
 
+class Router:
+    """The router process: started at once, :meth:`ready` awaited later (it starts beside
+    the world), stopped with a bound."""
+
+    def __init__(self, endpoint: str) -> None:
+        self.endpoint = endpoint
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "qbotd.sim.fleet_router", "--listen", endpoint],
+            stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, text=True, bufsize=1,
+        )  # fmt: skip
+
+    def ready(self) -> None:
+        """Wait for its READY line (raises StartupError)."""
+        line = await_line(self.proc, "READY ", READY_TIMEOUT_S, "zenoh router")
+        if line.split()[1:2] != [self.endpoint]:
+            raise StartupError(f"zenoh router announced {line.strip()!r}, not {self.endpoint}")
+
+
 @contextmanager
-def router_process(endpoint: str) -> Iterator[subprocess.Popen[str]]:
-    """Run the router on ``endpoint`` until the block ends (bounded stop)."""
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "qbotd.sim.fleet_router", "--listen", endpoint],
-        stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, text=True, bufsize=1,
-    )  # fmt: skip
+def router_process(endpoint: str) -> Iterator[Router]:
+    """Start the router on ``endpoint``; stop it when the block ends. Call ``ready()``."""
+    router = Router(endpoint)
     try:
-        line = await_line(proc, "READY ", READY_TIMEOUT_S, "zenoh router")
-        if line.split()[1:2] != [endpoint]:
-            raise StartupError(f"zenoh router announced {line.strip()!r}, not {endpoint}")
-        yield proc
+        yield router
     finally:
-        terminate(proc)
+        terminate(router.proc)
 
 
 def main(argv: list[str] | None = None) -> int:
