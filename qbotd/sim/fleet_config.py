@@ -40,13 +40,18 @@ def _q(text: str) -> str:
     return json.dumps(text)  # a TOML basic string
 
 
+ROUTER_WAIT_MS = 30_000  # a daemon may open its session before the router serves
+
+
 def write_zenoh_client(path: Path, router: str) -> Path:
-    """A zenoh json5 config: client of ``router``, no listening, no scouting."""
+    """A zenoh json5 config: client of ``router``, no listening, no scouting; opening the
+    session waits up to ROUTER_WAIT_MS for the router, trying every 0.1 to 0.5 s."""
+    retry = {"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 2}
     path.write_text(
         json.dumps({
             "mode": "client",
             "listen": {"endpoints": []},
-            "connect": {"endpoints": [router]},
+            "connect": {"endpoints": [router], "timeout_ms": ROUTER_WAIT_MS, "retry": retry},
             "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
         }, indent=2) + "\n"
     )  # fmt: skip

@@ -1,7 +1,8 @@
 """``qbotd sim --robots N``: one world with N robots, a zenoh router, N daemons.
 
-Processes: the router (qbotd.sim.fleet_router), the world (``python -m drivers.sim`` with
-one ``--robot`` per robot: N firmwares on N ptys, one Motive stream with N rigid bodies),
+Processes: the router (``qbotd router``, qbotd.sim.fleet_router), the world
+(``python -m drivers.sim`` with one ``--robot`` per robot: N firmwares on N ptys, one
+Motive stream with N rigid bodies),
 and per robot ``qbotd run --config <generated>`` (qbotd.sim.fleet_config), a zenoh client
 of the router. This process is a client too: it waits until every daemon is idle with a
 pose, sends every ``start`` at once (one thread per robot, released together), collects
@@ -32,7 +33,7 @@ from qbotd.runtime.driver_factory import StartupError
 from qbotd.runtime.records import Event
 from qbotd.sim.fleet_config import FleetRunParams, write_robot_config, write_zenoh_client
 from qbotd.sim.fleet_formation import Formation, RobotPlan, default_start, plan_fleet
-from qbotd.sim.fleet_router import free_endpoint, router_process
+from qbotd.sim.fleet_router import fleet_router, free_endpoint
 from qbotd.sim.fleet_summary import fleet_figures, robot_truth
 from qbotd.sim.fleet_world import fleet_world, terminate
 from qbotd.telemetry.client import QbotClient
@@ -106,11 +107,11 @@ def run_fleet(opts: FleetOptions) -> dict[str, Any]:
     with tempfile.TemporaryDirectory(prefix="qbotd-fleet-") as tmp:
         directory = Path(tmp)
         endpoint = free_endpoint()
-        with router_process(endpoint) as router, fleet_world(
+        with fleet_router(endpoint) as router, fleet_world(
             [p.start_pose for p in plans], directory, opts.world_args
         ) as world:
-            router.ready()  # started first, it came up beside the world
-            logger.info("fleet: router and world up; starting %d daemons", len(plans))
+            # The daemons start while the router still comes up: their client config waits
+            # for it (fleet_config.write_zenoh_client), and both start-ups take seconds.
             zconf = write_zenoh_client(directory / "zenoh-client.json5", endpoint)
             daemons: list[subprocess.Popen[str]] = []
             try:
@@ -118,6 +119,8 @@ def run_fleet(opts: FleetOptions) -> dict[str, Any]:
                     path = directory / f"robot-{k}.toml"
                     write_robot_config(path, plan, urls, zconf, opts.run, base=opts.base_config)
                     daemons.append(_start_daemon(path, directory / f"robot-{k}.log"))
+                router.ready()
+                logger.info("fleet: world and router up, %d daemons starting", len(plans))
                 events, statuses = _drive(opts, plans, tables, endpoint, daemons)
             finally:
                 for proc in daemons:

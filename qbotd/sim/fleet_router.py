@@ -1,30 +1,21 @@
-"""The fleet's zenoh router, in a child process: ``python -m qbotd.sim.fleet_router --listen EP``.
-
-A zenoh session in router mode on one loopback endpoint, multicast and gossip scouting
-off, that prints ``READY <endpoint>`` and serves until SIGTERM or SIGINT. ``qbotd sim
---robots N`` runs one, and its daemons and its own client connect to it. (The lab's router
-with authentication and access control is ``qbotd router``; this one is the simulation's.)
+"""The fleet's zenoh router: ``qbotd router`` (qbotd.telemetry.router.RouterProcess) on a
+free loopback endpoint, started on a thread of its own so that it comes up beside the
+world, and awaited before the daemons start.
 """
 
 from __future__ import annotations
 
-import argparse
-import json
-import signal
 import socket
-import subprocess
-import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
-from types import FrameType
 
 from qbotd.runtime.driver_factory import StartupError
-from qbotd.sim.fleet_world import await_line, terminate
+from qbotd.telemetry.router import RouterError, RouterProcess
 
-__all__ = ["Router", "free_endpoint", "main", "router_process"]
+__all__ = ["FleetRouter", "fleet_router", "free_endpoint"]
 
-READY_TIMEOUT_S = 10.0
+READY_TIMEOUT_S = 20.0  # a Python start-up on a loaded machine
 
 
 def free_endpoint() -> str:
@@ -34,65 +25,40 @@ def free_endpoint() -> str:
         return f"tcp/127.0.0.1:{s.getsockname()[1]}"
 
 
-class Router:
-    """The router process: started at once, :meth:`ready` awaited later (it starts beside
-    the world), stopped with a bound."""
+class FleetRouter:
+    """``qbotd router`` starting on thread ``fleet-router-start``, which owns the start;
+    :meth:`ready` joins it (then the job's thread owns the process)."""
 
     def __init__(self, endpoint: str) -> None:
-        self.endpoint = endpoint
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", "qbotd.sim.fleet_router", "--listen", endpoint],
-            stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, text=True, bufsize=1,
-        )  # fmt: skip
+        self.process = RouterProcess(endpoint, ready_timeout_s=READY_TIMEOUT_S)
+        self._error: RouterError | None = None
+        self._thread = threading.Thread(target=self._start, name="fleet-router-start")
+        self._thread.start()
 
-    def ready(self) -> None:
-        """Wait for its READY line (raises StartupError)."""
-        line = await_line(self.proc, "READY ", READY_TIMEOUT_S, "zenoh router")
-        if line.split()[1:2] != [self.endpoint]:
-            raise StartupError(f"zenoh router announced {line.strip()!r}, not {self.endpoint}")
+    def _start(self) -> None:
+        try:
+            self.process.start()
+        except RouterError as exc:
+            self._error = exc
+
+    def ready(self) -> str:
+        """The endpoint, once the router is serving (raises StartupError)."""
+        self._thread.join(READY_TIMEOUT_S + 5.0)
+        if self._thread.is_alive() or self._error is not None:
+            raise StartupError(str(self._error or "qbotd router did not start"))
+        return self.process.endpoint
+
+    def close(self) -> None:
+        """Stop the router (bounded)."""
+        self._thread.join(READY_TIMEOUT_S + 5.0)
+        self.process.close()
 
 
 @contextmanager
-def router_process(endpoint: str) -> Iterator[Router]:
-    """Start the router on ``endpoint``; stop it when the block ends. Call ``ready()``."""
-    router = Router(endpoint)
+def fleet_router(endpoint: str) -> Iterator[FleetRouter]:
+    """Start the router on ``endpoint``; stop it when the block ends."""
+    router = FleetRouter(endpoint)
     try:
         yield router
     finally:
-        terminate(router.proc)
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Serve until a signal."""
-    import zenoh
-
-    p = argparse.ArgumentParser(prog="python -m qbotd.sim.fleet_router")
-    p.add_argument("--listen", required=True, help="endpoint, e.g. tcp/127.0.0.1:7447")
-    args = p.parse_args(argv)
-    config = zenoh.Config.from_json5(
-        json.dumps({
-            "mode": "router",
-            "listen": {"endpoints": [args.listen]},
-            "connect": {"endpoints": []},
-            "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
-        })
-    )  # fmt: skip
-    stop = threading.Event()
-
-    def on_signal(_sig: int, _frame: FrameType | None) -> None:
-        stop.set()
-
-    signal.signal(signal.SIGTERM, on_signal)
-    signal.signal(signal.SIGINT, on_signal)
-    session = zenoh.open(config)
-    print(f"READY {args.listen}", flush=True)
-    try:
-        while not stop.wait(0.2):
-            pass
-    finally:
-        session.close()  # type: ignore[no-untyped-call]
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+        router.close()
