@@ -50,6 +50,7 @@ _END_KINDS = (Mode.FINISHED.value, Mode.STOPPED.value, Mode.FAULT.value)
 _POLL_S = 0.1
 _DAEMON_STOP_S = 8.0  # a daemon's bounded shutdown, then SIGKILL
 _END_SLACK_S = 30.0  # past the longest run: start-up, the motion wait, a loaded machine
+START_LEAD_S = 1.0  # a timed start's instant this far ahead: every command arrives before it
 
 
 @dataclass(frozen=True)
@@ -156,7 +157,7 @@ def _drive(
         try:
             _await_idle(client, plans, daemons, opts.ready_timeout_s)
             logger.info("fleet: %d daemons idle with a pose; starting them", len(plans))
-            _start_together(client, plans)
+            how = _start_together(client, plans)
             longest_s = max(tables[p.table].duration for p in plans)
             if opts.run.duration_s > 0.0:
                 longest_s = min(longest_s, opts.run.duration_s)
@@ -167,7 +168,7 @@ def _drive(
                 if any(d.poll() is not None for d in daemons):
                     break
                 time.sleep(_POLL_S)
-            statuses = [_status(client, p.robot_id) for p in plans]
+            statuses = [{**_status(client, p.robot_id), "started_by": how} for p in plans]
             logger.info("fleet: every run ended; stopping the daemons")
         finally:
             for sub in subs:
@@ -207,28 +208,43 @@ def _await_idle(
             time.sleep(_POLL_S)
 
 
-def _start_together(client: QbotClient, plans: Sequence[RobotPlan]) -> None:
-    """Every ``start`` sent at once: one thread per robot, released by one barrier."""
-    barrier = threading.Barrier(len(plans))
-    refused: list[str] = []
+def _start_together(client: QbotClient, plans: Sequence[RobotPlan]) -> str:
+    """Every robot started at one instant: a timed start (the start command's ``at``,
+    START_LEAD_S ahead on the wall clock) where the daemons take one, else every ``start``
+    sent at once (one thread per robot, released by one barrier). Says which it was."""
+    at_wall_s = time.time() + START_LEAD_S
+    refused = _send_starts(client, [p.robot_id for p in plans], {"at": at_wall_s})
+    untimed = [r for r, why in refused.items() if "unknown field" in why and "'at'" in why]
+    if untimed:  # daemons without the timed start
+        refused = {r: w for r, w in refused.items() if r not in untimed}
+        refused |= _send_starts(client, untimed, None)
+    if refused:
+        logger.warning("start refused: %s", "; ".join(f"{r}: {w}" for r, w in refused.items()))
+    return "concurrent commands" if untimed else "timed start"
+
+
+def _send_starts(
+    client: QbotClient, robots: Sequence[str], args: dict[str, Any] | None
+) -> dict[str, str]:
+    """``start`` to every robot at once; the refusals by robot id."""
+    barrier = threading.Barrier(len(robots))
+    refused: dict[str, str] = {}  # each thread writes its own key only
 
     def start(robot_id: str) -> None:
-        barrier.wait(timeout=10.0)
         try:
-            reply = client.command(robot_id, "start")
+            barrier.wait(timeout=10.0)
+            reply = client.command(robot_id, "start", args)
             if not reply.ok:
-                refused.append(f"{robot_id}: {reply.error}")
-        except TelemetryError as exc:
-            refused.append(f"{robot_id}: {exc}")
+                refused[robot_id] = str(reply.error)
+        except (TelemetryError, threading.BrokenBarrierError) as exc:
+            refused[robot_id] = str(exc)
 
-    threads = [threading.Thread(target=start, args=(p.robot_id,), name=f"fleet-start-{p.robot_id}")
-               for p in plans]  # fmt: skip
+    threads = [threading.Thread(target=start, args=(r,), name=f"fleet-start-{r}") for r in robots]
     for t in threads:
         t.start()
     for t in threads:
         t.join(timeout=15.0)
-    if refused:
-        logger.warning("start refused: %s", "; ".join(refused))
+    return refused
 
 
 def _robot_summary(
@@ -251,6 +267,7 @@ def _robot_summary(
         "mode": end.kind if end is not None else status.get("mode"),
         "reason": end.detail if end is not None else status.get("reason"),
         "start_s": running.stamp_s if running is not None else None,
+        "started_by": status.get("started_by"),
         "loop_rate_hz": loop.get("rate_hz"),
         "lateness_p99_s": loop.get("lateness_p99_s"),
         "overruns": loop.get("overruns"),
