@@ -266,7 +266,7 @@ def _robot_summary(
         **robot_truth(plan, table, track, events, opts.run.duration_s),
         "mode": end.kind if end is not None else status.get("mode"),
         "reason": end.detail if end is not None else status.get("reason"),
-        "start_s": running.stamp_s if running is not None else None,
+        "start_s": running.stamp_s - running.t_s if running is not None else None,
         "started_by": status.get("started_by"),
         "loop_rate_hz": loop.get("rate_hz"),
         "lateness_p99_s": loop.get("lateness_p99_s"),

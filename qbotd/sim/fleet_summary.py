@@ -5,9 +5,11 @@ turned into its own frame (its ``frame_rotation_rad``, as its daemon sees the wo
 its ``running`` event to its end event, against its table's nominal. The fleet figures:
 the worst truth settle time (None if a robot never settled), the minimum centre-to-centre
 distance between any two robots over the fleet's run (from the first start to the last
-end, every track put on the first's stamps), the spread of the start instants (the
-``running`` events' stamps: every process stamps with the same monotonic clock), the
-robots that faulted, and the overruns.
+end, every track put on the first's stamps), the spread of the start instants, the
+robots that faulted, and the overruns. A run's start instant is its trajectory time 0:
+its ``running`` event's stamp less the event's trajectory time (0 for a start at the
+command; a timed start's first tick comes a little after its instant, which is t = 0).
+Every process stamps with the same monotonic clock.
 """
 
 from __future__ import annotations
@@ -26,7 +28,9 @@ from qbotd.sim.fleet_formation import RobotPlan
 from qbotd.sim.truth import NO_TRUTH
 from qbotd.sim.world_truth import run_window, sim_truth
 
-__all__ = ["FleetFigures", "fleet_figures", "min_separation_m", "robot_truth", "turn_track"]
+__all__ = [
+    "FleetFigures", "at_origin", "fleet_figures", "min_separation_m", "robot_truth", "turn_track",
+]  # fmt: skip
 
 _END_KINDS = (Mode.FINISHED.value, Mode.STOPPED.value, Mode.FAULT.value)
 
@@ -65,7 +69,7 @@ def robot_truth(
     duration_s: float,
 ) -> dict[str, Any]:  # fmt: skip
     """The truth figures of one robot's run (NO_TRUTH's keys when it did not run)."""
-    window = run_window(events, min(table.duration, duration_s or table.duration))
+    window = run_window(at_origin(events), min(table.duration, duration_s or table.duration))
     if window is None or len(track) < 2:
         return NO_TRUTH.to_dict()
     own = turn_track(track, plan.frame_rotation_rad)
@@ -97,7 +101,7 @@ def fleet_figures(
     tracks: Sequence[np.ndarray],
 ) -> FleetFigures:
     """The fleet's figures from each robot's summary, events and true (lab-frame) track."""
-    starts = [_last(evs, (Mode.RUNNING.value,)) for evs in events]
+    starts = [_last(at_origin(evs), (Mode.RUNNING.value,)) for evs in events]
     ends = [_last(evs, _END_KINDS) for evs in events]
     began = [s.stamp_s for s in starts if s is not None]
     ended = [e.stamp_s for e in ends if e is not None]
@@ -120,6 +124,14 @@ def fleet_figures(
         faults=faults,
         overruns=sum(int(r.get("overruns") or 0) for r in robots),
     )
+
+
+def at_origin(events: Sequence[Event]) -> list[Event]:
+    """``events`` with each ``running`` event moved to its run's trajectory time 0."""
+    return [
+        Event(e.kind, e.stamp_s - e.t_s, e.detail, 0.0) if e.kind == Mode.RUNNING.value else e
+        for e in events
+    ]
 
 
 def _last(events: Sequence[Event], kinds: tuple[str, ...]) -> Event | None:

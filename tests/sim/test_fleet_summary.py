@@ -67,6 +67,15 @@ def test_fleet_figures_take_the_worst_robot_and_the_spread_of_the_starts() -> No
     assert figures.faults == [] and figures.overruns == 3
 
 
+def test_a_timed_start_counts_from_its_instant_not_its_first_tick() -> None:
+    tracks = [_nominal_track(100.0, 5.0, phi) for phi in (0.0, math.pi)]
+    robots = [{"robot_id": f"qbot{k}", "mode": "finished", "truth_settle_time_s": 1.0}
+              for k in (1, 2)]  # fmt: skip
+    late = [Event("running", 100.007, "started", 0.007), Event("finished", 104.0, "done")]
+    figures = fleet_figures(robots, [_run(100.0, 104.0), late], tracks)
+    assert figures.start_spread_s == pytest.approx(0.0, abs=1e-9)
+
+
 def test_a_fault_or_an_unsettled_robot_shows_in_the_fleet() -> None:
     tracks = [_nominal_track(100.0, 5.0, phi) for phi in (0.0, math.pi)]
     robots: list[dict[str, Any]] = [
