@@ -5,6 +5,8 @@ robot k's run is the single robot's."""
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -91,3 +93,12 @@ def test_the_config_key_reaches_the_driver_through_the_url(tmp_path: Path) -> No
 
 def _pose(p: tuple[float, float, float]) -> Pose2D:
     return Pose2D(*p)
+
+
+def test_sim_id_sets_the_single_robots_id(tmp_path: Path) -> None:
+    """``qbotd sim --id NAME`` reaches ``[daemon] robot_id`` (checked before anything starts)."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "qbotd", "sim", "--id", "bad id", "--no-record"],
+        capture_output=True, text=True, timeout=30, cwd=tmp_path,
+    )  # fmt: skip
+    assert proc.returncode == 2 and "daemon.robot_id" in proc.stderr, proc.stderr
