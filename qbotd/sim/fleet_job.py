@@ -123,6 +123,8 @@ def run_fleet(opts: FleetOptions) -> dict[str, Any]:
                 router.ready()
                 logger.info("fleet: world and router up, %d daemons starting", len(plans))
                 events, statuses = _drive(opts, plans, tables, endpoint, daemons)
+            except StartupError as exc:
+                raise StartupError(f"{exc}{_last_words(directory, len(daemons))}") from None
             finally:
                 for proc in daemons:
                     terminate(proc, timeout_s=_DAEMON_STOP_S)
@@ -134,6 +136,16 @@ def run_fleet(opts: FleetOptions) -> dict[str, Any]:
         for i, plan in enumerate(plans)
     ]
     return {"robots": robots, "fleet": fleet_figures(robots, events, tracks).to_dict()}
+
+
+def _last_words(directory: Path, n: int) -> str:
+    """The last stderr line of each daemon that wrote one (why a start-up failed)."""
+    words = []
+    for k in range(1, n + 1):
+        lines = (directory / f"robot-{k}.log").read_text(errors="replace").strip().splitlines()
+        if lines:
+            words.append(f"robot {k}: {lines[-1][-200:]}")
+    return "; " + "; ".join(words) if words else ""
 
 
 def _start_daemon(config: Path, log: Path) -> subprocess.Popen[str]:
