@@ -169,18 +169,23 @@ def _drive(
         try:
             _await_idle(client, plans, daemons, opts.ready_timeout_s)
             logger.info("fleet: %d daemons idle with a pose; starting them", len(plans))
-            how = _start_together(client, plans)
+            how, refused = _start_together(client, plans)
+            started = [p for p in plans if p.robot_id not in refused]
             longest_s = max(tables[p.table].duration for p in plans)
             if opts.run.duration_s > 0.0:
                 longest_s = min(longest_s, opts.run.duration_s)
             deadline = time.monotonic() + longest_s + _END_SLACK_S
             while time.monotonic() < deadline and not all(
-                any(e.kind in _END_KINDS for e in events.of(p.robot_id)) for p in plans
+                any(e.kind in _END_KINDS for e in events.of(p.robot_id)) for p in started
             ):
                 if any(d.poll() is not None for d in daemons):
                     break
                 time.sleep(_POLL_S)
-            statuses = [{**_status(client, p.robot_id), "started_by": how} for p in plans]
+            statuses = [
+                {**_status(client, p.robot_id), "started_by": how,
+                 "start_refused": refused.get(p.robot_id)}
+                for p in plans
+            ]  # fmt: skip
             logger.info("fleet: every run ended; stopping the daemons")
         finally:
             for sub in subs:
@@ -220,10 +225,11 @@ def _await_idle(
             time.sleep(_POLL_S)
 
 
-def _start_together(client: QbotClient, plans: Sequence[RobotPlan]) -> str:
+def _start_together(client: QbotClient, plans: Sequence[RobotPlan]) -> tuple[str, dict[str, str]]:
     """Every robot started at one instant: a timed start (the start command's ``at``,
     START_LEAD_S ahead on the wall clock) where the daemons take one, else every ``start``
-    sent at once (one thread per robot, released by one barrier). Says which it was."""
+    sent at once (one thread per robot, released by one barrier). Says which it was, and
+    which robots refused."""
     at_wall_s = time.time() + START_LEAD_S
     refused = _send_starts(client, [p.robot_id for p in plans], {"at": at_wall_s})
     untimed = [r for r, why in refused.items() if "unknown field" in why and "'at'" in why]
@@ -232,7 +238,7 @@ def _start_together(client: QbotClient, plans: Sequence[RobotPlan]) -> str:
         refused |= _send_starts(client, untimed, None)
     if refused:
         logger.warning("start refused: %s", "; ".join(f"{r}: {w}" for r, w in refused.items()))
-    return "concurrent commands" if untimed else "timed start"
+    return ("concurrent commands" if untimed else "timed start"), refused
 
 
 def _send_starts(
@@ -277,9 +283,11 @@ def _robot_summary(
         **own,
         **robot_truth(plan, table, track, events, opts.run.duration_s),
         "mode": end.kind if end is not None else status.get("mode"),
-        "reason": end.detail if end is not None else status.get("reason"),
+        "reason": end.detail if end is not None else (
+            status.get("start_refused") or status.get("reason")),
         "start_s": running.stamp_s - running.t_s if running is not None else None,
         "started_by": status.get("started_by"),
+        "start_refused": status.get("start_refused"),
         "loop_rate_hz": loop.get("rate_hz"),
         "lateness_p99_s": loop.get("lateness_p99_s"),
         "overruns": loop.get("overruns"),
