@@ -45,7 +45,7 @@ def test_the_natnet_url_wins_over_its_section() -> None:
     assert (n.server, n.command_port, n.rigid_body_id) == ("10.0.0.5", 1600, 4)
     assert (n.multicast_group, n.data_port, n.local_interface) == ("239.255.42.99", 1700, "10.0.0.2")
     assert options_for_url(DriverUrl.parse("natnet:"), n, "natnet") == n
-    with pytest.raises(DriverOptionError, match=r"unknown parameter 'rigid' \(known: body, multicast, data_port, local\)"):
+    with pytest.raises(DriverOptionError, match=r"unknown parameter 'rigid' \(known: body, multicast, data_port, local, rotation\)"):
         options_for_url(DriverUrl.parse("natnet://h?rigid=1"), n, "natnet")
     with pytest.raises(DriverOptionError, match=r"'natnet://h\?multicast=10\.0\.0\.1': multicast_group"):
         options_for_url(DriverUrl.parse("natnet://h?multicast=10.0.0.1"), n, "natnet")
