@@ -14,6 +14,7 @@ import pytest
 from drivers.hal import Pose2D
 from drivers.natnet.options import NatNetOptions, options_for_url
 from drivers.natnet.sim.truth import motive_pose
+from drivers.options import DriverOptionError
 from drivers.pose.projection import GroundProjection
 from gains import load_table
 from qbotd.control.table_source import resolve_table
@@ -102,3 +103,8 @@ def test_sim_id_sets_the_single_robots_id(tmp_path: Path) -> None:
         capture_output=True, text=True, timeout=30, cwd=tmp_path,
     )  # fmt: skip
     assert proc.returncode == 2 and "daemon.robot_id" in proc.stderr, proc.stderr
+
+
+def test_a_non_finite_frame_rotation_is_refused_by_its_key() -> None:
+    with pytest.raises(DriverOptionError, match=r"natnet\.frame_rotation_rad"):
+        NatNetOptions(frame_rotation_rad=math.inf).check("natnet")
