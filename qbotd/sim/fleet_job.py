@@ -189,7 +189,7 @@ def _drive(
             logger.info("fleet: every run ended; stopping the daemons")
         finally:
             for sub in subs:
-                sub.undeclare()  # type: ignore[no-untyped-call]
+                sub.undeclare()
     return [events.of(p.robot_id) for p in plans], statuses
 
 
