@@ -181,10 +181,15 @@ class PoseSource(Protocol):
     set_reference_angle: the next heading is unwrapped onto the 2 pi branch nearest the
     angle (called before each run with the trajectory's start heading). untracked_reason:
     why there is no pose now, one line (not called every tick). first_pose_timeout_s: how
-    long the service waits for a first pose at start-up (0: forever).
+    long the service waits for a first pose at start-up (0: forever). frame_rotation_rad:
+    the turn of the source's frame against the world's ground frame (pose = R(turn) ground;
+    0 for most sources), so poses can be given back in the world frame.
     """
 
     first_pose_timeout_s: float
+
+    @property
+    def frame_rotation_rad(self) -> float: ...
 
     def latest(self) -> PoseSample | None: ...
 
@@ -199,6 +204,7 @@ class PoseSourceBase:
     """Defaults for a pose source: no unwrapping to prime, no diagnosis, no start-up limit."""
 
     first_pose_timeout_s: float = 0.0
+    frame_rotation_rad: float = 0.0
 
     def set_reference_angle(self, theta_rad: float) -> None:
         """Nothing to prime: the source's headings are already continuous."""

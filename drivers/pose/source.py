@@ -48,6 +48,11 @@ class MocapPoseSource(PoseSourceBase):
         self._seen: tuple[int, float] | None = None
         self._sample: PoseSample | None = None
 
+    @property
+    def frame_rotation_rad(self) -> float:  # type: ignore[override]
+        """The projection's turn of the ground frame (``[natnet] frame_rotation_rad``)."""
+        return self.pipeline.projection.frame_rotation_rad
+
     def set_reference_angle(self, theta_rad: float) -> None:
         """The next heading is unwrapped onto the branch nearest ``theta_rad``."""
         with self._lock:

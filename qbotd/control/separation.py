@@ -25,6 +25,7 @@ from typing import Protocol
 from drivers.hal import Pose2D
 from gains import GainTable
 from qbotd.config import SafetySection
+from qbotd.control.frames import xy_to_world
 
 __all__ = [
     "NO_NEIGHBOURS",
@@ -88,12 +89,18 @@ def separation_detail(n: Neighbour, distance_m: float, limit_m: float) -> str:
 class SeparationGuard:
     """The loop thread's view of the neighbours: seen and lost events, the nearest one.
 
-    safety: the limits; emit(kind, detail, stamp_s): the daemon's event output. ``source``
+    safety: the limits; emit(kind, detail, stamp_s): the daemon's event output; turn_rad:
+    the pose source's frame turn (qbotd.control.frames): the robot's poses are given back in
+    the world frame, where the other robots publish theirs. ``source``
     is set once by the service before the loop runs (NO_NEIGHBOURS until then, and with
     ``separation_m = 0``).
     """
 
-    def __init__(self, safety: SafetySection, emit: Callable[[str, str, float], None]) -> None:
+    def __init__(
+        self, safety: SafetySection, emit: Callable[[str, str, float], None],
+        turn_rad: float = 0.0,
+    ) -> None:  # fmt: skip
+        self._turn_rad = turn_rad
         self._limit_m = safety.separation_m
         self._timeout_s = safety.neighbour_timeout_s
         self._emit = emit
@@ -118,7 +125,8 @@ class SeparationGuard:
             self._track(table, now_s)
         if not (math.isfinite(pose[0]) and math.isfinite(pose[1])):
             return
-        near = nearest(pose[0], pose[1], table, now_s, self._timeout_s)
+        x_m, y_m = xy_to_world(pose[0], pose[1], self._turn_rad) if self._turn_rad else pose[:2]
+        near = nearest(x_m, y_m, table, now_s, self._timeout_s)
         if near is not None and near[1] < self._limit_m:
             self._too_close = near  # worded only if it stops a run (violation)
 
@@ -154,9 +162,9 @@ class SeparationGuard:
             return None
         neighbours = self.source.snapshot()
         x0, y0 = (float(v) for v in table.nominal_at(0.0)[0][:2])
-        places = [("the start pose", x0, y0)]
+        places = [("the start pose", *xy_to_world(x0, y0, self._turn_rad))]
         if pose is not None:
-            places.insert(0, ("the robot", pose.x_m, pose.y_m))
+            places.insert(0, ("the robot", *xy_to_world(pose.x_m, pose.y_m, self._turn_rad)))
         for what, x_m, y_m in places:
             near = nearest(x_m, y_m, neighbours, now_s, self._timeout_s)
             if near is not None and near[1] < self._limit_m:

@@ -22,6 +22,7 @@ from qbotd.config import Config
 from qbotd.config.corrections import control_params
 from qbotd.control.controller import control
 from qbotd.control.estimate import PoseEstimator
+from qbotd.control.frames import to_world
 from qbotd.control.fusion import FusedPose
 from qbotd.control.modes import ACTIVE_MODES, Mode
 from qbotd.control.safety import active_run_reason, base_event_reason
@@ -86,7 +87,8 @@ class Daemon(RequestPort):
         self._halt = False  # after a fault: zero until the base's feedback shows it at rest
         self._log = RunLog(self._capacity(table))
         self._prime_heading()
-        self.separation = SeparationGuard(config.safety, self._emit)  # source: the service's
+        self._turn_rad = pose_source.frame_rotation_rad  # outputs in the world frame (frames)
+        self.separation = SeparationGuard(config.safety, self._emit, self._turn_rad)
 
     @property
     def run_duration_s(self) -> float:
@@ -157,6 +159,9 @@ class Daemon(RequestPort):
             self._halt = not self.base.stopped()  # at once for a base that obeys at once
         self.base.command(cmd)
         self._estimator.sent(now_s, cmd, self.params)
+        raw = est.measured
+        if self._turn_rad:
+            pose, nominal, error, raw = to_world(self._turn_rad, pose, nominal, error, raw)
         rec = TickRecord(
             seq=self.seq,
             t_s=self.t_s,
@@ -170,7 +175,7 @@ class Daemon(RequestPort):
             pose_age_s=fused.age_s,
             lateness_s=lateness_s,
             compute_s=compute_s,
-            pose_measured=est.measured,
+            pose_measured=raw,
         )
         for output in self.outputs:
             output.record_tick(rec)

@@ -26,6 +26,11 @@ class DelayedPoseSource:
         self._pending: collections.deque[PoseSample] = collections.deque()
         self._last: PoseSample | None = None
 
+    @property
+    def frame_rotation_rad(self) -> float:
+        """The inner source's."""
+        return float(getattr(self.inner, "frame_rotation_rad", 0.0))
+
     def set_reference_angle(self, theta_rad: float) -> None:
         """Passed to the inner source."""
         setter = getattr(self.inner, "set_reference_angle", None)
