@@ -24,8 +24,9 @@ import zenoh
 
 from drivers.cliargs import positive
 from qbotd.telemetry import RobotKeys, TelemetryError, ZenohSettings, make_zenoh_config, to_json
-from qbotd.telemetry.diagnose import connected, endpoints_of, not_connected, open_session
+from qbotd.telemetry.diagnose import connected, endpoints_of, not_connected
 from qbotd.telemetry.keys import ROOT
+from qbotd.telemetry.sessions import open_sessions
 
 if TYPE_CHECKING:
     from qbotd.recording.fleet import FleetCounters, FleetRecorder
@@ -122,9 +123,12 @@ def run_record(args: argparse.Namespace, settings: ZenohSettings) -> int:
     from qbotd.recording.fleet import FleetRecorder
 
     config = make_zenoh_config(settings, client=True)
-    session = open_session(config)
+    # a zenoh client keeps one connection: one session per --connect endpoint in client mode
+    sessions, unreachable = open_sessions(settings, config, endpoints_of(config, "connect"))
+    for why in unreachable:
+        print(f"qbotctl: warning: {why}", file=sys.stderr)
     try:
-        if not connected(session):
+        if not any(connected(session) for session in sessions):
             raise not_connected(endpoints_of(config, "connect"))
         recorder = FleetRecorder(args.out, robots=args.robots, queue_size=args.queue)
         try:
@@ -133,10 +137,11 @@ def run_record(args: argparse.Namespace, settings: ZenohSettings) -> int:
             print(f"qbotctl: error: {exc}", file=sys.stderr)
             return 1
         began = time.monotonic()
-        counters = _record(session, recorder, args)
+        counters = _record(sessions, recorder, args)
         _report(counters, args.out, time.monotonic() - began, as_json=args.json)
     finally:
-        session.close()  # type: ignore[no-untyped-call]
+        for session in sessions:
+            session.close()  # type: ignore[no-untyped-call]
     if counters.failure is not None:
         print(f"qbotctl: error: writing {args.out} failed: {counters.failure}", file=sys.stderr)
         return 1
@@ -147,7 +152,7 @@ def run_record(args: argparse.Namespace, settings: ZenohSettings) -> int:
 
 
 def _record(
-    session: zenoh.Session, recorder: FleetRecorder, args: argparse.Namespace
+    sessions: list[zenoh.Session], recorder: FleetRecorder, args: argparse.Namespace
 ) -> FleetCounters:
     """Subscribe, wait for the end, unsubscribe, then close the recorder (whatever failed)."""
     feed = recorder.feed
@@ -158,7 +163,7 @@ def _record(
     subs: list[zenoh.Subscriber[None]] = []
     try:
         for key in _keys(args.robots):
-            subs.append(session.declare_subscriber(key, on_sample))
+            subs.extend(session.declare_subscriber(key, on_sample) for session in sessions)
         wait_for_stop(args.duration)
     finally:
         for sub in subs:  # no sample comes in after this: the counts are final at close
