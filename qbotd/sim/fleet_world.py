@@ -7,10 +7,8 @@ temporary directory (drivers/sim/__main__.py).
 
 from __future__ import annotations
 
-import selectors
 import subprocess
 import sys
-import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -19,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from qbotd.runtime.driver_factory import StartupError
+from qbotd.sim.child import await_line, terminate
 from qbotd.sim.world_job import READY_TIMEOUT_S, STOP_TIMEOUT_S
 from qbotd.sim.world_truth import read_floats
 
@@ -33,43 +32,6 @@ def parse_pairs(line: str) -> list[tuple[str, str]]:
     if not bases or len(bases) != len(poses):
         raise StartupError(f"world simulator's READY line is not understood: {line!r}")
     return list(zip(bases, poses, strict=True))
-
-
-def await_line(proc: subprocess.Popen[str], prefix: str, timeout_s: float, what: str) -> str:
-    """The first stdout line of ``proc`` starting with ``prefix``, within ``timeout_s``."""
-    if proc.stdout is None:
-        raise StartupError(f"{what} has no stdout")
-    selector = selectors.DefaultSelector()
-    selector.register(proc.stdout, selectors.EVENT_READ)
-    deadline = time.monotonic() + timeout_s
-    try:
-        while time.monotonic() < deadline:
-            if proc.poll() is not None:
-                raise StartupError(f"{what} exited with status {proc.returncode}")
-            if selector.select(timeout=0.2):
-                line = proc.stdout.readline()
-                if line.startswith(prefix):
-                    return line
-    finally:
-        selector.close()
-    raise StartupError(f"{what} not ready within {timeout_s:g} s")
-
-
-def terminate(proc: subprocess.Popen[str], timeout_s: float = 3.0) -> None:
-    """SIGTERM, a bounded wait, then SIGKILL; close the pipes."""
-    if proc.poll() is None:
-        proc.terminate()
-        try:
-            proc.wait(timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=3.0)
-    for stream in (proc.stdin, proc.stdout):
-        if stream is not None:
-            try:
-                stream.close()
-            except OSError:
-                pass
 
 
 @dataclass

@@ -10,11 +10,9 @@ from __future__ import annotations
 import dataclasses
 import logging
 import os
-import selectors
 import subprocess
 import sys
 import tempfile
-import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -24,6 +22,7 @@ import numpy as np
 
 from qbotd.config import Config, DriversSection
 from qbotd.runtime.driver_factory import StartupError
+from qbotd.sim.child import await_line, terminate
 from qbotd.sim.world_truth import read_floats
 
 __all__ = ["WorldProcess", "sim_config", "world_process"]
@@ -52,7 +51,7 @@ class WorldProcess:
 
     def stop(self) -> None:
         """End the simulator (SIGTERM: it writes its logs), waiting a bounded time."""
-        _terminate(self.proc, timeout_s=STOP_TIMEOUT_S)
+        terminate(self.proc, timeout_s=STOP_TIMEOUT_S)
 
     def truth_track(self) -> np.ndarray:
         """After :meth:`stop`: the true track, rows (stamp_s, x_m, y_m, theta_rad)."""
@@ -97,7 +96,7 @@ def world_process(
             yield WorldProcess(proc, link, ready.device, ready.command_port, ready.base_url,
                                ready.pose_url, truth, pickups)  # fmt: skip
         finally:
-            _terminate(proc)
+            terminate(proc)
 
 
 @dataclass(frozen=True)
@@ -119,39 +118,7 @@ class _Ready:
 
 
 def _await_ready(proc: subprocess.Popen[str]) -> _Ready:
-    if proc.stdout is None:
-        raise StartupError("world simulator has no stdout")
-    selector = selectors.DefaultSelector()
-    selector.register(proc.stdout, selectors.EVENT_READ)
-    deadline = time.monotonic() + READY_TIMEOUT_S
-    try:
-        while time.monotonic() < deadline:
-            if proc.poll() is not None:
-                raise StartupError(f"world simulator exited with status {proc.returncode}")
-            if not selector.select(timeout=0.2):
-                continue
-            line = proc.stdout.readline()
-            if line.startswith("READY "):
-                return _Ready.parse(line)
-    finally:
-        selector.close()
-    raise StartupError(f"world simulator not ready within {READY_TIMEOUT_S:g} s")
-
-
-def _terminate(proc: subprocess.Popen[str], timeout_s: float = 3.0) -> None:
-    if proc.poll() is None:
-        proc.terminate()
-        try:
-            proc.wait(timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=3.0)
-    for stream in (proc.stdin, proc.stdout):
-        if stream is not None:
-            try:
-                stream.close()
-            except OSError:
-                pass
+    return _Ready.parse(await_line(proc, "READY ", READY_TIMEOUT_S, "world simulator"))
 
 
 def sim_config(
