@@ -20,7 +20,6 @@ def qbotd_bench(*args: str, timeout_s: float = 180.0) -> subprocess.CompletedPro
 
 @pytest.mark.system
 @pytest.mark.slow
-@pytest.mark.timing  # the main job inside faults on base silence on a loaded machine (README)
 def test_one_short_run_reports_every_figure() -> None:
     proc = qbotd_bench(
         "--cpu-seconds", "2", "--latency-seconds", "2", "--flood-seconds", "1", "--quick",

@@ -19,7 +19,7 @@ from tests.system.conftest import Spawn, StateLog, finite3, free_port, sim_args
 pytestmark = [pytest.mark.system, pytest.mark.timing]
 
 DURATION_S = 8.0
-PAIRS = 3
+PAIRS = 2  # the best of two pairs: CI's time is near its 15-minute limit
 RATE_TOLERANCE = 0.02
 # Generous: on the shared VM the p99 lateness of one 8 s run alone spreads 0.5 to 2.0 ms
 # (three runs without telemetry, one CI run); telemetry that held up the loop would show
