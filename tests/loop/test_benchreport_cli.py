@@ -20,6 +20,7 @@ def qbotd_bench(*args: str, timeout_s: float = 180.0) -> subprocess.CompletedPro
 
 @pytest.mark.system
 @pytest.mark.slow
+@pytest.mark.timing  # beside another test worker the job's status query times out (not understood)
 def test_one_short_run_reports_every_figure() -> None:
     proc = qbotd_bench(
         "--cpu-seconds", "2", "--latency-seconds", "2", "--flood-seconds", "1", "--quick",
