@@ -35,7 +35,7 @@ from drivers.kobuki.protocol import (
 from drivers.kobuki.ptylink import PtyLink
 from drivers.kobuki.sensors import SensorState, SensorSynth, with_replies
 from drivers.plant import DiffDrivePlant
-from drivers.threads import NamedThread
+from drivers.ticker import SpreadTicker
 
 __all__ = ["KobukiFirmware", "ReceivedCommand"]
 
@@ -93,8 +93,7 @@ class KobukiFirmware:
         )
         self._sensors = SensorState(battery_v=battery_v, charger=charger)
         self._lock = threading.Lock()
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
+        self._ticker: SpreadTicker | None = None
         self._parser = PacketParser()
         self._faults = WireFaults(self._rng)
         self._silent_until_s = 0.0
@@ -107,18 +106,19 @@ class KobukiFirmware:
 
     def start(self) -> str:
         """Create the pty and the link and start serving; returns the pty device path."""
-        if self._thread is not None:
+        if self._ticker is not None:
             raise RuntimeError("firmware already started")
         self._first_device = self._link.open()
-        self._thread = NamedThread(target=self._run, name="kobuki-firmware", daemon=True)
-        self._thread.start()
+        self._ticker = SpreadTicker(
+            self._period_s, self._on_tick, name="kobuki-firmware", max_lag_s=_MAX_LAG_S
+        )
+        self._ticker.start()
         return self._first_device
 
     def stop(self) -> None:
         """Stop serving, close the pty and remove the link."""
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=2.0)
+        if self._ticker is not None:
+            self._ticker.stop(timeout_s=2.0)
         self._link.close()
 
     def __enter__(self) -> KobukiFirmware:
@@ -210,20 +210,13 @@ class KobukiFirmware:
 
     # -- the firmware loop -----------------------------------------------------------
 
-    def _run(self) -> None:
-        next_s = last_s = time.monotonic()
-        while not self._stop.wait(max(0.0, next_s - time.monotonic())):
-            now = time.monotonic()
-            if now - next_s > _MAX_LAG_S:
-                dt_ms, next_s = round((now - last_s) * 1000.0), now
-            else:
-                dt_ms = round(self._period_s * 1000.0)
-            next_s += self._period_s
-            last_s = now
-            try:
-                self._tick(now, dt_ms)
-            except OSError as exc:
-                logger.warning("firmware tick failed: %s", exc)
+    def _on_tick(self, now: float, dt_s: float) -> None:
+        """One feedback period, run by whichever ticker thread woke first (see
+        drivers/ticker.py: a simulated microcontroller must not stop with one stalled CPU)."""
+        try:
+            self._tick(now, round(dt_s * 1000.0))
+        except OSError as exc:
+            logger.warning("firmware tick failed: %s", exc)
 
     def _tick(self, now: float, dt_ms: int) -> None:
         with self._lock:

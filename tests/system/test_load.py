@@ -1,7 +1,7 @@
 """Four default ``qbotd sim`` runs at once beside two CPU hogs: all four finish while the
-machine itself keeps running; a run may stop on a base-silence fault only when the host
-stopped the whole machine for longer than the silence limit (seen by a process that only
-sleeps), and then the base is stopped.
+machine itself keeps running; when the host stalled a CPU for longer than the silence limit
+(seen by a process that only sleeps), at most one run of the four may stop on a base-silence
+fault, and then the base is stopped.
 
 The issue's headline: on a 2-core machine doing other work, runs faulted on "base feedback
 silent (limit 100 ms)" and of four started at once none finished. The causes found (by
@@ -12,9 +12,13 @@ the recorder's per-call cost (half the daemon's CPU), a thread stepping the plan
 a second, the busy-wait tail. This runs the scenario with the default configuration (limit
 100 ms, recording and telemetry on).
 
-On the shared development VM, two CPU hogs make its host throttle the whole machine in
-~100 ms slices at times (a sleeping process sees 100 ms gaps, /proc/stat counts them as
-steal); a base silent for 101 ms is then real, for every process at once.
+On the shared development VM, two CPU hogs make its host throttle one virtual CPU at a
+time in ~100 ms slices, about once a second each (a sleeping process sees 100 ms gaps,
+/proc/stat counts them as steal), while the other CPU runs on. The simulated firmware's
+single thread, asleep on the stalled CPU, then went quiet while the daemon listened on the
+other: 0 of 4 runs finished. The firmware now ticks from one thread per CPU
+(``drivers/ticker.py``) and 15 of 16 runs finished in four trials with 26 to 31 stalls each;
+what remains is a stall that catches the simulator's process holding the GIL.
 
 Each run and each hog is its own session, as separate programs started by a user are (on a
 kernel with autogroup scheduling each session is one scheduling group).
@@ -118,9 +122,11 @@ def test_four_runs_beside_two_cpu_hogs_finish_or_stop_on_real_silence(
         # The machine itself kept running: every run finishes (the issue's acceptance).
         assert finished == list(range(RUNS)), ends
     else:
-        # The host stopped the whole machine for longer than the silence limit at least
-        # once (seen by a process that only sleeps). A run may then fault on base silence,
-        # which stops the base; nothing else is allowed.
+        # The host stalled a CPU for longer than the silence limit at least once (seen by a
+        # process that only sleeps). One run of the four may then fault on base silence,
+        # which stops the base; nothing else is allowed. (Before the spread ticker: none of
+        # the four finished.)
+        assert len(finished) >= RUNS - 1, (ends, stalls)
         for i, (mode, reason, _) in enumerate(ends):
             if i not in finished:
                 assert mode == "fault" and "silent" in reason, (ends[i], stalls)

@@ -1,0 +1,107 @@
+"""The spread ticker: one tick per period, from threads pinned to different CPUs, never two
+at once, skipping ahead after a stall; and the simulated Kobuki firmware ticks through it."""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from drivers.kobuki.firmware import KobukiFirmware
+from drivers.plant import DiffDrivePlant
+from drivers.ticker import SpreadTicker, spread_cpus
+
+MULTI_CPU = len(os.sched_getaffinity(0)) >= 2
+
+
+def pinned_cpus(thread_name: str) -> list[str]:
+    """The allowed-CPU lists of this process's OS threads called ``thread_name``."""
+    out = []
+    for task in Path("/proc/self/task").iterdir():
+        try:
+            name = (task / "comm").read_text().strip()
+            status = (task / "status").read_text()
+        except OSError:
+            continue
+        if name == thread_name:
+            line = next(x for x in status.splitlines() if x.startswith("Cpus_allowed_list"))
+            out.append(line.split(":", 1)[1].strip())
+    return sorted(out)
+
+
+def test_spread_cpus_names_distinct_allowed_cpus() -> None:
+    allowed = os.sched_getaffinity(0)
+    cpus = spread_cpus(2)
+    assert spread_cpus(1) == [None]
+    if len(allowed) < 2:
+        assert cpus == [None]
+    else:
+        assert len(cpus) == 2 and len(set(cpus)) == 2 and set(cpus) <= allowed
+    with pytest.raises(ValueError):
+        spread_cpus(0)
+
+
+@pytest.mark.skipif(not MULTI_CPU, reason="needs two CPUs")
+def test_one_tick_per_period_never_two_at_once_from_threads_on_two_cpus() -> None:
+    inside = threading.Lock()
+    overlaps = 0
+    dts: list[float] = []
+    threads: set[str] = set()
+
+    def tick(_now_s: float, dt_s: float) -> None:
+        nonlocal overlaps
+        if not inside.acquire(blocking=False):
+            overlaps += 1
+            return
+        dts.append(dt_s)
+        threads.add(str(threading.get_ident()))
+        time.sleep(0.001)
+        inside.release()
+
+    ticker = SpreadTicker(0.02, tick, name="test-ticker", max_lag_s=0.2)
+    ticker.start()
+    try:
+        time.sleep(0.05)
+        assert pinned_cpus("test-ticker") == sorted(str(c) for c in spread_cpus(2))
+        time.sleep(0.45)
+    finally:
+        ticker.stop()
+    assert overlaps == 0
+    # 0.5 s at 50 Hz is 25 ticks; a busy machine delays some, never doubles them.
+    assert 10 <= len(dts) <= 27, len(dts)
+    assert ticker.ticks == len(dts)
+    assert all(dt == pytest.approx(0.02) for dt in dts)
+    assert not any(t.name == "test-ticker" and t.is_alive() for t in threading.enumerate())
+
+
+def test_a_stalled_tick_skips_ahead_instead_of_bursting() -> None:
+    dts: list[float] = []
+
+    def tick(_now_s: float, dt_s: float) -> None:
+        dts.append(dt_s)
+        if len(dts) == 2:
+            time.sleep(0.3)  # the tick itself stalls, far past max_lag_s
+
+    ticker = SpreadTicker(0.02, tick, name="test-stall", max_lag_s=0.1)
+    ticker.start()
+    try:
+        deadline = time.monotonic() + 5.0
+        while len(dts) < 5 and time.monotonic() < deadline:
+            time.sleep(0.01)
+    finally:
+        ticker.stop()
+    assert len(dts) >= 4
+    assert dts[2] > 0.25  # one tick carrying the whole stall, not 15 ticks in a burst
+    assert all(dt == pytest.approx(0.02) for dt in dts[3:])
+
+
+@pytest.mark.skipif(not MULTI_CPU, reason="needs two CPUs")
+def test_the_simulated_firmware_ticks_from_one_thread_per_cpu(tmp_path: Path) -> None:
+    with KobukiFirmware(DiffDrivePlant(), link_path=tmp_path / "kobuki") as firmware:
+        time.sleep(0.2)
+        assert pinned_cpus("kobuki-firmware") == sorted(str(c) for c in spread_cpus(2))
+        assert firmware.packets_sent >= 3
+    assert pinned_cpus("kobuki-firmware") == []
