@@ -17,8 +17,8 @@ time in ~100 ms slices, about once a second each (a sleeping process sees 100 ms
 /proc/stat counts them as steal), while the other CPU runs on. The simulated firmware's
 single thread, asleep on the stalled CPU, then went quiet while the daemon listened on the
 other: 0 of 4 runs finished. The firmware now ticks from one thread per CPU
-(``drivers/ticker.py``) and 15 of 16 runs finished in four trials with 26 to 31 stalls each;
-what remains is a stall that catches the simulator's process holding the GIL.
+(``drivers/ticker.py``) and 26 of 28 runs finished in seven trials with 23 to 32 stalls
+each; what remains is likely a stall that catches the simulator's process holding the GIL.
 
 Each run and each hog is its own session, as separate programs started by a user are (on a
 kernel with autogroup scheduling each session is one scheduling group).
