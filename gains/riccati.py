@@ -28,7 +28,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from gains.errors import SolverError
 from gains.reference import FloatArray, Reference
@@ -111,6 +110,9 @@ def _integrate_backwards(
             progress(t_s)
         theta, v = reference.heading_speed(t_s)
         return _riccati_rhs(y.reshape(3, 3), theta, v, r_inv, q).ravel()
+
+    from scipy.integrate import solve_ivp  # here: scipy costs ~0.4 s to import, and a
+    # process that only loads tables (the daemon, every qbotctl) never solves
 
     sol = solve_ivp(
         rhs,

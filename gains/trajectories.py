@@ -13,7 +13,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from gains.errors import TrajectoryError
 from gains.reference import FloatArray, Profile, Reference
@@ -184,6 +183,8 @@ class WaypointCurve(Reference):
                 f"waypoints: times must increase, but t = {t[i + 1]} follows {t[i]}"
             )
         self.t_s, self.x_m, self.y_m = t, x, y
+        from scipy.interpolate import CubicSpline  # here: see gains.riccati
+
         self._spline = CubicSpline(t, np.stack([x, y], axis=1), bc_type="natural")
         self.end_s = float(t[-1])
 
