@@ -126,9 +126,12 @@ def explain_no_answer(
     alive_key = RobotKeys(robot_id).alive
     replies = session.liveliness().get(alive_key, timeout=min(timeout_s, _PROBE_S))
     if any(reply.ok is not None for reply in replies):
+        # Through a router (client mode) its policy may be the one that denied.
+        via_router = bool(list(session.info.routers_zid()))
+        whose = "the router's or the daemon's" if via_router else "the daemon's"
         return AccessDeniedError(
             f"robot {robot_id!r} is alive but {key} is not open to this session: access "
-            "denied by the daemon's zenoh access control (use credentials allowed to query "
+            f"denied by {whose} zenoh access control (use credentials allowed to query "
             "it, e.g. deploy/zenoh/operator.json5 to command)"
         )
     return NoReplyError(

@@ -79,8 +79,8 @@ def test_student_commands_their_own_robot_only(fleet: Fleet) -> None:
         assert qbot1.wait_for(lambda: states, 3.0), "a student reads every robot's state"
         sub.undeclare()
         for verb in ("start", "stop"):
-            with pytest.raises(AccessDeniedError, match="access denied"):
-                student.command("qbot1", verb)
+            with pytest.raises(AccessDeniedError, match="denied by the router's or the daemon's"):
+                student.command("qbot1", verb)  # through the router: its policy may deny
         assert raw_command_replies(student, "qbot/qbot1/cmd/start") == 0
         assert fleet.commands_received("qbot1") == 0 and qbot1.mode == "idle"
 
