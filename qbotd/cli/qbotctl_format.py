@@ -19,7 +19,21 @@ def format_status(status: dict[str, Any]) -> str:
         if isinstance(values, dict) and values:
             shown = ", ".join(f"{k}={v}" for k, v in values.items())
             lines.append(f"  {group}: {shown}")
+    neighbours = status.get("neighbours") or {}
+    if isinstance(neighbours, dict) and neighbours:
+        heard = ", ".join(_neighbour(k, v) for k, v in neighbours.items() if isinstance(v, dict))
+        lines.append(f"  neighbours: {heard}")
     return "\n".join(lines)
+
+
+def _neighbour(robot_id: str, n: dict[str, Any]) -> str:
+    """``qbot2 at (0.450, 0.050) m, 12 ms ago`` (``, forgotten`` once past the timeout)."""
+    try:
+        where = f"{robot_id} at ({float(n['x_m']):.3f}, {float(n['y_m']):.3f}) m, "
+        text = where + f"{float(n['age_s']) * 1e3:.0f} ms ago"
+    except (KeyError, TypeError, ValueError):
+        return f"{robot_id} (malformed)"
+    return text if n.get("fresh", True) else text + ", forgotten"
 
 
 def format_sample(s: StateSample) -> str:

@@ -6,6 +6,7 @@ Called from a zenoh thread: it only reads values the loop thread writes atomical
 from __future__ import annotations
 
 import math
+import time
 from typing import Any
 
 from qbotd.recording.run import RunRecordings
@@ -48,6 +49,14 @@ class StatusBoard:
             extra["last_run"] = {k: v for k, v in d.summary.to_dict().items() if k != "final_error"}
         if d.timed.info is not None:  # when the latest run began (qbotd.runtime.start_at)
             extra["run_start"] = d.timed.info.to_dict()
+        table = d.separation.source.snapshot()  # a mapping zenoh swaps, never edits
+        if table:
+            now_s, timeout_s = time.monotonic(), d.config.safety.neighbour_timeout_s
+            extra["neighbours"] = {
+                robot_id: {"x_m": n.x_m, "y_m": n.y_m, "age_s": now_s - n.heard_s,
+                           "fresh": now_s - n.heard_s <= timeout_s}
+                for robot_id, n in sorted(table.items())
+            }  # fmt: skip
         rec = self._recordings
         extra["recording"] = {"state": "off"} if rec is None else rec.state.to_dict()
         return Status(

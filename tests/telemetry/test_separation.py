@@ -210,6 +210,10 @@ def test_a_start_beside_a_neighbour_is_refused_until_it_is_forgotten(rig: Solo) 
             "refused: the robot (0.400, 0.000) m is 0.071 m from ghost at (0.450, 0.050) m"
         ), refused
         assert refused.error.endswith("closer than [safety] separation_m 0.4 m")
+        listed = client.status("qbot")["neighbours"]  # what the daemon hears, in its status
+        assert set(listed) == {"ghost"} and listed["ghost"]["fresh"] is True
+        assert (listed["ghost"]["x_m"], listed["ghost"]["y_m"]) == (0.45, 0.05)
+        assert 0.0 <= listed["ghost"]["age_s"] < 0.3
         assert events_of(solo, "start_refused")[-1].detail == refused.error.removeprefix(
             "refused: "
         )
@@ -221,6 +225,7 @@ def test_a_start_beside_a_neighbour_is_refused_until_it_is_forgotten(rig: Solo) 
             r"ghost: no state for ([0-9.]+) s \(neighbour_timeout_s 0.3 s\); forgotten", lost.detail
         )
         assert quiet is not None and float(quiet[1]) >= 0.3, lost.detail
+        assert client.status("qbot")["neighbours"]["ghost"]["fresh"] is False
         assert client.command("qbot", "start").ok  # forgotten: nothing beside it now
         solo.wait_mode("running")
         assert client.command("qbot", "stop").ok
