@@ -171,12 +171,20 @@ class _Replies:
                 self.refused += 1
 
 
-def _status(session: zenoh.Session, robot_id: str) -> dict[str, Any]:
-    for reply in session.get(RobotKeys(robot_id).status, timeout=5.0):
-        if reply.ok is not None:
-            status: dict[str, Any] = msgpack.unpackb(reply.ok.payload.to_bytes())
-            return status
-    raise TimeoutError(f"no status from {robot_id}")
+def _status(session: zenoh.Session, robot_id: str, timeout_s: float = 5.0) -> dict[str, Any]:
+    """The daemon's status map. A get sent before the session has learnt of the daemon's
+    queryable (just after connecting; later on a busy machine) ends with no reply at all,
+    so it is asked again until ``timeout_s``; a status query changes nothing."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        left_s = deadline - time.monotonic()
+        for reply in session.get(RobotKeys(robot_id).status, timeout=max(0.1, left_s)):
+            if reply.ok is not None:
+                status: dict[str, Any] = msgpack.unpackb(reply.ok.payload.to_bytes())
+                return status
+        if time.monotonic() >= deadline:
+            raise TimeoutError(f"no status from {robot_id} within {timeout_s:g} s")
+        time.sleep(0.05)
 
 
 def command_flood(
@@ -246,12 +254,16 @@ def _print(latency: LatencyBench, flood: CommandFlood, *, as_json: bool) -> None
         print(json.dumps(result))
         return
     l_, f = latency, flood
-    print(f"state latency p50 {l_.daemon_p50_s * 1e6:.0f} us (plain {l_.plain_p50_s * 1e6:.0f})"
-          f" ratio {l_.ratio_p50:.2f}; p99 {l_.daemon_p99_s * 1e6:.0f} us (plain "
-          f"{l_.plain_p99_s * 1e6:.0f}) ratio {l_.ratio_p99:.2f}")
-    print(f"flood {f.sent} sent at {f.rate_hz:g}/s: {f.answered} answered, {f.rate_limited} "
-          f"rate limited, {f.refused_other} refused, {f.accepted} ok; loop "
-          f"{f.tick_rate_hz:.1f} ticks/s, {f.overruns} overruns, mode {f.mode_after}")
+    print(
+        f"state latency p50 {l_.daemon_p50_s * 1e6:.0f} us (plain {l_.plain_p50_s * 1e6:.0f})"
+        f" ratio {l_.ratio_p50:.2f}; p99 {l_.daemon_p99_s * 1e6:.0f} us (plain "
+        f"{l_.plain_p99_s * 1e6:.0f}) ratio {l_.ratio_p99:.2f}"
+    )
+    print(
+        f"flood {f.sent} sent at {f.rate_hz:g}/s: {f.answered} answered, {f.rate_limited} "
+        f"rate limited, {f.refused_other} refused, {f.accepted} ok; loop "
+        f"{f.tick_rate_hz:.1f} ticks/s, {f.overruns} overruns, mode {f.mode_after}"
+    )
 
 
 def main(argv: Sequence[str] | None = None) -> int:
