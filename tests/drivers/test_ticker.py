@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -30,6 +31,17 @@ def pinned_cpus(thread_name: str) -> list[str]:
             line = next(x for x in status.splitlines() if x.startswith("Cpus_allowed_list"))
             out.append(line.split(":", 1)[1].strip())
     return sorted(out)
+
+
+def eventually(check: Callable[[], bool], timeout_s: float = 5.0) -> bool:
+    """Poll ``check`` every 10 ms until it holds or ``timeout_s`` passes (a busy machine
+    may start a thread late)."""
+    deadline = time.monotonic() + timeout_s
+    while not check():
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(0.01)
+    return True
 
 
 def test_spread_cpus_names_distinct_allowed_cpus() -> None:
@@ -64,14 +76,16 @@ def test_one_tick_per_period_never_two_at_once_from_threads_on_two_cpus() -> Non
     ticker = SpreadTicker(0.02, tick, name="test-ticker", max_lag_s=0.2)
     ticker.start()
     try:
-        time.sleep(0.05)
-        assert pinned_cpus("test-ticker") == sorted(str(c) for c in spread_cpus(2))
-        time.sleep(0.45)
+        wanted = sorted(str(c) for c in spread_cpus(2))
+        assert eventually(lambda: pinned_cpus("test-ticker") == wanted), pinned_cpus("test-ticker")
+        before = len(dts)
+        time.sleep(0.5)
+        window = len(dts) - before
     finally:
         ticker.stop()
     assert overlaps == 0
-    # 0.5 s at 50 Hz is 25 ticks; a busy machine delays some, never doubles them.
-    assert 10 <= len(dts) <= 27, len(dts)
+    # 0.5 s at 50 Hz is 25 ticks; a busy machine delays some, two threads never double them.
+    assert 10 <= window <= 27, window
     assert ticker.ticks == len(dts)
     assert all(dt == pytest.approx(0.02) for dt in dts)
     assert not any(t.name == "test-ticker" and t.is_alive() for t in threading.enumerate())
@@ -101,7 +115,7 @@ def test_a_stalled_tick_skips_ahead_instead_of_bursting() -> None:
 @pytest.mark.skipif(not MULTI_CPU, reason="needs two CPUs")
 def test_the_simulated_firmware_ticks_from_one_thread_per_cpu(tmp_path: Path) -> None:
     with KobukiFirmware(DiffDrivePlant(), link_path=tmp_path / "kobuki") as firmware:
-        time.sleep(0.2)
-        assert pinned_cpus("kobuki-firmware") == sorted(str(c) for c in spread_cpus(2))
-        assert firmware.packets_sent >= 3
+        wanted = sorted(str(c) for c in spread_cpus(2))
+        assert eventually(lambda: pinned_cpus("kobuki-firmware") == wanted)
+        assert eventually(lambda: firmware.packets_sent >= 3)
     assert pinned_cpus("kobuki-firmware") == []
