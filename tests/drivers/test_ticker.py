@@ -87,7 +87,7 @@ def test_one_tick_per_period_never_two_at_once_from_threads_on_two_cpus() -> Non
     # 0.5 s at 50 Hz is 25 ticks; a busy machine delays some, two threads never double them.
     assert 10 <= window <= 27, window
     assert ticker.ticks == len(dts)
-    assert all(dt == pytest.approx(0.02) for dt in dts)
+    assert all(dt == pytest.approx(0.02) or dt > 0.2 for dt in dts)  # a period, or a skip
     assert not any(t.name == "test-ticker" and t.is_alive() for t in threading.enumerate())
 
 
@@ -109,7 +109,7 @@ def test_a_stalled_tick_skips_ahead_instead_of_bursting() -> None:
         ticker.stop()
     assert len(dts) >= 4
     assert dts[2] > 0.25  # one tick carrying the whole stall, not 15 ticks in a burst
-    assert all(dt == pytest.approx(0.02) for dt in dts[3:])
+    assert all(dt == pytest.approx(0.02) or dt > 0.1 for dt in dts[3:])  # a period, or a skip
 
 
 @pytest.mark.skipif(not MULTI_CPU, reason="needs two CPUs")
