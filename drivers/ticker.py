@@ -11,8 +11,9 @@ CPU, listened on time: a real 100 ms silence, and a fault, caused by the simulat
 ``max_threads``). Each wakes at the common due time; the first to take the lock runs the
 tick and moves the due time on, the others find it done and wait for the next. So the tick
 is as late as the least-stalled CPU. It cannot help when the thread stalled on the frozen
-CPU holds the GIL (the process's whole Python stops then); that is as likely as the
-process being mid-work, a few per cent.
+CPU holds the GIL (the process's whole Python stops then) or is inside the tick (holding
+the lock): beside two hogs, 3 of 40 simulated runs still met such a silence (README,
+"Under load and under attack").
 
 Ownership: ``_next_s`` and ``_last_s`` belong to whichever ticker thread holds ``_lock``;
 the callback runs under ``_lock``, so it never runs twice at once.
@@ -78,10 +79,6 @@ class SpreadTicker:
         self._next_s = self._last_s = 0.0
         self.ticks = 0
         """Ticks run so far (written under the lock)."""
-
-    @property
-    def thread_count(self) -> int:
-        return len(self._cpus)
 
     def start(self) -> None:
         if self._threads:
