@@ -13,6 +13,7 @@ before and after. ``python -m qbotd.telemetry.bench [--json]`` runs both against
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -172,19 +173,16 @@ class _Replies:
 
 
 def _status(session: zenoh.Session, robot_id: str, timeout_s: float = 5.0) -> dict[str, Any]:
-    """The daemon's status map. A get sent before the session has learnt of the daemon's
-    queryable (just after connecting; later on a busy machine) ends with no reply at all,
-    so it is asked again until ``timeout_s``; a status query changes nothing."""
+    """The status map, asked again until ``timeout_s``: a get sent before the session knows
+    the daemon's queryable (a busy machine) ends with no reply at all."""
     deadline = time.monotonic() + timeout_s
-    while True:
-        left_s = deadline - time.monotonic()
+    while (left_s := deadline - time.monotonic()) > 0.0:
         for reply in session.get(RobotKeys(robot_id).status, timeout=max(0.1, left_s)):
             if reply.ok is not None:
                 status: dict[str, Any] = msgpack.unpackb(reply.ok.payload.to_bytes())
                 return status
-        if time.monotonic() >= deadline:
-            raise TimeoutError(f"no status from {robot_id} within {timeout_s:g} s")
         time.sleep(0.05)
+    raise TimeoutError(f"no status from {robot_id} within {timeout_s:g} s")
 
 
 def command_flood(
@@ -233,37 +231,30 @@ def _wait_running(endpoint: str, robot_id: str, timeout_s: float) -> None:
     session = session_to(endpoint)
     try:
         deadline_s = time.monotonic() + timeout_s
-        while time.monotonic() < deadline_s:
-            try:
-                if _status(session, robot_id)["mode"] == "running":
-                    return
-            except TimeoutError:
-                pass
+        while (left_s := deadline_s - time.monotonic()) > 0.0:
+            if _status(session, robot_id, timeout_s=left_s)["mode"] == "running":
+                return
             time.sleep(0.2)
+    except TimeoutError:
+        pass  # no status at all within the time: said below
     finally:
         session.close()  # type: ignore[no-untyped-call]
     raise TimeoutError(f"the daemon at {endpoint} was not running within {timeout_s:g} s")
 
 
 def _print(latency: LatencyBench, flood: CommandFlood, *, as_json: bool) -> None:
-    import dataclasses
-
     if as_json:
         flood_map = {**dataclasses.asdict(flood), "refused": flood.refused}
         result = {"state_latency": dataclasses.asdict(latency), "command_flood": flood_map}
         print(json.dumps(result))
         return
     l_, f = latency, flood
-    print(
-        f"state latency p50 {l_.daemon_p50_s * 1e6:.0f} us (plain {l_.plain_p50_s * 1e6:.0f})"
-        f" ratio {l_.ratio_p50:.2f}; p99 {l_.daemon_p99_s * 1e6:.0f} us (plain "
-        f"{l_.plain_p99_s * 1e6:.0f}) ratio {l_.ratio_p99:.2f}"
-    )
-    print(
-        f"flood {f.sent} sent at {f.rate_hz:g}/s: {f.answered} answered, {f.rate_limited} "
-        f"rate limited, {f.refused_other} refused, {f.accepted} ok; loop "
-        f"{f.tick_rate_hz:.1f} ticks/s, {f.overruns} overruns, mode {f.mode_after}"
-    )
+    print(f"state latency p50 {l_.daemon_p50_s * 1e6:.0f} us (plain {l_.plain_p50_s * 1e6:.0f})"
+          f" ratio {l_.ratio_p50:.2f}; p99 {l_.daemon_p99_s * 1e6:.0f} us (plain "
+          f"{l_.plain_p99_s * 1e6:.0f}) ratio {l_.ratio_p99:.2f}")
+    print(f"flood {f.sent} sent at {f.rate_hz:g}/s: {f.answered} answered, {f.rate_limited} "
+          f"rate limited, {f.refused_other} refused, {f.accepted} ok; loop "
+          f"{f.tick_rate_hz:.1f} ticks/s, {f.overruns} overruns, mode {f.mode_after}")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
