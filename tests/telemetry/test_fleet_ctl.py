@@ -78,6 +78,12 @@ def test_several_client_mode_endpoints_all_count(
                        "--interval-ms", "100")  # fmt: skip
     assert code == 0 and {json.loads(line)["robot"] for line in out.splitlines()} == {
         "r1", "r2", "r3"}  # fmt: skip
+    every = tmp_path / "fleet.rrd"  # record: one client session per endpoint as well
+    code, out, err = ctl(capsys, *c, "record", "--out", str(every), "--duration", "1")
+    robots = json.loads(out)["robots"]
+    assert code == 0 and sorted(r["robot_id"] for r in robots) == ["r1", "r2", "r3"], err
+    assert all(r["states"] >= 10 and r["bad"] == 0 for r in robots), robots
+    assert every.stat().st_size > 0
 
 
 @pytest.mark.timing
