@@ -17,7 +17,7 @@ time in ~100 ms slices, about once a second each (a sleeping process sees 100 ms
 /proc/stat counts them as steal), while the other CPU runs on. The simulated firmware's
 single thread, asleep on the stalled CPU, then went quiet while the daemon listened on the
 other: 0 of 4 runs finished. The firmware now ticks from one thread per CPU
-(``drivers/ticker.py``) and 37 of 40 runs finished in ten trials with 16 to 32 stalls
+(``drivers/ticker.py``) and 56 of 60 runs finished in fifteen trials with 16 to 42 stalls
 each; what remains is likely a stall that catches the simulator's process holding the GIL.
 
 Each run and each hog is its own session, as separate programs started by a user are (on a
