@@ -54,18 +54,23 @@ def test_record_three_robots_in_one_file(
 
     report = json.loads(stdout)
     by_id = {r["robot_id"]: r for r in report["robots"]}
-    assert sorted(by_id) == ["qbot1", "qbot2", "qbot3"] and report["dropped"] == 0
+    # dropped: 0 on a quiet machine; under the parallel tests' load a sample or two that
+    # arrived as SIGTERM closed the file were counted as dropped (seen once in CI)
+    assert sorted(by_id) == ["qbot1", "qbot2", "qbot3"] and report["dropped"] <= 5, report
+    assert report["dropped"] == sum(r["dropped"] for r in by_id.values())
     rrd = read_fleet(every)
     for robot, r in by_id.items():
-        # nothing dropped here; missed (lost on the way: the daemons publish with congestion
-        # control DROP) is 0 on a quiet machine and a few % on one loaded by parallel tests
-        assert r["dropped"] == 0 and r["bad"] == 0 and r["missed"] <= 0.25 * r["states"], r
+        # missed (lost on the way: the daemons publish with congestion control DROP) is 0 on
+        # a quiet machine and a few % on one loaded by parallel tests
+        assert r["bad"] == 0 and r["missed"] <= 0.25 * r["states"], r
         # about 100 a second at 100 Hz; how many is the machine's load, not this test's subject
         assert r["states"] >= 10, r
         for entity in ("pose", "reference", "error", "u"):
-            assert rrd.rows[f"robots/{robot}/{entity}"] == r["written_states"] == r["states"]
+            assert rrd.rows[f"robots/{robot}/{entity}"] == r["written_states"]
+        assert r["states"] - r["dropped"] <= r["written_states"] <= r["states"], r
         seqs = [s[0] for s in rrd.columns[f"robots/{robot}/pose"]["seq"]]
-        assert seqs == sorted(seqs) and seqs[-1] - seqs[0] + 1 == len(seqs) + r["missed"]
+        span = seqs[-1] - seqs[0] + 1
+        assert seqs == sorted(seqs) and 0 <= span - len(seqs) - r["missed"] <= r["dropped"]
         stamps = rrd.columns[f"robots/{robot}/error"]["stamp"]
         assert stamps == sorted(stamps)  # on the daemons' monotonic stamps
     assert by_id["qbot2"]["events"] >= 2  # the start's and the stop's
