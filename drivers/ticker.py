@@ -12,8 +12,9 @@ CPU, listened on time: a real 100 ms silence, and a fault, caused by the simulat
 tick and moves the due time on, the others find it done and wait for the next. So the tick
 is as late as the least-stalled CPU. It cannot help when the thread stalled on the frozen
 CPU holds the GIL (the process's whole Python stops then) or is inside the tick (holding
-the lock): beside two hogs, 4 of 60 simulated runs still met such a silence (README,
-"Under load and under attack").
+the lock): beside two hogs, 4 of 60 simulated runs still met such a silence, and the
+firmware's gap log (drivers.kobuki.firmware_gaps) showed it was that case (README, "Under
+load and under attack").
 
 Ownership: ``_next_s`` and ``_last_s`` belong to whichever ticker thread holds ``_lock``;
 the callback runs under ``_lock``, so it never runs twice at once.

@@ -24,6 +24,7 @@ from drivers.kobuki.firmware_commands import (
     HostCommands,
     ReceivedCommand,
 )
+from drivers.kobuki.firmware_gaps import GapLog, PacketGaps
 from drivers.kobuki.parser import PacketParser, ParserStats
 from drivers.kobuki.protocol import (
     FEEDBACK_PERIOD_S,
@@ -100,6 +101,7 @@ class KobukiFirmware:
         self._deaf_until_s = 0.0
         self._replug_at_s: float | None = None
         self._packets_sent = 0
+        self._gaps = GapLog(period_s, over_s=3.0 * period_s)
         self._first_device: str | None = None
 
     # -- lifecycle -------------------------------------------------------------------
@@ -142,6 +144,11 @@ class KobukiFirmware:
     def packets_sent(self) -> int:
         with self._lock:
             return self._packets_sent
+
+    def packet_gaps(self) -> PacketGaps:
+        """The longest gap between two packets written (drivers.kobuki.firmware_gaps)."""
+        with self._lock:
+            return self._gaps.summary()
 
     def received(self) -> list[ReceivedCommand]:
         with self._lock:
@@ -231,12 +238,15 @@ class KobukiFirmware:
             if replies:  # now and then: the full encoder puts them in the firmware's order
                 payload = encode_feedback(with_replies(decode_feedback(payload), **replies))
             if now < self._silent_until_s or not self._link.is_open:
+                self._gaps.reset()
                 return
             chunks = self._faults.chunks(frame(self._faults.payload(payload)))
             self._packets_sent += 1
             if len(chunks) == 1:
                 self._link.write(chunks[0])
+                self._gaps.on_write(now, time.monotonic())
                 return
+            self._gaps.reset()  # a split write is a fault injected on purpose
         for i, chunk in enumerate(chunks):
             if i:
                 time.sleep(0.003)

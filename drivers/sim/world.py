@@ -148,7 +148,21 @@ class WorldSim:
         self.motive.stop()
         for robot in (self, *self.others):
             robot.firmware.stop()
+            robot._report_gaps()
             robot._write_logs()
+
+    def _report_gaps(self) -> None:
+        """Say so when the simulated base itself went quiet (its process was stalled), so a
+        daemon's "feedback silent" fault is put down to the simulator, not the daemon."""
+        gaps = self.firmware.packet_gaps()
+        if gaps.over:
+            logger.warning(
+                "simulated base of rigid body %d: %d gap(s) longer than %.0f ms between"
+                " packets, the longest %.0f ms ending %.2f s into the run (its tick began"
+                " %.0f ms late): the simulator's process was stalled, the base's silence was real",
+                self.params.rigid_body_id, gaps.over, gaps.over_s * 1000, gaps.longest_s * 1000,
+                gaps.at_s - self._start_s, gaps.start_late_s * 1000,
+            )  # fmt: skip
 
     def _write_logs(self) -> None:
         params = self.params

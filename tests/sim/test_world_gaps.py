@@ -1,0 +1,66 @@
+"""The simulated base reports when its own process went quiet (a stall of the simulator, not
+of the daemon): the gap log's rules, and a real world process stopped with SIGSTOP."""
+
+from __future__ import annotations
+
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from drivers.kobuki.firmware_gaps import GapLog
+
+
+def test_the_gap_log_keeps_the_longest_gap_and_counts_the_long_ones() -> None:
+    log = GapLog(period_s=0.02, over_s=0.06)
+    for k in range(5):
+        log.on_write(1.0 + 0.02 * k, 1.0005 + 0.02 * k)
+    log.on_write(1.20, 1.2005)  # the tick began 0.1 s late: no thread could run
+    log.on_write(1.22, 1.30)  # began on time, the write came 0.08 s late: stalled inside
+    log.on_write(1.32, 1.3205)
+    gaps = log.summary()
+    assert gaps.over == 2 and gaps.over_s == 0.06
+    assert abs(gaps.longest_s - 0.12) < 1e-9 and gaps.at_s == 1.2005
+    assert abs(gaps.start_late_s - 0.0995) < 1e-9  # 1.20 - (1.0805 + one period)
+
+
+def test_a_silence_on_purpose_is_not_a_gap() -> None:
+    log = GapLog(period_s=0.02, over_s=0.06)
+    log.on_write(1.0, 1.0)
+    log.reset()  # a silence or unplug fault: the stream stops on purpose
+    log.on_write(2.0, 2.0)
+    log.on_write(2.02, 2.02)
+    assert log.summary().over == 0 and abs(log.summary().longest_s - 0.02) < 1e-9
+
+
+def test_a_stopped_world_process_says_its_base_went_quiet(tmp_path: Path) -> None:
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "drivers.sim", "--link", str(tmp_path / "k"),
+         "--command-port", "0"],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        assert proc.stdout is not None and proc.stdin is not None
+        assert proc.stdout.readline().startswith("READY ")
+        time.sleep(0.3)
+        proc.send_signal(signal.SIGSTOP)  # the whole simulator stalls, as a host can make it
+        time.sleep(0.4)
+        proc.send_signal(signal.SIGCONT)
+        time.sleep(0.2)
+        proc.stdin.write("kobuki silence 0.8\n")  # on purpose: must not count as a gap
+        proc.stdin.flush()
+        time.sleep(1.1)
+        proc.stdin.write("quit\n")
+        proc.stdin.flush()
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=10)
+    match = re.search(r"(\d+) gap\(s\) longer than 60 ms between packets, the longest (\d+) ms", err)
+    assert match is not None, err
+    assert int(match.group(1)) >= 1
+    assert 390 <= int(match.group(2)) < 750, err  # the stop, not the 0.8 s silence
+    assert "the simulator's process was stalled" in err
