@@ -8,13 +8,17 @@ it slept on, so the firmware went quiet for 100 ms while the daemon's reader, on
 CPU, listened on time: a real 100 ms silence, and a fault, caused by the simulator.
 
 ``SpreadTicker`` runs one waiting thread pinned to each CPU the process may use (at most
-``max_threads``). Each wakes at the common due time; the first to take the lock runs the
-tick and moves the due time on, the others find it done and wait for the next. So the tick
-is as late as the least-stalled CPU. It cannot help when the thread stalled on the frozen
-CPU holds the GIL (the process's whole Python stops then) or is inside the tick (holding
-the lock): beside two hogs, 4 of 60 simulated runs still met such a silence, and the
-firmware's gap log (drivers.kobuki.firmware_gaps) showed it was that case (README, "Under
-load and under attack").
+``max_threads``). The first wakes at the due time, each other one ``stagger_s`` after the
+one before; whichever finds the tick not done runs it and moves the due time on, the
+others find it done and wait for the next. So the tick is as late as the least-stalled
+CPU plus a stagger. (Waking all at the same instant made them fight for the GIL and the
+lock: 2.6 wakes per thread per tick, measured, against one with the stagger.)
+
+It cannot help when the thread stalled on the frozen CPU holds the GIL (the process's
+whole Python stops then) or is inside the tick (holding the lock): beside two hogs, 4 of
+60 simulated runs still met such a silence, and the firmware's gap log
+(drivers.kobuki.firmware_gaps) showed it was that case (README, "Under load and under
+attack").
 
 Ownership: ``_next_s`` and ``_last_s`` belong to whichever ticker thread holds ``_lock``;
 the callback runs under ``_lock``, so it never runs twice at once.
@@ -55,7 +59,8 @@ class SpreadTicker:
 
     max_lag_s: behind schedule by more than this, skip ahead (one tick with the whole dt)
     instead of bursting the missed ticks. name: every thread's name (a CPU profile by
-    thread name, ``qbotd bench``, adds them up).
+    thread name, ``qbotd bench``, adds them up). stagger_s: how much later than the one
+    before each thread wakes (None: a quarter period, at most 2 ms).
     """
 
     def __init__(
@@ -66,9 +71,15 @@ class SpreadTicker:
         name: str,
         max_lag_s: float,
         max_threads: int = 2,
+        stagger_s: float | None = None,
     ) -> None:
         if not period_s > 0.0 or max_lag_s < 0.0:
             raise ValueError("period_s must be > 0 and max_lag_s >= 0")
+        if stagger_s is None:
+            stagger_s = min(0.002, 0.25 * period_s)
+        if not 0.0 <= stagger_s < period_s:
+            raise ValueError("stagger_s must be >= 0 and < period_s")
+        self._stagger_s = stagger_s
         self._period_s = period_s
         self._tick = tick
         self._name = name
@@ -85,8 +96,9 @@ class SpreadTicker:
         if self._threads:
             raise RuntimeError("ticker already started")
         self._next_s = self._last_s = time.monotonic()
-        for cpu in self._cpus:
-            thread = NamedThread(target=self._run, args=(cpu,), name=self._name, daemon=True)
+        for i, cpu in enumerate(self._cpus):
+            thread = NamedThread(target=self._run, args=(cpu, i * self._stagger_s),
+                                 name=self._name, daemon=True)  # fmt: skip
             self._threads.append(thread)
             thread.start()
 
@@ -95,7 +107,7 @@ class SpreadTicker:
         for thread in self._threads:
             thread.join(timeout=timeout_s)
 
-    def _run(self, cpu: int | None) -> None:
+    def _run(self, cpu: int | None, offset_s: float) -> None:
         if cpu is not None:
             try:
                 os.sched_setaffinity(0, {cpu})  # 0: this thread, on Linux
@@ -103,7 +115,7 @@ class SpreadTicker:
                 logger.debug("%s: cannot pin to CPU %d: %s", self._name, cpu, exc)
         while True:
             with self._lock:
-                due_s = self._next_s
+                due_s = self._next_s + offset_s
             if self._stop.wait(max(0.0, due_s - time.monotonic())):
                 return
             with self._lock:

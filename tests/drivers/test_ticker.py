@@ -119,3 +119,46 @@ def test_the_simulated_firmware_ticks_from_one_thread_per_cpu(tmp_path: Path) ->
         assert eventually(lambda: pinned_cpus("kobuki-firmware") == wanted)
         assert eventually(lambda: firmware.packets_sent >= 3)
     assert pinned_cpus("kobuki-firmware") == []
+
+
+def voluntary_switches(thread_name: str) -> int:
+    """The voluntary context switches (a wait, a lock or the GIL blocked) of this process's
+    OS threads called ``thread_name``, summed."""
+    total = 0
+    for task in Path("/proc/self/task").iterdir():
+        try:
+            if (task / "comm").read_text().strip() != thread_name:
+                continue
+            status = (task / "status").read_text()
+        except OSError:
+            continue
+        line = next(x for x in status.splitlines() if x.startswith("voluntary_ctxt_switches"))
+        total += int(line.split(":", 1)[1])
+    return total
+
+
+@pytest.mark.timing
+@pytest.mark.skipif(not MULTI_CPU, reason="needs two CPUs")
+def test_the_threads_wake_staggered_not_fighting_for_the_lock() -> None:
+    """Two threads woken at the same instant blocked on each other (GIL, lock): 3.0 wakes
+    a tick between them with a 0.5 ms tick, measured (5.2 in the firmware); staggered,
+    each wakes once a tick (2.0)."""
+    def tick(_now_s: float, _dt_s: float) -> None:
+        sum(range(20000))  # about 0.5 ms, as the firmware's tick
+
+    ticker = SpreadTicker(0.02, tick, name="test-stagger", max_lag_s=0.2)
+    ticker.start()
+    try:
+        assert eventually(lambda: ticker.ticks >= 3)
+        ticks0, switches0 = ticker.ticks, voluntary_switches("test-stagger")
+        time.sleep(1.0)
+        ticks, switches = ticker.ticks - ticks0, voluntary_switches("test-stagger") - switches0
+    finally:
+        ticker.stop()
+    assert ticks >= 20
+    assert switches <= 2.6 * ticks, (switches, ticks)  # two threads, one wake each, and slack
+
+
+def test_the_stagger_must_fit_in_a_period() -> None:
+    with pytest.raises(ValueError):
+        SpreadTicker(0.02, lambda _now, _dt: None, name="x", max_lag_s=0.1, stagger_s=0.02)
