@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any, Final
 
 import zenoh
 
-from drivers.cliargs import positive
+from drivers.cliargs import int_at_least, positive
 from qbotd.telemetry import RobotKeys, TelemetryError, ZenohSettings, make_zenoh_config, to_json
 from qbotd.telemetry.diagnose import connected, endpoints_of, not_connected
 from qbotd.telemetry.keys import ROOT
@@ -50,13 +50,6 @@ def _robot_ids(text: str) -> frozenset[str]:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
-def _size(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
-    return value
-
-
 def add_record_parser(sub: Any) -> None:
     """Add ``record`` to qbotctl's subcommands (``sub``: its subparsers)."""
     record = sub.add_parser("record", help="record every robot's state and events to one .rrd")
@@ -66,7 +59,7 @@ def add_record_parser(sub: Any) -> None:
                         help="stop after S seconds (default: at SIGINT or SIGTERM)")  # fmt: skip
     record.add_argument("--robots", type=_robot_ids, metavar="ID,...",
                         help="record only these robots (default: all that appear)")  # fmt: skip
-    record.add_argument("--queue", type=_size, default=DEFAULT_QUEUE, metavar="N",
+    record.add_argument("--queue", type=int_at_least(1), default=DEFAULT_QUEUE, metavar="N",
                         help=f"samples waiting for the writer before the oldest are dropped "
                         f"(default {DEFAULT_QUEUE})")  # fmt: skip
     # also after the subcommand; SUPPRESS keeps a --json given before it

@@ -109,7 +109,8 @@ def test_the_record_flags_parse_and_bad_ones_say_why(capsys: pytest.CaptureFixtu
     for bad, why in (
         (["--robots", "a/b"], "robot id 'a/b'"),
         (["--robots", ","], "at least one"),
-        (["--queue", "0"], "at least 1"),
+        (["--queue", "0"], "must be >= 1"),
+        (["--queue", "x"], "not an integer"),
         (["--duration", "-1"], "--duration"),
     ):
         with pytest.raises(SystemExit):
