@@ -18,7 +18,10 @@ time in ~100 ms slices, about once a second each (a sleeping process sees 100 ms
 single thread, asleep on the stalled CPU, then went quiet while the daemon listened on the
 other: 0 of 4 runs finished. The firmware now ticks from one thread per CPU
 (``drivers/ticker.py``) and 56 of 60 runs finished in fifteen trials with 16 to 42 stalls
-each; what remains is likely a stall that catches the simulator's process holding the GIL.
+each. What remains is a stall of one CPU that catches the simulator's process holding the
+GIL: the world now reports its base's own gaps between packets on exit
+(``drivers/kobuki/firmware_gaps.py``), and a run that faults on silence must have a world
+whose base really went quiet (every such fault seen: 121 to 141 ms of the base's own).
 
 Each run and each hog is its own session, as separate programs started by a user are (on a
 kernel with autogroup scheduling each session is one scheduling group).
@@ -28,6 +31,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 import time
@@ -130,10 +134,21 @@ def test_four_runs_beside_two_cpu_hogs_finish_or_stop_on_real_silence(
         for i, (mode, reason, _) in enumerate(ends):
             if i not in finished:
                 assert mode == "fault" and "silent" in reason, (ends[i], stalls)
+                # ... because the simulated base itself went quiet, not the daemon's reader
+                # (a gap of the limit less one feedback period, for the pty's delivery)
+                gap_ms = base_gap_ms(runs[i].stderr())
+                assert gap_ms is not None and gap_ms >= 80, (ends[i], gap_ms)
     for i in finished:
         assert summaries[i]["settle_time_s"] is not None
     for i in range(RUNS):
         assert list((tmp_path / f"run{i}" / "runs").glob("*.rrd")), f"run {i}: no recording"
+
+
+def base_gap_ms(stderr: str) -> int | None:
+    """The longest gap between the simulated base's packets its world reported, in ms
+    (None: it reported none over its threshold)."""
+    match = re.search(r"gap\(s\) longer than \d+ ms between packets, the longest (\d+) ms", stderr)
+    return int(match.group(1)) if match else None
 
 
 def machine_stalls(watcher: subprocess.Popen[bytes]) -> list[float]:
