@@ -54,10 +54,38 @@ def add_fleet_flags(parser: argparse.ArgumentParser) -> None:
     )
 
 
+# qbotd sim's flags a fleet cannot honour, and why (refused, never silently ignored).
+_NOT_FOR_FLEETS = (
+    ("record", "--record", "a fleet's daemons write no recordings; record the fleet over "
+     "zenoh with: qbotctl --connect <the router> record --out fleet.rrd"),
+    ("view", "--view", "a fleet's daemons write no recordings to view; record the fleet "
+     "with qbotctl record"),
+    ("no_telemetry", "--no-telemetry", "a fleet starts and watches its daemons through zenoh"),
+)  # fmt: skip
+
+
+def fleet_flag_error(args: argparse.Namespace) -> str | None:
+    """Why these ``qbotd sim`` flags cannot go with ``--robots`` (None: they can)."""
+    for dest, flag, why in _NOT_FOR_FLEETS:
+        if getattr(args, dest, None):
+            return f"{flag} with --robots: {why}"
+    return None
+
+
 def cmd_fleet(args: argparse.Namespace, config: Config) -> int:
     """Run the fleet and print its summaries."""
     from qbotd.runtime.driver_factory import StartupError
     from qbotd.sim.fleet_job import FleetOptions, run_fleet
+    from qbotd.sim.fleet_router import free_endpoint
+
+    error = fleet_flag_error(args)
+    if error is not None:
+        print(f"qbotd sim: {error}", file=sys.stderr)
+        return 2
+    # --zenoh-listen: where the fleet's router listens (others connect there), else a free port
+    router = args.zenoh_listen or free_endpoint()
+    print(f"qbotd sim: the fleet's zenoh router listens on {router} "
+          f"(qbotctl --connect {router} list, status, watch, record)", file=sys.stderr)  # fmt: skip
 
     ids = tuple(args.robot_id.split(",")) if args.robot_id else None
     x0 = None if args.x0 is None else (args.x0.x_m, args.x0.y_m, args.x0.theta_rad)
@@ -70,7 +98,7 @@ def cmd_fleet(args: argparse.Namespace, config: Config) -> int:
     world = [a for a in world_arguments(config.plant) if not a.startswith("--x0=")]
     opts = FleetOptions(
         robots=args.robots, formation=args.formation, table=args.table, x0=x0, ids=ids,
-        run=params, world_args=(*world, "--version", args.natnet_version),
+        run=params, world_args=(*world, "--version", args.natnet_version), router=router,
         base_config=tomllib.loads(args.config.read_text()) if args.config else None,
     )  # fmt: skip
     try:

@@ -200,7 +200,8 @@ def _add_sim(sub: Any) -> None:
     sim.add_argument(
         "--zenoh-listen",
         type=listen_endpoint,
-        help="zenoh endpoint to listen on (default tcp/127.0.0.1:7447)",
+        help="zenoh endpoint to listen on (default tcp/127.0.0.1:7447; with --robots: where "
+        "the fleet's router listens, default a free loopback port, printed at start)",
     )
     sim.add_argument("--no-telemetry", action="store_true", help="no zenoh session")
     sim.add_argument(

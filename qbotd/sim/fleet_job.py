@@ -58,7 +58,8 @@ class FleetOptions:
     """What ``qbotd sim --robots N`` was asked for.
 
     ready_timeout_s: how long the daemons may take to come up idle with a pose (N Python
-    processes starting on a shared machine).
+    processes starting on a shared machine). router: the endpoint the fleet's zenoh router
+    listens on (None: a free loopback port).
     """
 
     robots: int
@@ -70,6 +71,7 @@ class FleetOptions:
     world_args: tuple[str, ...] = ()
     ready_timeout_s: float = 60.0
     base_config: dict[str, Any] | None = None  # a --config file's sections, parsed
+    router: str | None = None
 
 
 @dataclass
@@ -107,7 +109,7 @@ def run_fleet(opts: FleetOptions) -> dict[str, Any]:
     tables = {p.table: open_table(p.table, ".") for p in plans}
     with tempfile.TemporaryDirectory(prefix="qbotd-fleet-") as tmp:
         directory = Path(tmp)
-        endpoint = free_endpoint()
+        endpoint = opts.router or free_endpoint()
         with fleet_router(endpoint) as router, fleet_world(
             [p.start_pose for p in plans], directory, opts.world_args
         ) as world:
