@@ -36,6 +36,10 @@ class DaemonSection:
     # the daemon under SCHED_FIFO); elsewhere it steals CPU from the drivers' threads and
     # made runs under load worse (deploy/SYSTEMD.md, "Busy-wait tail").
     busy_wait_s: float = 0.0
+    # Wake this long before each deadline and run the tick's read-only path once, so the
+    # tick itself runs on warm caches (a 10 ms sleep lets them go cold: on the shared VM
+    # the tick costs 10-20 times its back-to-back time). 0: off. qbotd.runtime.loop.
+    warm_lead_s: float = 0.0008
     realtime_priority: int = 0
     cpu_affinity: tuple[int, ...] = ()
     lock_memory: bool = False
@@ -55,6 +59,11 @@ class DaemonSection:
             0.0 <= self.busy_wait_s < 1.0 / self.rate_hz,
             f"{key}.busy_wait_s",
             "must be >= 0 and below one period",
+        )
+        _require(
+            0.0 <= self.warm_lead_s <= 0.5 / self.rate_hz,
+            f"{key}.warm_lead_s",
+            "must be >= 0 (0: off) and at most half a period",
         )
         _require(
             0 <= self.realtime_priority <= 99, f"{key}.realtime_priority", "must be 0 (off) to 99"

@@ -27,8 +27,8 @@ class TelemetrySection:
     a file the built-in ones (listen on tcp/127.0.0.1:7447, connect nowhere); a non-empty
     list overrides the file's (deploy/zenoh/README.md, "Precedence").
     command_rate_hz/command_burst: the token bucket every command but ``stop`` passes (the
-    excess is refused "rate limited"); state_publish: "thread" (the default) hands each tick
-    to a telemetry thread, "loop" puts it on the loop thread (qbotd.telemetry.statepub).
+    excess is refused "rate limited"); state_publish: "loop" (the default) puts each tick
+    on the loop thread, "thread" hands it to a telemetry thread (qbotd.telemetry.statepub).
     """
 
     enabled: bool = True
@@ -41,7 +41,7 @@ class TelemetrySection:
     id_check_s: float = 0.5
     command_rate_hz: float = 20.0
     command_burst: int = 10
-    state_publish: StatePublish = "thread"
+    state_publish: StatePublish = "loop"
 
     def check(self, key: str) -> None:
         """Validate the values."""

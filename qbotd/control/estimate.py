@@ -104,6 +104,15 @@ class PoseEstimator:
         predicted = f.pose_at(now_s + self._latency_s)
         return Estimate(fused, pose, measured, predicted, self._latency_s)
 
+    def warm(self, now_s: float) -> tuple[float, float, float] | None:
+        """What the law would act on at ``now_s`` from the current filter estimate, without
+        changing anything (the loop's warm-up, qbotd.runtime.loop); None without one."""
+        f = self.filter
+        if not f.valid:
+            return None
+        pose = f.pose_at(now_s)
+        return f.pose_at(now_s + self._latency_s) if self._compensate else pose
+
     def pose_at(
         self, t_s: float, otherwise: tuple[float, float, float]
     ) -> tuple[float, float, float]:

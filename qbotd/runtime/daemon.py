@@ -49,16 +49,8 @@ class Daemon(RequestPort):
     where from); base, pose_source: the drivers; outputs: telemetry and recording.
     """
 
-    def __init__(
-        self,
-        config: Config,
-        table: GainTable,
-        base: Base,
-        pose_source: PoseSource,
-        *,
-        table_name: str = "",
-        outputs: Sequence[Output] = (),
-    ) -> None:
+    def __init__(self, config: Config, table: GainTable, base: Base, pose_source: PoseSource,
+                 *, table_name: str = "", outputs: Sequence[Output] = ()) -> None:  # fmt: skip
         super().__init__()
         self.config = config
         self.table = table
@@ -182,6 +174,16 @@ class Daemon(RequestPort):
         if self._online is not None:
             self.params = self._online.update(rec, self.params)
         self.seq += 1
+
+    def warm(self, due_s: float) -> None:
+        """The tick's own read-only path (estimate, law) just before the deadline ``due_s``
+        ([daemon] warm_lead_s), results discarded: warm caches. Never the drivers: a
+        simulated one's read may step its plant or draw its noise."""
+        pose = self._estimator.warm(due_s)
+        if pose is not None:
+            t_s = min(max(0.0, due_s - self._t0_s), self.table.duration)
+            control(pose, t_s, self.table, self.params)
+            self._error(pose, t_s)
 
     def _error(
         self, pose: tuple[float, float, float], t_s: float

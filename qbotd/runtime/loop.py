@@ -1,4 +1,5 @@
-"""A fixed-rate loop on absolute monotonic deadlines: skip-not-burst, optional busy-wait tail.
+"""A fixed-rate loop on absolute monotonic deadlines: skip-not-burst, optional busy-wait tail
+and warm-up.
 
 Deadline k is ``start + k * period`` (computed, never accumulated from "now"), so the
 schedule cannot drift. A tick that wakes a whole period or more late has missed
@@ -18,21 +19,17 @@ from typing import Final, Protocol
 
 from qbotd.runtime.loop_stats import LoopStats
 
-__all__ = [
-    "DEFAULT_RATE_HZ",
-    "MAX_RATE_HZ",
-    "Clock",
-    "FixedRateLoop",
-    "LoopError",
-    "LoopResult",
-    "MonotonicClock",
-    "TickTiming",
-    "VirtualClock",
-]
+__all__ = ["DEFAULT_RATE_HZ", "MAX_RATE_HZ", "Clock", "FixedRateLoop", "LoopError",
+           "LoopResult", "MonotonicClock", "TickTiming", "VirtualClock"]  # fmt: skip
 
 DEFAULT_RATE_HZ: Final = 100.0
 MAX_RATE_HZ: Final = 1000.0
 DEFAULT_OVERRUN_STREAK_FAULT: Final = 10
+# The warm-up runs only if it wakes at least this long before the deadline (a late wake
+# runs the tick at once instead). Why warm at all: on the shared 2-core VM eight small
+# calls cost 320 us on their first pass after a 10 ms sleep, 29 us when run 0.3 ms after
+# a pass of the same calls (README, "Performance").
+_WARM_MARGIN_S = 0.0002
 
 
 class LoopError(ValueError):
@@ -154,6 +151,9 @@ class FixedRateLoop:
     busy_wait_s: sleep until ``deadline - busy_wait_s``, then spin on ``clock.now()`` to
         the deadline; removes the kernel's oversleep at the cost of that much CPU per tick.
         Must be below one period; 0 disables it.
+    warm, warm_lead_s: wake ``warm_lead_s`` before each deadline and call ``warm(deadline)``
+        (the tick's read-only path: the tick then runs on warm caches, see _WARM_MARGIN_S);
+        skipped when the wake is too late for it. 0 or no ``warm``: one sleep per tick.
     overrun_streak_fault: consecutive overruns that trip ``streak_tripped``.
     on_overrun_streak: called once (with the streak length) when the streak trips; it runs
         on the loop thread and must be quick.
@@ -173,6 +173,8 @@ class FixedRateLoop:
         overrun_streak_fault: int = DEFAULT_OVERRUN_STREAK_FAULT,
         on_overrun_streak: Callable[[int], None] | None = None,
         stats: LoopStats | None = None,
+        warm: Callable[[float], None] | None = None,
+        warm_lead_s: float = 0.0,
     ) -> None:
         if not (math.isfinite(rate_hz) and 0.0 < rate_hz <= MAX_RATE_HZ):
             raise LoopError(f"rate_hz must be in (0, {MAX_RATE_HZ:g}], got {rate_hz!r}")
@@ -181,6 +183,8 @@ class FixedRateLoop:
             raise LoopError(
                 f"busy_wait_s must be in [0, period = {period_s:g} s), got {busy_wait_s!r}"
             )
+        if not (math.isfinite(warm_lead_s) and 0.0 <= warm_lead_s < period_s):
+            raise LoopError(f"warm_lead_s must be in [0, {period_s:g} s), got {warm_lead_s!r}")
         if overrun_streak_fault < 1:
             raise LoopError(f"overrun_streak_fault must be >= 1, got {overrun_streak_fault!r}")
         if stats is not None and stats.rate_hz != rate_hz:
@@ -190,6 +194,8 @@ class FixedRateLoop:
         self.busy_wait_s: Final = float(busy_wait_s)
         self.overrun_streak_fault: Final = overrun_streak_fault
         self._tick = tick
+        self._warm = warm if warm_lead_s > 0.0 else None
+        self.warm_lead_s: Final = float(warm_lead_s)
         self._clock: Clock = clock if clock is not None else MonotonicClock()
         self._on_streak = on_overrun_streak
         self._stats = stats
@@ -235,8 +241,13 @@ class FixedRateLoop:
         longest = 0
         compute_s = 0.0
         end_s = start_s
+        warm, lead_s = self._warm, self.warm_lead_s
         while not self._stopping():
             deadline_s = start_s + k * period_s
+            if warm is not None:
+                clock.sleep_until(deadline_s - lead_s)
+                if clock.now() < deadline_s - _WARM_MARGIN_S:
+                    warm(deadline_s)
             if busy_s > 0.0:
                 clock.sleep_until(deadline_s - busy_s)
                 woke_s = clock.now()

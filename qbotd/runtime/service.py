@@ -224,6 +224,8 @@ class Service:
             overrun_streak_fault=cfg.overrun_streak,
             on_overrun_streak=daemon.overrun_streak,
             stats=self.stats,
+            warm=daemon.warm,
+            warm_lead_s=cfg.warm_lead_s,
         )
         self.loop = loop
         if self._stop.is_set():

@@ -103,7 +103,7 @@ class Telemetry:
         command_handler: CommandHandler | AsyncCommandHandler | None = None,
         tick_queue: int = DEFAULT_TICK_QUEUE,
         id_check_s: float = 0.5,
-        state_publish: StatePublish = "thread",
+        state_publish: StatePublish = "loop",
         command_rate_hz: float = DEFAULT_COMMAND_RATE_HZ,
         command_burst: int = DEFAULT_COMMAND_BURST,
     ) -> None:
