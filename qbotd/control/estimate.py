@@ -110,7 +110,7 @@ class PoseEstimator:
         f = self.filter
         if not f.valid:
             return None
-        pose = f.pose_at(now_s)
+        pose = f.pose_at(now_s)  # both calls, as the tick makes them: the code is what warms
         return f.pose_at(now_s + self._latency_s) if self._compensate else pose
 
     def pose_at(
