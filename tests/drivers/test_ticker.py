@@ -118,7 +118,9 @@ def test_the_simulated_firmware_ticks_from_one_thread_per_cpu(tmp_path: Path) ->
         wanted = sorted(str(c) for c in spread_cpus(2))
         assert eventually(lambda: pinned_cpus("kobuki-firmware") == wanted)
         assert eventually(lambda: firmware.packets_sent >= 3)
-    assert pinned_cpus("kobuki-firmware") == []
+    assert not any(t.name == "kobuki-firmware" and t.is_alive() for t in threading.enumerate())
+    # A joined Python thread's OS thread may linger a moment in /proc before it exits.
+    assert eventually(lambda: pinned_cpus("kobuki-firmware") == []), pinned_cpus("kobuki-firmware")
 
 
 def voluntary_switches(thread_name: str) -> int:
