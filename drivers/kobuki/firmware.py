@@ -35,6 +35,7 @@ from drivers.kobuki.protocol import (
 )
 from drivers.kobuki.ptylink import PtyLink
 from drivers.kobuki.sensors import SensorState, SensorSynth, with_replies
+from drivers.kobuki.standby import MAX_STANDBY_S, FirmwareStandby, NoStandby
 from drivers.plant import DiffDrivePlant
 from drivers.ticker import SpreadTicker
 
@@ -55,6 +56,8 @@ class KobukiFirmware:
     real base has about 0.2 s). firmware_watchdog_s: stop if no base control arrives for
     this long (None: latch the last command, as the real firmware does).
     wheel_base_m, max_wheel_speed_mps: the geometry and limit (speed, radius) is decoded with.
+    standby_s: a standby process writes the feedback on for at most this long while this
+    one is stalled (drivers.kobuki.standby_slot; 0: none, as for an in-process firmware).
     """
 
     def __init__(  # noqa: PLR0913
@@ -74,11 +77,14 @@ class KobukiFirmware:
         udid: Udid = DEFAULT_UDID,
         battery_v: float = 16.1,
         charger: int = 0,
+        standby_s: float = 0.0,
     ) -> None:
         if command_latency_s < 0.0 or not period_s > 0.0:
             raise ValueError("command_latency_s must be >= 0 and period_s > 0")
         if firmware_watchdog_s is not None and not firmware_watchdog_s > 0.0:
             raise ValueError("firmware_watchdog_s must be > 0 or None")
+        if not 0.0 <= standby_s <= MAX_STANDBY_S:
+            raise ValueError(f"standby_s must be in 0..{MAX_STANDBY_S} s, got {standby_s}")
         self.plant = plant
         self._link = PtyLink(link_path)
         self._step_plant = step_plant
@@ -103,6 +109,8 @@ class KobukiFirmware:
         self._packets_sent = 0
         self._gaps = GapLog(period_s, over_s=3.0 * period_s)
         self._first_device: str | None = None
+        # Owned under self._lock; a process of its own stands in while this one is late.
+        self._standby = FirmwareStandby(period_s, standby_s) if standby_s > 0.0 else NoStandby()
 
     # -- lifecycle -------------------------------------------------------------------
 
@@ -111,6 +119,7 @@ class KobukiFirmware:
         if self._ticker is not None:
             raise RuntimeError("firmware already started")
         self._first_device = self._link.open()
+        self._standby.attach(self._link.open_fd())
         self._ticker = SpreadTicker(
             self._period_s, self._on_tick, name="kobuki-firmware", max_lag_s=_MAX_LAG_S
         )
@@ -121,7 +130,9 @@ class KobukiFirmware:
         """Stop serving, close the pty and remove the link."""
         if self._ticker is not None:
             self._ticker.stop(timeout_s=2.0)
-        self._link.close()
+        with self._lock:
+            self._standby.close()
+            self._link.close()
 
     def __enter__(self) -> KobukiFirmware:
         self.start()
@@ -139,6 +150,11 @@ class KobukiFirmware:
     def timestamp_ms(self) -> int:
         with self._lock:
             return self._synth.timestamp_ms
+
+    @property
+    def standby(self) -> FirmwareStandby:
+        """The standby pacer's side of this firmware (``sent``, ``pacer_pid``)."""
+        return self._standby
 
     @property
     def packets_sent(self) -> int:
@@ -201,6 +217,7 @@ class KobukiFirmware:
     def unplug(self, duration_s: float) -> None:
         """Close the pty and remove the link; re-create both (a new pty) after duration_s."""
         with self._lock:
+            self._standby.detach()  # its copy of the pty would keep the line up
             self._link.close()
             self._replug_at_s = time.monotonic() + max(0.0, duration_s)
 
@@ -231,27 +248,41 @@ class KobukiFirmware:
                 self._replug_at_s = None
                 self._parser.reset()
                 self._link.open()
+                self._standby.attach(self._link.open_fd())
             self._serve_host(now)
-            state = self.plant.step(dt_ms / 1000.0) if self._step_plant else self.plant.state()
-            payload = self._synth.payload(state, self._sensors, dt_ms)
-            replies = self._host.take_replies()
-            if replies:  # now and then: the full encoder puts them in the firmware's order
-                payload = encode_feedback(with_replies(decode_feedback(payload), **replies))
-            if now < self._silent_until_s or not self._link.is_open:
-                self._gaps.reset()
-                return
-            chunks = self._faults.chunks(frame(self._faults.payload(payload)))
-            self._packets_sent += 1
-            if len(chunks) == 1:
-                self._link.write(chunks[0])
-                self._gaps.on_write(now, time.monotonic())
-                return
-            self._gaps.reset()  # a split write is a fault injected on purpose
+            standby = self._standby
+            with standby.locked():
+                dt_ms = standby.resumed(self._gaps, dt_ms)
+                chunks = self._packet(now, dt_ms)
+                if chunks is None:
+                    return
+                self._packets_sent += 1
+                if len(chunks) == 1:
+                    self._link.write(chunks[0])
+                    self._gaps.on_write(now, time.monotonic())
+                    return
+                self._gaps.reset()  # a split write is a fault injected on purpose
+                standby.disable()
         for i, chunk in enumerate(chunks):
             if i:
                 time.sleep(0.003)
             with self._lock:
                 self._link.write(chunk)
+
+    def _packet(self, now: float, dt_ms: int) -> list[bytes] | None:
+        """This period's packet as the chunks to write; None while the base is silent."""
+        state = self.plant.step(dt_ms / 1000.0) if self._step_plant else self.plant.state()
+        payload = self._synth.payload(state, self._sensors, dt_ms)
+        replies = self._host.take_replies()
+        if replies:  # now and then: the full encoder puts them in the firmware's order
+            payload = encode_feedback(with_replies(decode_feedback(payload), **replies))
+        if now < self._silent_until_s or not self._link.is_open:
+            self._gaps.reset()
+            self._standby.disable()
+            return None
+        # a reply is answered once, never carried on
+        self._standby.offer(None if replies else payload, state, self._synth.rate_cdeg_s)
+        return self._faults.chunks(frame(self._faults.payload(payload)))
 
     def _serve_host(self, now: float) -> None:
         """Read and execute what the host sent; bad bytes are dropped by the parser."""

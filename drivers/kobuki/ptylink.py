@@ -40,6 +40,12 @@ class PtyLink:
     def is_open(self) -> bool:
         return self._master is not None
 
+    def open_fd(self) -> int:
+        """The pty's device end (the standby pacer gets a copy of it); raises if closed."""
+        if self._master is None:
+            raise OSError("the pty is not open")
+        return self._master
+
     def open(self) -> str:
         """Create the pty and the link; returns the slave device path."""
         master, slave = os.openpty()

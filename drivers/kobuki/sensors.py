@@ -80,6 +80,8 @@ class SensorSynth:
         self._prev_theta = start.pose.theta_rad
         self._packets = 0
         self._plant_wheel_base_m = plant_wheel_base_m
+        self.rate_cdeg_s = 0.0
+        """The heading rate of the latest packet, centi-degrees a second (unrounded)."""
 
     @property
     def timestamp_ms(self) -> int:
@@ -123,7 +125,8 @@ class SensorSynth:
         self._prev_theta = theta
         heading_deg = math.degrees(math.remainder(theta - self._theta0, 2.0 * math.pi))
         angle_cdeg = max(-18000, min(18000, round(heading_deg * 100.0)))
-        rate_cdeg = _i16(round(math.degrees(rate_radps) * 100.0))
+        self.rate_cdeg_s = math.degrees(rate_radps) * 100.0
+        rate_cdeg = _i16(round(self.rate_cdeg_s))
         n_gyro = 3 if self._packets % _GYRO_SAMPLES_EVERY == 0 else 2
         z_raw = round(math.degrees(rate_radps) / GYRO_DPS_PER_DIGIT)
         gyro: list[int] = []

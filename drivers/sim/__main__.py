@@ -23,7 +23,8 @@ from types import FrameType
 from drivers import cliargs
 from drivers.hal import Pose2D
 from drivers.kobuki.mock.control import ControlError, apply_line
-from drivers.sim.world import WorldParams, WorldSim
+from drivers.kobuki.standby import MAX_STANDBY_S
+from drivers.sim.world import DEFAULT_STANDBY_S, WorldParams, WorldSim
 from drivers.threads import NamedThread
 
 COMMANDS = """\
@@ -94,6 +95,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     p.add_argument("--truth-log", help="on exit, write the true track here (drivers.sim.tracklog)")
     p.add_argument("--pickup-log", help="on exit, write the firmware's command pickups here")
+    p.add_argument(
+        "--standby", type=cliargs.bounded(0.0, MAX_STANDBY_S, "s"), default=DEFAULT_STANDBY_S,
+        metavar="S",
+        help="while this simulator's process is stalled (a frozen vCPU, the GIL held by a "
+        "stalled thread), a standby process carries the base's feedback on for at most S "
+        f"seconds, as a real base never stops streaming (default {DEFAULT_STANDBY_S}; 0: none; "
+        f"at most {MAX_STANDBY_S})",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("-v", "--verbose", action="store_true", help="log to stderr")
     args = p.parse_args(cliargs.pose_argv(argv, (*cliargs.POSE_FLAGS, "--robot")))
@@ -161,6 +170,7 @@ def _world(args: argparse.Namespace) -> WorldSim:
         seed=args.seed,
         truth_log=args.truth_log,
         pickup_log=args.pickup_log,
+        standby_s=args.standby,
     )
     if not args.robot:
         return WorldSim(params)

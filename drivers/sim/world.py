@@ -23,6 +23,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Final
 
 from drivers.hal import Pose2D
 from drivers.kobuki.commands import BaseControl
@@ -35,6 +36,9 @@ from drivers.sim.tracklog import TrackLog, write_floats
 __all__ = ["WorldParams", "WorldSim"]
 
 logger = logging.getLogger(__name__)
+
+# Stalls of one vCPU seen on the shared 2-core machine beside two hogs: 100-150 ms.
+DEFAULT_STANDBY_S: Final = 0.3
 
 
 @dataclass(frozen=True, slots=True)
@@ -53,7 +57,8 @@ class WorldParams:
     mocap frames lost on the wire. bump_period_s, bump_duration_s, bump_m, bump_rad: every
     period the measured pose jumps sideways and turns for a moment (floor steps, marker
     wobble). seed: for every random choice. truth_log, pickup_log: files written on stop
-    (see the module docstring), or None.
+    (see the module docstring), or None. standby_s: how long the firmware's standby pacer
+    may stand in for a stalled simulator process (drivers.kobuki.standby_slot; 0: none).
     """
 
     link_path: str
@@ -82,6 +87,7 @@ class WorldParams:
     seed: int = 0
     truth_log: str | None = None
     pickup_log: str | None = None
+    standby_s: float = DEFAULT_STANDBY_S
 
 
 class WorldSim:
@@ -112,6 +118,7 @@ class WorldSim:
             step_plant=False,
             command_latency_s=params.kobuki_latency_s,
             seed=params.seed,
+            standby_s=params.standby_s,
         )
         self.motive = MotiveServer(
             self._measured_pose,
@@ -155,6 +162,12 @@ class WorldSim:
         """Say so when the simulated base itself went quiet (its process was stalled), so a
         daemon's "feedback silent" fault is put down to the simulator, not the daemon."""
         gaps = self.firmware.packet_gaps()
+        covered = self.firmware.standby.sent
+        if covered:
+            logger.info(
+                "simulated base of rigid body %d: its standby pacer sent %d packet(s) while"
+                " the simulator's process was stalled", self.params.rigid_body_id, covered,
+            )  # fmt: skip
         if gaps.over:
             logger.warning(
                 "simulated base of rigid body %d: %d gap(s) longer than %.0f ms between"

@@ -26,6 +26,8 @@ __all__ = ["BenchJobError", "SimJob", "free_port", "job_duration_s"]
 WARM_UP_S: Final = 4.0
 _RATE_HZ: Final = 100.0  # qbotd sim's default loop rate
 _WORLD_WAIT_S: Final = 10.0
+_WORLD_ARGV: Final = b"\0drivers.sim\0"  # how qbotd sim starts its world: python -m drivers.sim
+_PACER_ARGV: Final = b"\0drivers.kobuki.pacer\0"  # and the world its firmware's pacer
 _TAIL_S: Final = 2.0
 MAX_JOB_S: Final = 27.0  # the default table's horizon
 
@@ -102,10 +104,15 @@ class SimJob:
         log = self.record.with_suffix(".log").open("w+b")
         proc = self._start(log)
         try:
-            world = _wait_for_child(proc.pid, _WORLD_WAIT_S)
+            world = _wait_for_child(proc.pid, _WORLD_ARGV, _WORLD_WAIT_S)
+            if world is None:
+                progress("the world simulator did not appear: only the daemon's CPU is measured")
             time.sleep(WARM_UP_S)
-            progress(f"CPU over {cpu_s:g} s")
             pids = {"daemon": proc.pid, **({"world": world} if world else {})}
+            pacer = _wait_for_child(world, _PACER_ARGV, 1.0) if world else None
+            if pacer is not None:  # the firmware's standby pacer: part of the job
+                pids["standby"] = pacer
+            progress(f"CPU over {cpu_s:g} s")
             first = proccpu.take(pids)
             time.sleep(cpu_s)
             cpu = proccpu.between(first, proccpu.take(pids))
@@ -133,12 +140,14 @@ class SimJob:
         return out
 
 
-def _wait_for_child(pid: int, timeout_s: float) -> int | None:
+def _wait_for_child(pid: int, argv: bytes, timeout_s: float) -> int | None:
+    """The child of ``pid`` whose command line holds ``argv``, once it is there. Another
+    child may come first and go (a library probing the system), so match the command line."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
-        children = proccpu.children_of(pid)
-        if children:
-            return children[0]
+        for child in proccpu.children_of(pid):
+            if argv in proccpu.cmdline(child):
+                return child
         time.sleep(0.05)
     return None
 

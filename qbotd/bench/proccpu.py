@@ -14,7 +14,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["ProcessCpu", "Snapshot", "ThreadCpu", "between", "children_of", "take"]
+__all__ = ["ProcessCpu", "Snapshot", "ThreadCpu", "between", "children_of", "cmdline", "take"]
 
 _CLOCK_TICKS_HZ = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
 
@@ -107,3 +107,11 @@ def children_of(pid: int) -> list[int]:
     except OSError:
         pass
     return out
+
+
+def cmdline(pid: int) -> bytes:
+    """A process's argv as /proc holds it (NUL-separated, ending in NUL); b"" once it is gone."""
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return b""

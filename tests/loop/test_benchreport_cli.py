@@ -32,10 +32,13 @@ def test_one_short_run_reports_every_figure() -> None:
     assert "error" not in job, job
     assert job["summary"]["mode"] == "finished", job["summary"]
     labels = {p["process"]: p for p in job["cpu"]}
-    assert set(labels) == {"daemon", "world"}
+    assert set(labels) == {"daemon", "world", "standby"}  # standby: the firmware's pacer
     assert 0.0 < job["job_cores"] < 2.0
     # the daemon's threads carry their names (drivers.threads.NamedThread)
     assert {"kobuki-rx", "natnet-client"} <= set(labels["daemon"]["threads"])
+    # the world measured is the simulator itself (once a short-lived child was taken for it)
+    assert {"kobuki-firmware", "motive-sim"} <= set(labels["world"]["threads"])
+    assert labels["standby"]["cores"] < 0.5
     assert job["recording_bytes_per_tick"] > 0
     for part in ("recording", "natnet", "kobuki", "tick"):
         assert "error" not in doc[part], (part, doc[part])

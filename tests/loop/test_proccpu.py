@@ -55,9 +55,11 @@ def test_children_are_found_and_a_vanished_process_reads_empty() -> None:
     child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(5)"])
     try:
         assert child.pid in proccpu.children_of(os.getpid())
+        assert b"\0-c\0import time; time.sleep(5)\0" in proccpu.cmdline(child.pid)
     finally:
         child.kill()
         child.wait()
     snap = proccpu.take({"gone": child.pid})
     assert snap.processes["gone"] == (child.pid, {})
     assert proccpu.children_of(child.pid) == []
+    assert proccpu.cmdline(child.pid) == b""

@@ -35,18 +35,20 @@ def test_a_silence_on_purpose_is_not_a_gap() -> None:
     assert log.summary().over == 0 and abs(log.summary().longest_s - 0.02) < 1e-9
 
 
-def test_a_stopped_world_process_says_its_base_went_quiet(tmp_path: Path) -> None:
+def stopped_world(tmp_path: Path, stop_s: float, *args: str) -> str:
+    """Run a world simulator, stop its process with SIGSTOP for ``stop_s`` (the whole
+    simulator stalls, as a host can make it), then silence its base on purpose; its stderr."""
     proc = subprocess.Popen(
         [sys.executable, "-m", "drivers.sim", "--link", str(tmp_path / "k"),
-         "--command-port", "0"],
+         "--command-port", "0", *args],
         stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     try:
         assert proc.stdout is not None and proc.stdin is not None
         assert proc.stdout.readline().startswith("READY ")
         time.sleep(0.3)
-        proc.send_signal(signal.SIGSTOP)  # the whole simulator stalls, as a host can make it
-        time.sleep(0.4)
+        proc.send_signal(signal.SIGSTOP)
+        time.sleep(stop_s)
         proc.send_signal(signal.SIGCONT)
         time.sleep(0.2)
         proc.stdin.write("kobuki silence 0.8\n")  # on purpose: must not count as a gap
@@ -54,13 +56,27 @@ def test_a_stopped_world_process_says_its_base_went_quiet(tmp_path: Path) -> Non
         time.sleep(1.1)
         proc.stdin.write("quit\n")
         proc.stdin.flush()
-        _, err = proc.communicate(timeout=30)
+        return proc.communicate(timeout=30)[1]
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait(timeout=10)
+
+
+def test_a_stopped_world_process_says_its_base_went_quiet(tmp_path: Path) -> None:
+    err = stopped_world(tmp_path, 0.4, "--standby", "0")  # no pacer to stand in
     match = re.search(r"(\d+) gap\(s\) longer than 60 ms between packets, the longest (\d+) ms", err)
     assert match is not None, err
     assert int(match.group(1)) >= 1
     assert 390 <= int(match.group(2)) < 750, err  # the stop, not the 0.8 s silence
     assert "the simulator's process was stalled" in err
+
+
+def test_the_standby_pacer_covers_a_stopped_world_process(tmp_path: Path) -> None:
+    """The pacer is a process of its own: a stop of the simulator's process shorter than
+    --standby leaves no gap, and the simulator says how many packets the pacer sent."""
+    err = stopped_world(tmp_path, 0.2, "--standby", "0.3", "-v")
+    assert "gap(s) longer than" not in err, err
+    match = re.search(r"its standby pacer sent (\d+) packet\(s\)", err)
+    assert match is not None, err
+    assert int(match.group(1)) >= 5  # 0.2 s of 20 ms periods, less the grace

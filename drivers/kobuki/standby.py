@@ -1,0 +1,172 @@
+"""The standby pacer: a small process that keeps a stalled simulated firmware's feedback
+flowing, for at most a bounded time (``drivers.kobuki.standby_slot`` says why and how).
+
+``StandbyPacer.start`` runs ``python -m drivers.kobuki.pacer`` with the slot and the pty's
+master end passed as open file descriptors. The firmware stops it before an unplug
+closes the pty (a client must see the hang-up) and starts a new one on the new pty.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import subprocess
+import sys
+import time
+from contextlib import AbstractContextManager, nullcontext
+from typing import Final
+
+from drivers.kobuki.firmware_gaps import GapLog
+from drivers.kobuki.protocol import TICKS_PER_METRE
+from drivers.kobuki.standby_slot import MAX_STANDBY, StandbySlot
+from drivers.plant import PlantState
+
+__all__ = ["MAX_STANDBY_S", "FirmwareStandby", "NoStandby", "StandbyPacer"]
+
+logger = logging.getLogger(__name__)
+
+_STOP_WAIT_S: Final = 2.0
+MAX_STANDBY_S: Final = 0.6  # a stand-in, not a second firmware: 4x the stalls seen
+
+
+class StandbyPacer:
+    """The firmware's handle on one pacer process (owned by the firmware, under its lock)."""
+
+    def __init__(self, proc: subprocess.Popen[bytes]) -> None:
+        self._proc = proc
+
+    @classmethod
+    def start(cls, slot: StandbySlot, pty_fd: int, period_s: float) -> StandbyPacer:
+        argv = [sys.executable, "-m", "drivers.kobuki.pacer", "--slot-fd", str(slot.fd),
+                "--pty-fd", str(pty_fd), "--period", repr(period_s),
+                "--parent", str(os.getpid())]  # fmt: skip
+        proc = subprocess.Popen(argv, pass_fds=(slot.fd, pty_fd), stdin=subprocess.DEVNULL)
+        return cls(proc)
+
+    @property
+    def pid(self) -> int:
+        return self._proc.pid
+
+    def alive(self) -> bool:
+        return self._proc.poll() is None
+
+    def stop(self) -> None:
+        """Kill the process and wait for it (its copy of the pty closes with it)."""
+        if self._proc.poll() is None:
+            self._proc.kill()
+        try:
+            self._proc.wait(timeout=_STOP_WAIT_S)
+        except subprocess.TimeoutExpired:  # pragma: no cover - SIGKILL does not wait
+            logger.warning("standby pacer %d did not exit", self._proc.pid)
+
+
+class FirmwareStandby:
+    """What the firmware holds: the slot and the pacer on its current pty (None while the
+    link is down). Used by the firmware's ticking thread and fault methods, under the
+    firmware's lock; ``cover_s`` is how long the pacer may stand in for it at most."""
+
+    def __init__(self, period_s: float, cover_s: float, grace_s: float | None = None) -> None:
+        self.period_s = period_s
+        self.slot = StandbySlot.create(period_s, min(cover_s, MAX_STANDBY * period_s),
+                                       0.5 * period_s if grace_s is None else grace_s)  # fmt: skip
+        self._pacer: StandbyPacer | None = None
+        self.pacers_started = 0
+        self._sent_at_close: int | None = None
+
+    def attach(self, pty_fd: int) -> None:
+        """A new pty is open: a pacer for it (the old one, if any, is stopped first)."""
+        self.detach()
+        with self.slot.locked():
+            self.slot.disable()  # nothing from the old pty is carried onto the new one
+        self._pacer = StandbyPacer.start(self.slot, pty_fd, self.period_s)
+        self.pacers_started += 1
+
+    def detach(self) -> None:
+        """The pty is about to close: the pacer goes first, with its copy of the pty."""
+        pacer, self._pacer = self._pacer, None
+        if pacer is not None:
+            pacer.stop()
+
+    def locked(self) -> AbstractContextManager[None]:
+        """The slot, held while the firmware builds and writes a packet."""
+        return self.slot.locked()
+
+    def disable(self) -> None:
+        """Under ``locked()``: the latest packet is not to be carried on."""
+        self.slot.disable()
+
+    def resumed(self, gaps: GapLog, dt_ms: int) -> int:
+        """Under ``slot.locked()``, as the firmware ticks: what the pacer sent while it was
+        late goes into its gap log, and its next timestamp (``dt_ms`` after the previous
+        one) is made the time really passed since, after the last of the pacer's."""
+        base_s, taken = self.slot.taken()
+        if not taken:
+            return dt_ms
+        for sent_s in taken:
+            gaps.on_write(sent_s, sent_s)
+        # the pacer stamped its latest with the time passed since base_s, at taken[-1]
+        passed_ms = round((time.monotonic() - base_s) * 1000.0)
+        return max(dt_ms, passed_ms, round((taken[-1] - base_s) * 1000.0) + 1)
+
+    def offer(self, payload: bytes | None, state: PlantState, rate_cdeg_s: float) -> None:
+        """Under ``slot.locked()``, just before the firmware writes ``payload`` (None: a
+        packet that must not be carried on): the pacer's starting point."""
+        if payload is None:
+            self.slot.disable()
+            return
+        self.slot.publish(time.monotonic(), payload, state.left_mps * TICKS_PER_METRE,
+                          state.right_mps * TICKS_PER_METRE, rate_cdeg_s)  # fmt: skip
+
+    @property
+    def pacer_pid(self) -> int | None:
+        """The pacer's process while a pty is open."""
+        return None if self._pacer is None else self._pacer.pid
+
+    @property
+    def sent(self) -> int:
+        """Packets the pacer wrote in all (read bare; kept after close)."""
+        closed = self._sent_at_close
+        return self.slot.total_sent if closed is None else closed
+
+    def close(self) -> None:
+        if self._sent_at_close is None:
+            self.detach()
+            self._sent_at_close = self.slot.total_sent
+            self.slot.close()
+
+
+class NoStandby(FirmwareStandby):
+    """A firmware without a pacer: the same calls, doing nothing."""
+
+    def __init__(self) -> None:  # noqa: D107 - no slot, no process
+        self.period_s = 0.0
+        self.pacers_started = 0
+
+    def attach(self, pty_fd: int) -> None:
+        pass
+
+    def detach(self) -> None:
+        pass
+
+    def locked(self) -> AbstractContextManager[None]:
+        return nullcontext()
+
+    def disable(self) -> None:
+        pass
+
+    def resumed(self, gaps: GapLog, dt_ms: int) -> int:
+        return dt_ms
+
+    def offer(self, payload: bytes | None, state: PlantState, rate_cdeg_s: float) -> None:
+        pass
+
+    @property
+    def pacer_pid(self) -> int | None:
+        return None
+
+    @property
+    def sent(self) -> int:
+        return 0
+
+    def close(self) -> None:
+        pass

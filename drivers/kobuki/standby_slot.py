@@ -1,0 +1,182 @@
+"""The slot a simulated firmware shares with its standby pacer: the latest packet and how
+to carry it on, in a few hundred bytes of memory both processes map.
+
+Why: the simulated firmware is Python; a host that freezes one vCPU while a thread of the
+world simulator holds the GIL stops every thread of that process, and the base falls
+silent for 100-150 ms: a silence no real Kobuki (a microcontroller) has, and one the
+daemon rightly faults on (deploy/SIMULATION.md, "The simulated base under load"). The
+pacer (``drivers.kobuki.standby``) is a process of its own, so that GIL cannot stop it:
+when the firmware is late it writes the packet the firmware would have written, carried
+on from the latest one at the wheels' speeds, for at most ``cover_s`` after it.
+
+Ownership: the firmware writes a packet and publishes it under the slot's lock (a POSIX
+record lock, so one process at a time; within the firmware, its own lock orders its
+threads); the pacer reads and sends under the same lock, taken without waiting. So a
+packet is never sent twice and never out of order: the firmware, resuming, sees what the
+pacer sent (``taken``) and stamps its next packet with the time really passed, later
+than the last of them.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import mmap
+import os
+import struct
+import tempfile
+from collections.abc import Callable, Iterator
+from typing import Any, Final
+
+from drivers.kobuki.protocol import frame
+
+__all__ = ["MAX_STANDBY", "StandbySlot", "carried_on"]
+
+MAX_STANDBY: Final = 32  # packets one publish may be carried on for (their times are kept)
+# enabled, sent (since the latest publish), n_payload, total_sent; base_s (the publish),
+# last_s (the latest packet, either side's), period_s, grace_s, cover_s, left and right
+# wheel ticks/s, heading rate (centi-degrees/s); then MAX_STANDBY send times, the payload.
+_HEAD: Final = struct.Struct("<iiiQdddddddd")
+_ENABLED, _SENT, _N, _TOTAL, _BASE, _LAST, _PERIOD, _GRACE, _COVER = range(9)
+_RATES: Final = slice(9, 12)
+_TIMES: Final = struct.Struct(f"<{MAX_STANDBY}d")
+_TIME: Final = struct.Struct("<d")
+_PAYLOAD_AT: Final = _HEAD.size + _TIMES.size
+_PAYLOAD_MAX: Final = 256
+SIZE: Final = _PAYLOAD_AT + _PAYLOAD_MAX
+# Where the carried-on values sit in the synthesised payload (drivers.kobuki.sensors):
+# the basic sensors' timestamp (ms) and encoders, the inertial heading (centi-degrees).
+_U16: Final = struct.Struct("<H")
+_I16: Final = struct.Struct("<h")
+_TIMESTAMP_AT, _LEFT_AT, _RIGHT_AT, _ANGLE_AT = 2, 7, 9, 24
+
+
+def carried_on(payload: bytes, dt_s: float, *, left_tps: float, right_tps: float,
+               rate_cdeg_s: float) -> bytes:  # fmt: skip
+    """``payload`` carried on ``dt_s``: timestamp, encoders and heading advanced at the
+    wheels' and the heading's rates; the rest (switches, levels) as they were."""
+    out = bytearray(payload)
+    (ts,) = _U16.unpack_from(out, _TIMESTAMP_AT)
+    _U16.pack_into(out, _TIMESTAMP_AT, (ts + round(dt_s * 1000.0)) & 0xFFFF)
+    for at, tps in ((_LEFT_AT, left_tps), (_RIGHT_AT, right_tps)):
+        (ticks,) = _U16.unpack_from(out, at)
+        _U16.pack_into(out, at, (ticks + round(tps * dt_s)) & 0xFFFF)
+    (angle,) = _I16.unpack_from(out, _ANGLE_AT)
+    turned = round(angle + rate_cdeg_s * dt_s)
+    _I16.pack_into(out, _ANGLE_AT, (turned + 18000) % 36000 - 18000)
+    return bytes(out)
+
+
+class StandbySlot:
+    """The shared slot over file descriptor ``fd`` (``create()`` makes one)."""
+
+    def __init__(self, fd: int) -> None:
+        self.fd = fd
+        self._map = mmap.mmap(fd, SIZE)
+
+    @classmethod
+    def create(cls, period_s: float, cover_s: float, grace_s: float) -> StandbySlot:
+        """A new slot in anonymous memory (a memfd; a deleted temp file where there is
+        none): a packet is carried on once none went out for ``period_s + grace_s``, for at
+        most ``cover_s`` after the firmware's latest."""
+        if not period_s > 0.0 or grace_s < 0.0 or not 0.0 < cover_s <= MAX_STANDBY * period_s:
+            raise ValueError("period_s must be > 0, grace_s >= 0, cover_s in (0, 32 periods]")
+        memfd = getattr(os, "memfd_create", None)
+        if memfd is not None:
+            fd = memfd("kobuki-standby", 0)
+        else:  # pragma: no cover - Linux has memfd_create
+            fd, path = tempfile.mkstemp(prefix="kobuki-standby-")
+            os.unlink(path)
+        os.ftruncate(fd, SIZE)
+        slot = cls(fd)
+        _HEAD.pack_into(slot._map, 0, 0, 0, 0, 0, 0.0, 0.0, period_s, grace_s, cover_s,
+                        0.0, 0.0, 0.0)  # fmt: skip
+        return slot
+
+    def close(self) -> None:
+        self._map.close()
+        with contextlib.suppress(OSError):
+            os.close(self.fd)
+
+    @contextlib.contextmanager
+    def locked(self) -> Iterator[None]:
+        """Hold the slot (the firmware's side: waits for the pacer's few microseconds)."""
+        fcntl.lockf(self.fd, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.lockf(self.fd, fcntl.LOCK_UN)
+
+    def _head(self) -> list[Any]:
+        return list(_HEAD.unpack_from(self._map, 0))
+
+    # -- the firmware's side, under locked() ---------------------------------------------
+
+    def taken(self) -> tuple[float, tuple[float, ...]]:
+        """When the latest packet was published, and when the pacer sent packets since
+        (monotonic times)."""
+        head = self._head()
+        sent = head[_SENT]
+        return head[_BASE], _TIMES.unpack_from(self._map, _HEAD.size)[:sent] if sent else ()
+
+    def publish(self, base_s: float, payload: bytes, left_tps: float, right_tps: float,
+                rate_cdeg_s: float) -> None:  # fmt: skip
+        """``payload`` went out at ``base_s``: the pacer may carry it on from there."""
+        if len(payload) > _PAYLOAD_MAX:
+            self.disable()
+            return
+        head = self._head()
+        head[_ENABLED], head[_SENT], head[_N] = 1, 0, len(payload)
+        head[_BASE] = head[_LAST] = base_s
+        head[_RATES] = (left_tps, right_tps, rate_cdeg_s)
+        self._map[_PAYLOAD_AT : _PAYLOAD_AT + len(payload)] = payload
+        _HEAD.pack_into(self._map, 0, *head)
+
+    def disable(self) -> None:
+        """Nothing to carry on (a silence, an unplug, a fault injected on purpose)."""
+        head = self._head()
+        head[_ENABLED] = head[_SENT] = 0
+        _HEAD.pack_into(self._map, 0, *head)
+
+    @property
+    def total_sent(self) -> int:
+        """Packets the pacer has sent in all (read bare: an 8-byte counter)."""
+        return int(_HEAD.unpack_from(self._map, 0)[_TOTAL])
+
+    # -- the pacer's side --------------------------------------------------------------
+
+    def due(self, now_s: float) -> bool:
+        """Whether a packet is due now, read without the lock (``serve`` checks again)."""
+        return self._due(self._head(), now_s)
+
+    @staticmethod
+    def _due(head: list[Any], now_s: float) -> bool:
+        return (
+            bool(head[_ENABLED]) and head[_SENT] < MAX_STANDBY
+            and now_s - head[_BASE] <= head[_COVER]
+            and now_s >= head[_LAST] + head[_PERIOD] + head[_GRACE]
+        )  # fmt: skip
+
+    def serve(self, now_s: float, write: Callable[[bytes], object]) -> bool:
+        """If the firmware is late, write its latest packet carried on to now; True if one
+        went out."""
+        try:
+            fcntl.lockf(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            return False  # the firmware holds it: it is not late
+        try:
+            head = self._head()
+            if not self._due(head, now_s):
+                return False
+            payload = bytes(self._map[_PAYLOAD_AT : _PAYLOAD_AT + head[_N]])
+            left, right, rate = head[_RATES]
+            write(frame(carried_on(payload, now_s - head[_BASE], left_tps=left,
+                                   right_tps=right, rate_cdeg_s=rate)))  # fmt: skip
+            _TIME.pack_into(self._map, _HEAD.size + _TIME.size * head[_SENT], now_s)
+            head[_SENT] += 1
+            head[_TOTAL] += 1
+            head[_LAST] = now_s
+            _HEAD.pack_into(self._map, 0, *head)
+            return True
+        finally:
+            fcntl.lockf(self.fd, fcntl.LOCK_UN)

@@ -1,0 +1,159 @@
+"""The standby pacer: while the simulated firmware is stalled, a process of its own carries
+its feedback on (bounded in time, never twice, never out of order), never across a silence
+or an unplug injected on purpose, and never outliving its firmware."""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from drivers.hal import DriveCommand
+from drivers.kobuki.driver import KobukiBase
+from drivers.kobuki.feedback import decode_feedback
+from drivers.kobuki.firmware import KobukiFirmware
+from drivers.kobuki.sensors import SensorState, SensorSynth
+from drivers.kobuki.standby_slot import carried_on
+from drivers.kobuki.state import KobukiFeedback
+from drivers.plant import DiffDrivePlant, PlantParams
+from tests.kobuki.conftest import wait_for
+
+pytestmark = pytest.mark.system
+
+
+def test_a_packet_is_carried_on_at_the_wheels_and_the_headings_rates() -> None:
+    plant = DiffDrivePlant(PlantParams())
+    synth = SensorSynth(plant.state(), seed=3, plant_wheel_base_m=0.23)
+    payload = synth.payload(plant.state(), SensorState(bumper=1), 20)
+    before = decode_feedback(payload)
+    after = decode_feedback(carried_on(payload, 0.06, left_tps=1000.0, right_tps=-500.0,
+                                       rate_cdeg_s=-30000.0))  # fmt: skip
+    b0, b1 = before.basic, after.basic
+    assert b0 is not None and b1 is not None
+    assert before.inertial is not None and after.inertial is not None
+    assert b1.timestamp_ms == (b0.timestamp_ms + 60) & 0xFFFF
+    assert b1.left_encoder == (b0.left_encoder + 60) & 0xFFFF  # 1000 ticks/s for 60 ms
+    assert b1.right_encoder == (b0.right_encoder - 30) & 0xFFFF
+    expected = (before.inertial.angle_cdeg - 1800 + 18000) % 36000 - 18000
+    assert after.inertial.angle_cdeg == expected
+    assert b1.bumper == 1 and after.cliff_adc == before.cliff_adc  # the rest as it was
+
+
+@pytest.fixture
+def standby_firmware(tmp_path: Path) -> Iterator[KobukiFirmware]:
+    fw = KobukiFirmware(DiffDrivePlant(PlantParams()), link_path=tmp_path / "kobuki", seed=5,
+                        standby_s=0.3)  # fmt: skip
+    fw.start()
+    yield fw
+    fw.stop()
+
+
+def stall(firmware: KobukiFirmware, seconds: float) -> None:
+    """Stop the firmware's ticks for ``seconds`` (as a stalled process would: no thread of
+    it writes), by holding its lock."""
+    with firmware._lock:
+        time.sleep(seconds)
+
+
+def pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    status = Path(f"/proc/{pid}/stat")
+    return not (status.exists() and status.read_text().split(")")[1].split()[0] == "Z")
+
+
+def test_a_stalled_firmware_keeps_the_driver_fed_in_order(
+    standby_firmware: KobukiFirmware, tmp_path: Path
+) -> None:
+    fw = standby_firmware
+    seen: list[tuple[float, int, int]] = []
+    lock = threading.Lock()
+
+    def on_feedback(fb: KobukiFeedback) -> None:
+        with lock:
+            seen.append((fb.received_s, fb.basic.timestamp_ms, fb.basic.left_encoder))
+
+    base = KobukiBase.from_url(str(tmp_path / "kobuki"), on_feedback=on_feedback)
+    try:
+        assert base.wait_online(3.0), base.health()
+        assert wait_for(lambda: fw.standby.pacer_pid is not None, 1.0)
+        driving = threading.Event()
+
+        def drive() -> None:  # as a control loop does: a command every 20 ms (bounded)
+            for _ in range(200):
+                if driving.wait(0.02):
+                    return
+                base.command(DriveCommand(0.1, 0.0))  # moving: the encoders carry on too
+
+        driver = threading.Thread(target=drive, daemon=True)
+        driver.start()
+        time.sleep(0.3)
+        with lock:
+            start = len(seen)
+        stall(fw, 0.25)  # past the driver's 0.2 s limit, inside the pacer's 0.3 s
+        time.sleep(0.15)
+        health = base.health()
+        driving.set()
+        driver.join(timeout=2.0)
+    finally:
+        base.close()
+    with lock:
+        window = seen[start:]
+    assert fw.standby.sent >= 6, fw.standby.sent  # ~ 0.25 s / 20 ms, less the grace
+    assert health.online, health
+    gaps = [b[0] - a[0] for a, b in zip(window, window[1:], strict=False)]
+    assert max(gaps) < 0.1, max(gaps)  # the daemon's default limit is 0.1 s
+    steps = [(b[1] - a[1]) & 0xFFFF for a, b in zip(window, window[1:], strict=False)]
+    assert all(0 < s < 1000 for s in steps), steps  # every timestamp later, none repeated
+    moved = [(b[2] - a[2]) & 0xFFFF for a, b in zip(window, window[1:], strict=False)]
+    # forward at 0.1 m/s (~24 ticks a packet), never back
+    assert all(0 <= m < 1000 for m in moved), [m for m in moved if not 0 <= m < 1000]
+    assert fw.packet_gaps().over == 0  # the gap log counts the pacer's packets
+
+
+def test_a_stall_longer_than_the_cover_stays_a_silence(tmp_path: Path) -> None:
+    fw = KobukiFirmware(DiffDrivePlant(PlantParams()), link_path=tmp_path / "k", standby_s=0.1)
+    with fw:
+        assert wait_for(lambda: fw.standby.pacer_pid is not None, 1.0)
+        time.sleep(0.3)  # let the pacer start and see a packet
+        stall(fw, 0.5)
+        time.sleep(0.1)
+        gaps = fw.packet_gaps()
+    assert 1 <= fw.standby.sent <= 5  # 0.1 s of 20 ms periods at most
+    assert gaps.over >= 1 and gaps.longest_s > 0.3  # the rest of the stall: a real silence
+
+
+def test_silences_and_unplugs_on_purpose_are_not_covered(
+    standby_firmware: KobukiFirmware,
+) -> None:
+    fw = standby_firmware
+    assert wait_for(lambda: fw.standby.pacer_pid is not None, 1.0)
+    time.sleep(0.2)
+    sent = fw.standby.sent
+    fw.silence(0.3)
+    time.sleep(0.45)
+    assert fw.standby.sent == sent  # a silent base stays silent
+    first = fw.standby.pacer_pid
+    assert first is not None and pid_alive(first)
+    fw.unplug(0.3)
+    # the pacer goes before the pty closes: its copy would keep the line up
+    assert fw.standby.pacer_pid is None and not pid_alive(first)
+    assert wait_for(lambda: fw.standby.pacer_pid not in (None, first), 2.0)
+    assert wait_for(lambda: fw.packets_sent > 0 and fw.device_path is not None, 1.0)
+    assert fw.standby.sent == sent
+
+
+def test_the_pacer_goes_with_its_firmware(tmp_path: Path) -> None:
+    fw = KobukiFirmware(DiffDrivePlant(PlantParams()), link_path=tmp_path / "k", standby_s=0.2)
+    with fw:
+        pid = fw.standby.pacer_pid
+        assert pid is not None and pid_alive(pid)
+    assert not pid_alive(pid)
+    with pytest.raises(ValueError, match="standby_s"):
+        KobukiFirmware(DiffDrivePlant(PlantParams()), link_path=tmp_path / "x", standby_s=0.7)
