@@ -251,11 +251,23 @@ class KobukiFirmware:
                 self._standby.attach(self._link.open_fd())
             self._serve_host(now)
             standby = self._standby
-            with standby.locked():
-                dt_ms = standby.resumed(self._gaps, dt_ms)
-                chunks = self._packet(now, dt_ms)
-                if chunks is None:
+            dt_ms = standby.peek_dt_ms(dt_ms)
+            state = self.plant.step(dt_ms / 1000.0) if self._step_plant else self.plant.state()
+            payload = self._synth.payload(state, self._sensors, dt_ms)
+            replies = self._host.take_replies()
+            with standby.locked():  # a short hold: the pacer writes only when it is free
+                if now < self._silent_until_s or not self._link.is_open:
+                    self._gaps.reset()
+                    standby.disable()
                     return
+                payload = standby.before_write(payload, now, self._gaps, state,
+                                               self._synth.rate_cdeg_s)  # fmt: skip
+                self._synth.restamp(payload)
+                # a reply is answered once, never carried on
+                standby.offer(None if replies else payload, state, self._synth.rate_cdeg_s)
+                if replies:  # now and then: the full encoder puts them in the firmware's order
+                    payload = encode_feedback(with_replies(decode_feedback(payload), **replies))
+                chunks = self._faults.chunks(frame(self._faults.payload(payload)))
                 self._packets_sent += 1
                 if len(chunks) == 1:
                     self._link.write(chunks[0])
@@ -268,21 +280,6 @@ class KobukiFirmware:
                 time.sleep(0.003)
             with self._lock:
                 self._link.write(chunk)
-
-    def _packet(self, now: float, dt_ms: int) -> list[bytes] | None:
-        """This period's packet as the chunks to write; None while the base is silent."""
-        state = self.plant.step(dt_ms / 1000.0) if self._step_plant else self.plant.state()
-        payload = self._synth.payload(state, self._sensors, dt_ms)
-        replies = self._host.take_replies()
-        if replies:  # now and then: the full encoder puts them in the firmware's order
-            payload = encode_feedback(with_replies(decode_feedback(payload), **replies))
-        if now < self._silent_until_s or not self._link.is_open:
-            self._gaps.reset()
-            self._standby.disable()
-            return None
-        # a reply is answered once, never carried on
-        self._standby.offer(None if replies else payload, state, self._synth.rate_cdeg_s)
-        return self._faults.chunks(frame(self._faults.payload(payload)))
 
     def _serve_host(self, now: float) -> None:
         """Read and execute what the host sent; bad bytes are dropped by the parser."""

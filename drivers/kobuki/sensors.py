@@ -87,6 +87,10 @@ class SensorSynth:
     def timestamp_ms(self) -> int:
         return self._timestamp_ms
 
+    def restamp(self, payload: bytes) -> None:
+        """Take the timestamp of ``payload`` (one of ours, carried on since) as the latest."""
+        self._timestamp_ms = int.from_bytes(payload[2:4], "little")
+
     def packet(self, state: PlantState, sensors: SensorState, dt_ms: int) -> FeedbackPacket:
         """The feedback for the plant state ``dt_ms`` after the previous packet."""
         v = self._sample(state, sensors, dt_ms)

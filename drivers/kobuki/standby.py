@@ -18,7 +18,7 @@ from typing import Final
 
 from drivers.kobuki.firmware_gaps import GapLog
 from drivers.kobuki.protocol import TICKS_PER_METRE
-from drivers.kobuki.standby_slot import MAX_STANDBY, StandbySlot
+from drivers.kobuki.standby_slot import MAX_STANDBY, StandbySlot, carried_on
 from drivers.plant import PlantState
 
 __all__ = ["MAX_STANDBY_S", "FirmwareStandby", "NoStandby", "StandbyPacer"]
@@ -72,6 +72,7 @@ class FirmwareStandby:
         self._pacer: StandbyPacer | None = None
         self.pacers_started = 0
         self._sent_at_close: int | None = None
+        self._seen = 0  # the pacer's packets at the tick's start (the ticking thread's)
 
     def attach(self, pty_fd: int) -> None:
         """A new pty is open: a pacer for it (the old one, if any, is stopped first)."""
@@ -95,18 +96,30 @@ class FirmwareStandby:
         """Under ``locked()``: the latest packet is not to be carried on."""
         self.slot.disable()
 
-    def resumed(self, gaps: GapLog, dt_ms: int) -> int:
-        """Under ``slot.locked()``, as the firmware ticks: what the pacer sent while it was
-        late goes into its gap log, and its next timestamp (``dt_ms`` after the previous
-        one) is made the time really passed since, after the last of the pacer's."""
-        base_s, taken = self.slot.taken()
+    def peek_dt_ms(self, dt_ms: int) -> int:
+        """As the firmware's tick begins (not under ``locked()``): ``dt_ms``, its time since
+        its previous packet, or if the pacer stood in meanwhile, the time really passed."""
+        with self.slot.locked():
+            base_s, taken = self.slot.taken()
+        self._seen = len(taken)
         if not taken:
             return dt_ms
+        return max(dt_ms, round((time.monotonic() - base_s) * 1000.0))
+
+    def before_write(self, payload: bytes, now_s: float, gaps: GapLog, state: PlantState,
+                     rate_cdeg_s: float) -> bytes:  # fmt: skip
+        """Under ``locked()``, the firmware's packet of the tick that began at ``now_s`` about
+        to go out: the pacer's packets since the previous one go into the gap log, and if
+        the pacer wrote after the tick began (the firmware stalled inside it), the packet
+        is carried on to just after the pacer's latest, so that none goes back in time."""
+        _, taken = self.slot.taken()
         for sent_s in taken:
             gaps.on_write(sent_s, sent_s)
-        # the pacer stamped its latest with the time passed since base_s, at taken[-1]
-        passed_ms = round((time.monotonic() - base_s) * 1000.0)
-        return max(dt_ms, passed_ms, round((taken[-1] - base_s) * 1000.0) + 1)
+        if len(taken) <= self._seen or taken[-1] < now_s:
+            return payload
+        return carried_on(payload, taken[-1] - now_s + 0.001,
+                          left_tps=state.left_mps * TICKS_PER_METRE,
+                          right_tps=state.right_mps * TICKS_PER_METRE, rate_cdeg_s=rate_cdeg_s)
 
     def offer(self, payload: bytes | None, state: PlantState, rate_cdeg_s: float) -> None:
         """Under ``slot.locked()``, just before the firmware writes ``payload`` (None: a
@@ -154,8 +167,12 @@ class NoStandby(FirmwareStandby):
     def disable(self) -> None:
         pass
 
-    def resumed(self, gaps: GapLog, dt_ms: int) -> int:
+    def peek_dt_ms(self, dt_ms: int) -> int:
         return dt_ms
+
+    def before_write(self, payload: bytes, now_s: float, gaps: GapLog, state: PlantState,
+                     rate_cdeg_s: float) -> bytes:  # fmt: skip
+        return payload
 
     def offer(self, payload: bytes | None, state: PlantState, rate_cdeg_s: float) -> None:
         pass

@@ -19,7 +19,7 @@ from drivers.kobuki.firmware import KobukiFirmware
 from drivers.kobuki.sensors import SensorState, SensorSynth
 from drivers.kobuki.standby_slot import carried_on
 from drivers.kobuki.state import KobukiFeedback
-from drivers.plant import DiffDrivePlant, PlantParams
+from drivers.plant import DiffDrivePlant, PlantParams, PlantState
 from tests.kobuki.conftest import wait_for
 
 pytestmark = pytest.mark.system
@@ -43,20 +43,37 @@ def test_a_packet_is_carried_on_at_the_wheels_and_the_headings_rates() -> None:
     assert b1.bumper == 1 and after.cliff_adc == before.cliff_adc  # the rest as it was
 
 
+class StallingPlant(DiffDrivePlant):
+    """A plant whose next step takes ``stall_s``: the firmware stalls inside its tick."""
+
+    stall_s = 0.0
+
+    def step(self, dt_s: float) -> PlantState:
+        stall_s, self.stall_s = self.stall_s, 0.0
+        time.sleep(stall_s)
+        return super().step(dt_s)
+
+
 @pytest.fixture
 def standby_firmware(tmp_path: Path) -> Iterator[KobukiFirmware]:
-    fw = KobukiFirmware(DiffDrivePlant(PlantParams()), link_path=tmp_path / "kobuki", seed=5,
+    fw = KobukiFirmware(StallingPlant(PlantParams()), link_path=tmp_path / "kobuki", seed=5,
                         standby_s=0.3)  # fmt: skip
     fw.start()
     yield fw
     fw.stop()
 
 
-def stall(firmware: KobukiFirmware, seconds: float) -> None:
-    """Stop the firmware's ticks for ``seconds`` (as a stalled process would: no thread of
-    it writes), by holding its lock."""
-    with firmware._lock:
-        time.sleep(seconds)
+def stall(firmware: KobukiFirmware, seconds: float, where: str) -> None:
+    """Stop the firmware's packets for ``seconds`` (as a stalled process would): before a
+    tick (its lock held: no thread of it can begin one) or inside one (its plant stalls)."""
+    if where == "before a tick":
+        with firmware._lock:
+            time.sleep(seconds)
+        return
+    plant = firmware.plant
+    assert isinstance(plant, StallingPlant)
+    plant.stall_s = seconds
+    time.sleep(seconds + 0.05)
 
 
 def pid_alive(pid: int) -> bool:
@@ -68,8 +85,9 @@ def pid_alive(pid: int) -> bool:
     return not (status.exists() and status.read_text().split(")")[1].split()[0] == "Z")
 
 
+@pytest.mark.parametrize("where", ["before a tick", "inside a tick"])
 def test_a_stalled_firmware_keeps_the_driver_fed_in_order(
-    standby_firmware: KobukiFirmware, tmp_path: Path
+    standby_firmware: KobukiFirmware, tmp_path: Path, where: str
 ) -> None:
     fw = standby_firmware
     seen: list[tuple[float, int, int]] = []
@@ -96,7 +114,7 @@ def test_a_stalled_firmware_keeps_the_driver_fed_in_order(
         time.sleep(0.3)
         with lock:
             start = len(seen)
-        stall(fw, 0.25)  # past the driver's 0.2 s limit, inside the pacer's 0.3 s
+        stall(fw, 0.25, where)  # past the driver's 0.2 s limit, inside the pacer's 0.3 s
         time.sleep(0.15)
         health = base.health()
         driving.set()
@@ -122,7 +140,7 @@ def test_a_stall_longer_than_the_cover_stays_a_silence(tmp_path: Path) -> None:
     with fw:
         assert wait_for(lambda: fw.standby.pacer_pid is not None, 1.0)
         time.sleep(0.3)  # let the pacer start and see a packet
-        stall(fw, 0.5)
+        stall(fw, 0.5, "before a tick")
         time.sleep(0.1)
         gaps = fw.packet_gaps()
     assert 1 <= fw.standby.sent <= 5  # 0.1 s of 20 ms periods at most
