@@ -18,7 +18,7 @@ It cannot help when the thread stalled on the frozen CPU holds the GIL (the proc
 whole Python stops then) or is inside the tick (holding the lock): beside two hogs, 4 of
 60 simulated runs still met such a silence, and the firmware's gap log
 (drivers.kobuki.firmware_gaps) showed it was that case (README, "Under load and under
-attack").
+attack"). For that, the simulated firmware has a standby process (drivers.kobuki.standby).
 
 Ownership: ``_next_s`` and ``_last_s`` belong to whichever ticker thread holds ``_lock``;
 the callback runs under ``_lock``, so it never runs twice at once.

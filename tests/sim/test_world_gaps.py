@@ -80,3 +80,9 @@ def test_the_standby_pacer_covers_a_stopped_world_process(tmp_path: Path) -> Non
     match = re.search(r"its standby pacer sent (\d+) packet\(s\)", err)
     assert match is not None, err
     assert int(match.group(1)) >= 5  # 0.2 s of 20 ms periods, less the grace
+
+
+def test_a_standby_beyond_its_bound_is_refused() -> None:
+    proc = subprocess.run([sys.executable, "-m", "drivers.sim", "--link", "k", "--standby", "0.7"],
+                          capture_output=True, text=True, timeout=60)  # fmt: skip
+    assert proc.returncode == 2 and "--standby: must be in [0, 0.6] s" in proc.stderr, proc.stderr
