@@ -101,6 +101,8 @@ def main(argv: list[str] | None = None) -> int:
     ]
     for watcher in watchers:
         watcher.start()
+    with pacer.slot.locked():
+        pacer.slot.set_ready(True)
     while not pacer.done.wait(1.0):
         pass
     for watcher in watchers:

@@ -18,7 +18,7 @@ from typing import Final
 
 from drivers.kobuki.firmware_gaps import GapLog
 from drivers.kobuki.protocol import TICKS_PER_METRE
-from drivers.kobuki.standby_slot import MAX_STANDBY, StandbySlot, carried_on
+from drivers.kobuki.standby_slot import MAX_STANDBY, StandbySlot, after_timestamp, carried_on
 from drivers.plant import PlantState
 
 __all__ = ["MAX_STANDBY_S", "FirmwareStandby", "NoStandby", "StandbyPacer"]
@@ -79,6 +79,7 @@ class FirmwareStandby:
         self.detach()
         with self.slot.locked():
             self.slot.disable()  # nothing from the old pty is carried onto the new one
+            self.slot.set_ready(False)
         self._pacer = StandbyPacer.start(self.slot, pty_fd, self.period_s)
         self.pacers_started += 1
 
@@ -113,13 +114,17 @@ class FirmwareStandby:
         the pacer wrote after the tick began (the firmware stalled inside it), the packet
         is carried on to just after the pacer's latest, so that none goes back in time."""
         _, taken = self.slot.taken()
+        if not taken:
+            return payload
         for sent_s in taken:
             gaps.on_write(sent_s, sent_s)
-        if len(taken) <= self._seen or taken[-1] < now_s:
-            return payload
-        return carried_on(payload, taken[-1] - now_s + 0.001,
-                          left_tps=state.left_mps * TICKS_PER_METRE,
-                          right_tps=state.right_mps * TICKS_PER_METRE, rate_cdeg_s=rate_cdeg_s)
+        if len(taken) > self._seen and taken[-1] >= now_s:  # it stalled inside the tick
+            payload = carried_on(payload, taken[-1] - now_s + 0.001,
+                                 left_tps=state.left_mps * TICKS_PER_METRE,
+                                 right_tps=state.right_mps * TICKS_PER_METRE,
+                                 rate_cdeg_s=rate_cdeg_s)  # fmt: skip
+        # the clocks of both are rounded to the millisecond: never equal, never back
+        return after_timestamp(payload, self.slot.pacer_timestamp_ms() + 1)
 
     def offer(self, payload: bytes | None, state: PlantState, rate_cdeg_s: float) -> None:
         """Under ``slot.locked()``, just before the firmware writes ``payload`` (None: a
@@ -134,6 +139,11 @@ class FirmwareStandby:
     def pacer_pid(self) -> int | None:
         """The pacer's process while a pty is open."""
         return None if self._pacer is None else self._pacer.pid
+
+    @property
+    def ready(self) -> bool:
+        """Whether the current pacer has started serving (Python takes ~0.1 s to start)."""
+        return self._sent_at_close is None and self._pacer is not None and self.slot.ready
 
     @property
     def sent(self) -> int:
@@ -180,6 +190,10 @@ class NoStandby(FirmwareStandby):
     @property
     def pacer_pid(self) -> int | None:
         return None
+
+    @property
+    def ready(self) -> bool:
+        return False
 
     @property
     def sent(self) -> int:

@@ -30,15 +30,16 @@ from typing import Any, Final
 
 from drivers.kobuki.protocol import frame
 
-__all__ = ["MAX_STANDBY", "StandbySlot", "carried_on"]
+__all__ = ["MAX_STANDBY", "StandbySlot", "after_timestamp", "carried_on", "timestamp_of"]
 
 MAX_STANDBY: Final = 32  # packets one publish may be carried on for (their times are kept)
-# enabled, sent (since the latest publish), n_payload, total_sent; base_s (the publish),
+# enabled, sent (since the latest publish), n_payload, ready (the pacer runs), total_sent;
+# base_s (the publish),
 # last_s (the latest packet, either side's), period_s, grace_s, cover_s, left and right
 # wheel ticks/s, heading rate (centi-degrees/s); then MAX_STANDBY send times, the payload.
-_HEAD: Final = struct.Struct("<iiiQdddddddd")
-_ENABLED, _SENT, _N, _TOTAL, _BASE, _LAST, _PERIOD, _GRACE, _COVER = range(9)
-_RATES: Final = slice(9, 12)
+_HEAD: Final = struct.Struct("<iiiiQdddddddd")
+_ENABLED, _SENT, _N, _READY, _TOTAL, _BASE, _LAST, _PERIOD, _GRACE, _COVER = range(10)
+_RATES: Final = slice(10, 13)
 _TIMES: Final = struct.Struct(f"<{MAX_STANDBY}d")
 _TIME: Final = struct.Struct("<d")
 _PAYLOAD_AT: Final = _HEAD.size + _TIMES.size
@@ -67,6 +68,20 @@ def carried_on(payload: bytes, dt_s: float, *, left_tps: float, right_tps: float
     return bytes(out)
 
 
+def timestamp_of(payload: bytes) -> int:
+    """The firmware's 16-bit millisecond clock in a synthesised payload."""
+    return int(_U16.unpack_from(payload, _TIMESTAMP_AT)[0])
+
+
+def after_timestamp(payload: bytes, floor_ms: int) -> bytes:
+    """``payload``, its timestamp moved up to ``floor_ms`` if it is earlier (mod 2^16)."""
+    if (timestamp_of(payload) - floor_ms) & 0xFFFF < 0x8000:
+        return payload
+    out = bytearray(payload)
+    _U16.pack_into(out, _TIMESTAMP_AT, floor_ms & 0xFFFF)
+    return bytes(out)
+
+
 class StandbySlot:
     """The shared slot over file descriptor ``fd`` (``create()`` makes one)."""
 
@@ -89,7 +104,7 @@ class StandbySlot:
             os.unlink(path)
         os.ftruncate(fd, SIZE)
         slot = cls(fd)
-        _HEAD.pack_into(slot._map, 0, 0, 0, 0, 0, 0.0, 0.0, period_s, grace_s, cover_s,
+        _HEAD.pack_into(slot._map, 0, 0, 0, 0, 0, 0, 0.0, 0.0, period_s, grace_s, cover_s,
                         0.0, 0.0, 0.0)  # fmt: skip
         return slot
 
@@ -119,6 +134,13 @@ class StandbySlot:
         sent = head[_SENT]
         return head[_BASE], _TIMES.unpack_from(self._map, _HEAD.size)[:sent] if sent else ()
 
+    def pacer_timestamp_ms(self) -> int:
+        """The timestamp of the pacer's latest packet since the publish (the published
+        one's if none)."""
+        head = self._head()
+        base = timestamp_of(self._map[_PAYLOAD_AT : _PAYLOAD_AT + head[_N]])
+        return int(base + round((head[_LAST] - head[_BASE]) * 1000.0)) & 0xFFFF
+
     def publish(self, base_s: float, payload: bytes, left_tps: float, right_tps: float,
                 rate_cdeg_s: float) -> None:  # fmt: skip
         """``payload`` went out at ``base_s``: the pacer may carry it on from there."""
@@ -137,6 +159,17 @@ class StandbySlot:
         head = self._head()
         head[_ENABLED] = head[_SENT] = 0
         _HEAD.pack_into(self._map, 0, *head)
+
+    def set_ready(self, ready: bool) -> None:
+        """Under ``locked()``: the pacer is running (it says so), or a new one is starting."""
+        head = self._head()
+        head[_READY] = int(ready)
+        _HEAD.pack_into(self._map, 0, *head)
+
+    @property
+    def ready(self) -> bool:
+        """Whether the pacer says it runs (read bare: one int)."""
+        return bool(_HEAD.unpack_from(self._map, 0)[_READY])
 
     @property
     def total_sent(self) -> int:

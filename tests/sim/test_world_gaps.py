@@ -10,6 +10,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from drivers.kobuki.firmware_gaps import GapLog
 
 
@@ -72,6 +74,7 @@ def test_a_stopped_world_process_says_its_base_went_quiet(tmp_path: Path) -> Non
     assert "the simulator's process was stalled" in err
 
 
+@pytest.mark.timing  # the pacer must get a CPU in time: beside hogs it did not always
 def test_the_standby_pacer_covers_a_stopped_world_process(tmp_path: Path) -> None:
     """The pacer is a process of its own: a stop of the simulator's process shorter than
     --standby leaves no gap, and the simulator says how many packets the pacer sent."""
@@ -79,7 +82,8 @@ def test_the_standby_pacer_covers_a_stopped_world_process(tmp_path: Path) -> Non
     assert "gap(s) longer than" not in err, err
     match = re.search(r"its standby pacer sent (\d+) packet\(s\)", err)
     assert match is not None, err
-    assert int(match.group(1)) >= 5  # 0.2 s of 20 ms periods, less the grace
+    # one when none went out for 30 ms, then one about every 40 ms (its watchers' wakes)
+    assert int(match.group(1)) >= 3
 
 
 def test_a_standby_beyond_its_bound_is_refused() -> None:

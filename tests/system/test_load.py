@@ -1,6 +1,6 @@
-"""Four default ``qbotd sim`` runs at once beside two CPU hogs: all four finish while the
-machine itself keeps running; when the host stalled a CPU for longer than the silence limit
-(seen by a process that only sleeps), at most one run of the four may stop on a base-silence
+"""Four default ``qbotd sim`` runs at once beside two CPU hogs: all four finish, unless the
+host stopped for longer than the simulated base's standby pacer covers (0.3 s, seen by a
+process that only sleeps); then at most one run of the four may stop on a base-silence
 fault, and then the base is stopped.
 
 The issue's headline: on a 2-core machine doing other work, runs faulted on "base feedback
@@ -19,9 +19,11 @@ single thread, asleep on the stalled CPU, then went quiet while the daemon liste
 other: 0 of 4 runs finished. The firmware now ticks from one thread per CPU
 (``drivers/ticker.py``) and 56 of 60 runs finished in fifteen trials with 16 to 42 stalls
 each. What remains is a stall of one CPU that catches the simulator's process holding the
-GIL: the world now reports its base's own gaps between packets on exit
-(``drivers/kobuki/firmware_gaps.py``), and a run that faults on silence must have a world
-whose base really went quiet (every such fault seen: 121 to 141 ms of the base's own).
+GIL: the world reports its base's own gaps between packets on exit
+(``drivers/kobuki/firmware_gaps.py``; every such fault seen: 121 to 141 ms of the base's
+own), and the firmware now has a standby pacer, a process with its own GIL, that carries
+the feedback on while the simulator is stalled (``drivers/kobuki/standby.py``): 40 of 40
+runs finished in ten trials.
 
 Each run and each hog is its own session, as separate programs started by a user are (on a
 kernel with autogroup scheduling each session is one scheduling group).
@@ -59,6 +61,9 @@ HOG = "import sys, time\nend = time.monotonic() + float(sys.argv[1])\nwhile time
 # host shows such gaps, and /proc/stat counts them as steal), every process stops at once,
 # this one included: no program can keep a 100 ms deadline through that.
 STALL_S = 0.08
+# How long the simulated firmware's standby pacer carries the feedback on for a stalled
+# simulator (python -m drivers.sim --standby, default).
+COVER_S = 0.3
 # It ends, printing the gaps as one JSON list, when its stdin closes or after argv[1] s.
 WATCH = (
     "import json, select, sys, time\n"
@@ -93,7 +98,7 @@ def hogs() -> Iterator[list[subprocess.Popen[bytes]]]:
 
 @pytest.mark.timeout(RUN_TIMEOUT_S + 60.0)
 @pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="the scenario is for 2 cores or more")
-def test_four_runs_beside_two_cpu_hogs_finish_or_stop_on_real_silence(
+def test_four_runs_beside_two_cpu_hogs_all_finish(
     spawn: Spawn, hogs: list[subprocess.Popen[bytes]], tmp_path: Path
 ) -> None:
     assert all(h.poll() is None for h in hogs)
@@ -122,14 +127,14 @@ def test_four_runs_beside_two_cpu_hogs_finish_or_stop_on_real_silence(
     ends = [(s["mode"], s["reason"], s["faults"]) for s in summaries]
     finished = [i for i, (mode, _, faults) in enumerate(ends) if mode == "finished" and not faults]
     print(f"machine stalls over {STALL_S} s: {stalls}; ends: {ends}")  # shown with -rA
-    if not stalls:
-        # The machine itself kept running: every run finishes (the issue's acceptance).
-        assert finished == list(range(RUNS)), ends
+    if not any(gap > COVER_S for gap in stalls):
+        # The machine never stopped for longer than the simulated base's standby pacer
+        # covers: every run finishes (the issue's acceptance), stalls or not.
+        assert finished == list(range(RUNS)), (ends, stalls)
     else:
-        # The host stalled a CPU for longer than the silence limit at least once (seen by a
-        # process that only sleeps). One run of the four may then fault on base silence,
-        # which stops the base; nothing else is allowed. (Before the spread ticker: none of
-        # the four finished.)
+        # The host stopped for longer than the pacer covers (seen by a process that only
+        # sleeps). One run of the four may then fault on base silence, which stops the
+        # base; nothing else is allowed.
         assert len(finished) >= RUNS - 1, (ends, stalls)
         for i, (mode, reason, _) in enumerate(ends):
             if i not in finished:
