@@ -47,9 +47,6 @@ class StandbyPacer:
     def pid(self) -> int:
         return self._proc.pid
 
-    def alive(self) -> bool:
-        return self._proc.poll() is None
-
     def stop(self) -> None:
         """Kill the process and wait for it (its copy of the pty closes with it)."""
         if self._proc.poll() is None:
@@ -70,7 +67,6 @@ class FirmwareStandby:
         self.slot = StandbySlot.create(period_s, min(cover_s, MAX_STANDBY * period_s),
                                        0.5 * period_s if grace_s is None else grace_s)  # fmt: skip
         self._pacer: StandbyPacer | None = None
-        self.pacers_started = 0
         self._sent_at_close: int | None = None
         self._seen = 0  # the pacer's packets at the tick's start (the ticking thread's)
 
@@ -81,7 +77,6 @@ class FirmwareStandby:
             self.slot.disable()  # nothing from the old pty is carried onto the new one
             self.slot.set_ready(False)
         self._pacer = StandbyPacer.start(self.slot, pty_fd, self.period_s)
-        self.pacers_started += 1
 
     def detach(self) -> None:
         """The pty is about to close: the pacer goes first, with its copy of the pty."""
@@ -163,7 +158,6 @@ class NoStandby(FirmwareStandby):
 
     def __init__(self) -> None:  # noqa: D107 - no slot, no process
         self.period_s = 0.0
-        self.pacers_started = 0
 
     def attach(self, pty_fd: int) -> None:
         pass
