@@ -51,6 +51,8 @@ def test_the_world_logs_its_truth_and_the_firmwares_pickups(tmp_path: Path) -> N
     world.start()
     try:
         assert world.device_path is not None
+        # the truth before the command: Motive's thread may start late on a busy machine
+        _wait_rows(world, 1)
         fd = os.open(world.device_path, os.O_RDWR | os.O_NOCTTY)
         try:
             os.write(fd, encode_packet(BaseControl(0, 0), BaseControl(120, -450)))  # read at once
