@@ -110,7 +110,8 @@ def children_of(pid: int) -> list[int]:
 
 
 def cmdline(pid: int) -> bytes:
-    """A process's argv as /proc holds it (NUL-separated, ending in NUL); b"" once it is gone."""
+    """A process's argv as /proc holds it (NUL-separated, ending in NUL); b"" once it is gone,
+    and for a moment just after its exec (poll for it, as ``qbotd.bench.job`` does)."""
     try:
         return Path(f"/proc/{pid}/cmdline").read_bytes()
     except OSError:

@@ -55,7 +55,12 @@ def test_children_are_found_and_a_vanished_process_reads_empty() -> None:
     child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(5)"])
     try:
         assert child.pid in proccpu.children_of(os.getpid())
-        assert b"\0-c\0import time; time.sleep(5)\0" in proccpu.cmdline(child.pid)
+        # Popen can return before the kernel has set the new program's argv (exec's last
+        # step): /proc/PID/cmdline reads empty for that moment, so wait for it (bounded).
+        want, deadline = b"\0-c\0import time; time.sleep(5)\0", time.monotonic() + 5.0
+        while want not in proccpu.cmdline(child.pid) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert want in proccpu.cmdline(child.pid)
     finally:
         child.kill()
         child.wait()
