@@ -3,14 +3,18 @@
 
 from __future__ import annotations
 
+import socket
 import time
 
 from drivers.natnet.client import POLL_S, NatNetClient
+from drivers.natnet.messages import encode_packet
+from drivers.natnet.protocol import MessageId
 from drivers.natnet.sim import CircleTruth, MotiveServer
 from drivers.natnet.sim.server import MAX_WAIT_S
 from tests.natnet.conftest import free_udp_port, wait_until
 
 WINDOW_S = 1.0
+BURST = 2000
 
 
 def test_server_and_client_wake_once_per_frame() -> None:
@@ -35,3 +39,32 @@ def test_server_and_client_wake_once_per_frame() -> None:
     assert s1 - s0 <= frames + requests + elapsed_s / MAX_WAIT_S + 2, (s1 - s0, frames)
     # the client: one wake per datagram, or one per poll period without one
     assert c1.wakes - c0.wakes <= (c1.packets - c0.packets) + elapsed_s / POLL_S + 2
+
+
+def test_a_queue_of_datagrams_is_read_in_batches() -> None:
+    """Between frames a wake reads one datagram and stops (no failed read after it); a
+    wake right after the one before (``BURST_GAP_S``) means more are queued and reads a
+    batch. Were every wake to read one, a burst would cost a wake per datagram."""
+    data_port = free_udp_port()
+    with MotiveServer(CircleTruth(0.5, 9.0), command_port=0, data_port=data_port,
+                      rate_hz=120.0) as server:  # fmt: skip
+        client = NatNetClient("127.0.0.1", command_port=server.command_address[1],
+                              data_port=data_port)  # fmt: skip
+        with client:
+            assert wait_until(lambda: client.stats().frames >= 10, timeout_s=10.0)
+            sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            try:
+                sender.bind(("127.0.0.2", 0))
+                c0 = client.stats()
+                burst = encode_packet(MessageId.KEEP_ALIVE)  # foreign: counted, dropped
+                for _ in range(BURST):
+                    sender.sendto(burst, client.command_address)
+                assert wait_until(lambda: client.stats().foreign - c0.foreign >= BURST // 2,
+                                  timeout_s=10.0)  # fmt: skip
+                time.sleep(0.1)
+                c1 = client.stats()
+            finally:
+                sender.close()
+    packets, wakes = c1.packets - c0.packets, c1.wakes - c0.wakes
+    assert packets >= BURST // 2
+    assert wakes < packets / 4, (wakes, packets)
