@@ -95,6 +95,9 @@ class FirmwareStandby:
     def peek_dt_ms(self, dt_ms: int) -> int:
         """As the firmware's tick begins (not under ``locked()``): ``dt_ms``, its time since
         its previous packet, or if the pacer stood in meanwhile, the time really passed."""
+        if not self.slot.sent_bare:  # the usual tick: the pacer did not stand in
+            self._seen = 0
+            return dt_ms
         with self.slot.locked():
             base_s, taken = self.slot.taken()
         self._seen = len(taken)

@@ -14,7 +14,8 @@ record lock, so one process at a time; within the firmware, its own lock orders 
 threads); the pacer reads and sends under the same lock, taken without waiting. So a
 packet is never sent twice and never out of order: the firmware, resuming, sees what the
 pacer sent (``taken``) and stamps its next packet with the time really passed, later
-than the last of them.
+than the last of them. At each tick's start the firmware reads the pacer's count bare
+(``sent_bare``) and takes the lock only when the pacer did send.
 """
 
 from __future__ import annotations
@@ -40,6 +41,8 @@ MAX_STANDBY: Final = 32  # packets one publish may be carried on for (their time
 _HEAD: Final = struct.Struct("<iiiiQdddddddd")
 _ENABLED, _SENT, _N, _READY, _TOTAL, _BASE, _LAST, _PERIOD, _GRACE, _COVER = range(10)
 _RATES: Final = slice(10, 13)
+_SENT_FIELD: Final = struct.Struct("<i")
+_SENT_AT: Final = struct.calcsize("<" + "i" * _SENT)  # the ints before it
 _TIMES: Final = struct.Struct(f"<{MAX_STANDBY}d")
 _TIME: Final = struct.Struct("<d")
 _PAYLOAD_AT: Final = _HEAD.size + _TIMES.size
@@ -170,6 +173,12 @@ class StandbySlot:
     def ready(self) -> bool:
         """Whether the pacer says it runs (read bare: one int)."""
         return bool(_HEAD.unpack_from(self._map, 0)[_READY])
+
+    @property
+    def sent_bare(self) -> int:
+        """Packets the pacer sent since the latest publish, read without the lock (one
+        aligned int: the pacer may send right after, as it may after a locked read)."""
+        return int(_SENT_FIELD.unpack_from(self._map, _SENT_AT)[0])
 
     @property
     def total_sent(self) -> int:

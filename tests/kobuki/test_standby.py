@@ -17,7 +17,7 @@ from drivers.kobuki.driver import KobukiBase
 from drivers.kobuki.feedback import decode_feedback
 from drivers.kobuki.firmware import KobukiFirmware
 from drivers.kobuki.sensors import SensorState, SensorSynth
-from drivers.kobuki.standby_slot import after_timestamp, carried_on, timestamp_of
+from drivers.kobuki.standby_slot import StandbySlot, after_timestamp, carried_on, timestamp_of
 from drivers.kobuki.state import KobukiFeedback
 from drivers.plant import DiffDrivePlant, PlantParams, PlantState
 from tests.kobuki.conftest import wait_for
@@ -49,6 +49,30 @@ def test_a_timestamp_is_moved_up_only_when_it_is_not_later_mod_2_16() -> None:
     assert timestamp_of(after_timestamp(payload, 65531)) == 65531
     assert timestamp_of(after_timestamp(payload, 3)) == 3  # 3 comes after 65530 (wrapped)
     assert after_timestamp(payload, 65000) is payload  # already later
+
+
+def test_the_pacers_count_read_bare_is_the_locked_one() -> None:
+    """The firmware's tick start reads the count without the lock (``sent_bare``) and takes
+    it only when the pacer sent: both reads must agree."""
+    plant = DiffDrivePlant(PlantParams())
+    payload = SensorSynth(plant.state(), seed=3, plant_wheel_base_m=0.23).payload(
+        plant.state(), SensorState(), 20
+    )
+    slot = StandbySlot.create(0.02, 0.3, 0.01)
+    try:
+        sent: list[bytes] = []
+        with slot.locked():
+            slot.publish(time.monotonic() - 0.05, payload, 0.0, 0.0, 0.0)
+        assert slot.sent_bare == 0
+        for expected in (1, 2):
+            assert slot.serve(time.monotonic() + 0.03 * expected, sent.append)
+            with slot.locked():
+                assert slot.sent_bare == len(slot.taken()[1]) == expected
+        with slot.locked():
+            slot.publish(time.monotonic(), payload, 0.0, 0.0, 0.0)
+        assert slot.sent_bare == 0 and len(sent) == 2
+    finally:
+        slot.close()
 
 
 class StallingPlant(DiffDrivePlant):
