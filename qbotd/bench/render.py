@@ -88,8 +88,21 @@ def lines(report: dict[str, Any], row: Row) -> Iterator[str]:
         _f(tick.get("back_to_back_p50_s"), scale=1e6, digits=0),
         "",
     )
+    host = report.get("host", {})
+    yield row(
+        "Python work us, after 10 ms sleep / b2b",
+        _f(host.get("work_after_sleep_s"), scale=1e6, digits=0),
+        _f(host.get("work_back_to_back_s"), scale=1e6, digits=0),
+        f"x{_f(host.get('cold_factor'), digits=1)} (the host's, not qbotd's)",
+    )
+    yield row(
+        "a thread that only wakes at 100 Hz",
+        _f(host.get("idle_thread_cores")),
+        "",
+        "cores: every periodic thread's floor here",
+    )
     yield "Details:"
-    for section in ("recording", "natnet", "kobuki", "tick"):
+    for section in ("recording", "natnet", "kobuki", "tick", "host"):
         yield f"{section}:"
         yield from _generic(report.get(section), row)
     for section in ("latency", "flood"):

@@ -148,8 +148,16 @@ def run_all(*, cpu_s: float, latency_s: float, flood_s: float, quick: bool) -> d
         "one tick, back to back and in the loop",
         lambda: (lambda c: {**asdict(c), "ratio": c.ratio})(tick_cost(100 if quick else 300)),
     )
+    report["host"] = _section("the host: Python after a sleep", lambda: _host(quick))
     report["before"], report["target"] = dict(BEFORE), dict(TARGET)
     return report
+
+
+def _host(quick: bool) -> dict[str, float]:
+    from qbotd.bench.host import host_figures
+
+    figures = host_figures(100 if quick else 300)
+    return {**asdict(figures), "cold_factor": figures.cold_factor}
 
 
 def _row(name: str, ours: str, other: str, note: str = "") -> str:
@@ -173,8 +181,10 @@ def add_parser(sub: Any) -> None:
         "the daemon and the world simulator per thread, state latency beside a plain zenoh "
         "publisher, the loop under a flood of 1000 commands a second, the recording's bytes "
         "per tick; then, in this process, the recording's old and new way, NatNet and Kobuki "
-        "decoding, and one tick back to back and inside the loop. Prints a table beside the "
-        "figures before issue 10 and the targets, or one JSON object. Progress on stderr.",
+        "decoding, one tick back to back and inside the loop, and what the host charges for "
+        "Python that sleeps (the same work back to back and after a 10 ms sleep; a thread "
+        "that only wakes at 100 Hz). Prints a table beside the figures before issue 10 and "
+        "the targets, or one JSON object. Progress on stderr.",
     )
     parser.add_argument(
         "--cpu-seconds", type=float, default=10.0, help="CPU window, s (default 10)"

@@ -29,6 +29,7 @@ from typing import Any, Final
 
 import numpy as np
 
+from drivers.threads import NamedThread
 from qbotd.config.outputs import RecordingSection
 from qbotd.control.modes import Mode
 from qbotd.recording import Recorder, RecordingError, compact_rrd, default_recording_path
@@ -104,7 +105,7 @@ class RunRecordings:
             stale.unlink(missing_ok=True)
         self._repair = RepairOnStart(directory, skip=path)
         self.repaired = self._repair.repaired
-        self._thread = threading.Thread(target=self._run, name="qbotd-recordings", daemon=True)
+        self._thread = NamedThread(target=self._run, name="qbotd-recordings", daemon=True)
         self._thread.start()
 
     @property

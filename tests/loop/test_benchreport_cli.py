@@ -35,13 +35,17 @@ def test_one_short_run_reports_every_figure() -> None:
     assert set(labels) == {"daemon", "world", "standby"}  # standby: the firmware's pacer
     assert 0.0 < job["job_cores"] < 2.0
     # the daemon's threads carry their names (drivers.threads.NamedThread)
-    assert {"kobuki-rx", "natnet-client"} <= set(labels["daemon"]["threads"])
+    assert {"kobuki-rx", "natnet-client", "qbotd-recording"} <= set(labels["daemon"]["threads"])
     # the world measured is the simulator itself (once a short-lived child was taken for it)
     assert {"kobuki-firmware", "motive-sim"} <= set(labels["world"]["threads"])
     assert labels["standby"]["cores"] < 0.5
     assert job["recording_bytes_per_tick"] > 0
-    for part in ("recording", "natnet", "kobuki", "tick"):
+    for part in ("recording", "natnet", "kobuki", "tick", "host"):
         assert "error" not in doc[part], (part, doc[part])
+    host = doc["host"]  # the yardstick: the same work after a sleep costs more, never less
+    assert host["work_after_sleep_s"] > 0.0 and host["work_back_to_back_s"] > 0.0
+    assert host["cold_factor"] == host["work_after_sleep_s"] / host["work_back_to_back_s"]
+    assert 0.0 < host["idle_thread_cores"] < 1.0
     assert "error" not in job["latency"] and "error" not in job["flood"]
     assert doc["tick"]["back_to_back_p50_s"] > 0.0
     assert "CPU over 2 s" in proc.stderr  # progress on stderr

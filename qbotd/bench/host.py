@@ -1,0 +1,88 @@
+"""What this machine charges for Python that sleeps between its work: the yardstick that
+the job's CPU figures are read against (``qbotd bench``, section "host").
+
+Two figures, measured in this process on its own thread:
+
+- **cold factor**: one fixed piece of pure-Python work (a few hundred bytecodes over
+  dicts, floats and ``struct``), timed on the thread's CPU clock back to back, and once
+  after each sleep to a 10 ms deadline, as a 100 Hz loop runs it. Their ratio of medians
+  is what coming back from a sleep costs here: caches and translation buffers refilled
+  after another tenant (or the hypervisor) had the core. On the 2-core VM this project is
+  built on it was 6 to 7 (35 to 53 us back to back, 234 to 325 us after a sleep), and the
+  daemon's tick 20 times (30 us against 600 us): the same code, run at 100 Hz, costs
+  several times its back-to-back price.
+- **idle thread**: the CPU of a thread that only sleeps to 100 Hz deadlines (no work): the
+  floor every periodic thread pays. 0.013 to 0.016 core on that VM (C: about 0.007).
+
+Neither is a property of qbotd; both move with the host from minute to minute, so the
+report measures them in the same run as the job's CPU.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import struct
+import time
+from dataclasses import dataclass
+from typing import Final
+
+__all__ = ["HostFigures", "host_figures"]
+
+PERIOD_S: Final = 0.01
+_PAIR: Final = struct.Struct("<d")
+
+
+def _work() -> int:
+    table: dict[int, float] = {}
+    for i in range(40):
+        table[i] = math.sin(i) * 2.0 + _PAIR.unpack(_PAIR.pack(float(i)))[0]
+    return len(repr(table))
+
+
+@dataclass(frozen=True, slots=True)
+class HostFigures:
+    """Medians of one piece of work's thread CPU, s; the idle thread's cores."""
+
+    work_back_to_back_s: float
+    work_after_sleep_s: float
+    idle_thread_cores: float
+
+    @property
+    def cold_factor(self) -> float:
+        """How many times the work costs after a 10 ms sleep."""
+        return self.work_after_sleep_s / self.work_back_to_back_s
+
+
+def _after_sleeps(count: int, work: bool) -> tuple[list[float], float]:
+    costs: list[float] = []
+    deadline_s = time.monotonic()
+    cpu0_s = time.thread_time()
+    for _ in range(count):
+        deadline_s += PERIOD_S
+        remaining_s = deadline_s - time.monotonic()
+        if remaining_s > 0.0:
+            time.sleep(remaining_s)
+        if work:
+            c0_s = time.thread_time()
+            _work()
+            costs.append(time.thread_time() - c0_s)
+    return costs, time.thread_time() - cpu0_s
+
+
+def host_figures(wakes: int = 200) -> HostFigures:
+    """Measure (about ``2 * wakes * 10 ms`` of wall time)."""
+    for _ in range(50):  # imports, caches, the specialising interpreter
+        _work()
+    hot: list[float] = []
+    for _ in range(wakes):
+        c0_s = time.thread_time()
+        _work()
+        hot.append(time.thread_time() - c0_s)
+    cold, _ = _after_sleeps(wakes, work=True)
+    _, idle_cpu_s = _after_sleeps(wakes, work=False)
+    return HostFigures(
+        work_back_to_back_s=statistics.median(hot),
+        work_after_sleep_s=statistics.median(cold),
+        idle_thread_cores=idle_cpu_s / (wakes * PERIOD_S),
+    )
