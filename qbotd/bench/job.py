@@ -10,6 +10,7 @@ flood (``command_flood``). At the end it reads the run summary and the recording
 from __future__ import annotations
 
 import json
+import logging
 import socket
 import subprocess
 import sys
@@ -20,6 +21,8 @@ from pathlib import Path
 from typing import IO, Any, Final
 
 from qbotd.bench import proccpu
+
+logger = logging.getLogger(__name__)
 
 __all__ = ["BenchJobError", "SimJob", "free_port", "job_duration_s"]
 
@@ -118,12 +121,16 @@ class SimJob:
             cpu = proccpu.between(first, proccpu.take(pids))
             out["cpu"] = [_cpu_dict(p) for p in cpu]
             out["job_cores"] = sum(p.cores for p in cpu)
+            # A phase that fails (beside CPU hogs the run can end before the flood's last
+            # status) says so in its own section; the CPU figures above are kept.
             if latency_s > 0.0:
                 progress(f"state latency over {latency_s:g} s, beside a plain publisher")
-                out["latency"] = state_latency(self.endpoint, self.robot_id, latency_s)
+                out["latency"] = _phase(lambda: state_latency(self.endpoint, self.robot_id,
+                                                              latency_s))  # fmt: skip
             if flood_s > 0.0:
                 progress(f"command flood over {flood_s:g} s")
-                out["flood"] = command_flood(self.endpoint, self.robot_id, 1000.0, flood_s)
+                out["flood"] = _phase(lambda: command_flood(self.endpoint, self.robot_id,
+                                                            1000.0, flood_s))  # fmt: skip
             stdout, _ = proc.communicate(timeout=self.duration_s + 30.0)
         finally:
             if proc.poll() is None:
@@ -138,6 +145,15 @@ class SimJob:
         out["recording_bytes"] = size
         out["recording_bytes_per_tick"] = size / ticks if ticks else None
         return out
+
+
+def _phase(measure: Callable[[], Any]) -> Any:
+    """``measure()``, or what stopped it as ``{"error": ...}``."""
+    try:
+        return measure()
+    except (OSError, TimeoutError, RuntimeError, ValueError) as exc:
+        logger.warning("bench phase failed: %s", exc)
+        return {"error": f"{type(exc).__name__}: {exc}"}
 
 
 def _wait_for_child(pid: int, argv: bytes, timeout_s: float) -> int | None:

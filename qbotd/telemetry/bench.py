@@ -172,11 +172,9 @@ class _Replies:
                 self.refused += 1
 
 
-def _status(session: zenoh.Session, robot_id: str, timeout_s: float = 20.0) -> dict[str, Any]:
+def _status(session: zenoh.Session, robot_id: str, timeout_s: float = 5.0) -> dict[str, Any]:
     """The status map, asked again until ``timeout_s``: a get sent before the session knows
-    the daemon's queryable (a busy machine) ends with no reply at all, and right after a
-    flood the daemon answers the flood's queries first (beside two CPU hogs, one status
-    came more than 5 s after the flood ended, and the bench lost its figures)."""
+    the daemon's queryable (a busy machine) ends with no reply at all."""
     deadline = time.monotonic() + timeout_s
     while (left_s := deadline - time.monotonic()) > 0.0:
         for reply in session.get(RobotKeys(robot_id).status, timeout=max(0.1, left_s)):

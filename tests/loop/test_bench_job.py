@@ -1,0 +1,25 @@
+"""``qbotd bench``'s job: a phase that fails is reported in its own section, so the figures
+measured before it (the CPU) are kept."""
+
+from __future__ import annotations
+
+import pytest
+
+from qbotd.bench.job import _phase
+
+
+def test_a_phase_that_fails_is_reported_not_raised() -> None:
+    assert _phase(lambda: {"p50_s": 0.001}) == {"p50_s": 0.001}
+
+    def no_status() -> dict[str, float]:
+        raise TimeoutError("no status from qbot within 5 s")
+
+    assert _phase(no_status) == {"error": "TimeoutError: no status from qbot within 5 s"}
+
+
+def test_a_bug_in_a_phase_is_not_hidden() -> None:
+    def bug() -> dict[str, float]:
+        raise KeyError("seq")
+
+    with pytest.raises(KeyError):
+        _phase(bug)
