@@ -26,6 +26,7 @@ RATE_TOLERANCE = 0.02
 # as several ms, a fraction of the 10 ms period.
 LATENESS_RATIO = 2.0
 LATENESS_FLOOR_S = 1.0e-3
+HOST_STALL_OVERRUNS = 2
 
 
 def check_fields(state: dict[str, Any]) -> None:
@@ -116,4 +117,8 @@ def test_slow_subscriber_does_not_change_overruns(spawn: Spawn, tmp_path: Path) 
     print(
         f"overruns with slow subscriber {s_on['overruns']}, without telemetry {s_off['overruns']}"
     )
-    assert s_on["overruns"] <= s_off["overruns"], (s_on["overruns"], s_off["overruns"])
+    # A subscriber that held the loop up would overrun every tick it blocked (tens over
+    # 8 s); a host stall gives one run an overrun or two the other did not see (a clean
+    # clone's CI once: 1 against 0).
+    allowed = s_off["overruns"] + HOST_STALL_OVERRUNS
+    assert s_on["overruns"] <= allowed, (s_on["overruns"], s_off["overruns"])
