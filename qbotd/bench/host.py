@@ -49,6 +49,11 @@ class HostFigures:
     idle_thread_cores: float
 
     @property
+    def wake_cost_s(self) -> float:
+        """The idle thread's CPU per wake, s: what each wake of any thread costs at least."""
+        return self.idle_thread_cores * PERIOD_S
+
+    @property
     def cold_factor(self) -> float:
         """How many times the work costs after a 10 ms sleep."""
         return self.work_after_sleep_s / self.work_back_to_back_s

@@ -121,6 +121,7 @@ class SimJob:
             cpu = proccpu.between(first, proccpu.take(pids))
             out["cpu"] = [_cpu_dict(p) for p in cpu]
             out["job_cores"] = sum(p.cores for p in cpu)
+            out["job_wakes_hz"] = sum(p.wakes_hz for p in cpu)
             # A phase that fails (beside CPU hogs the run can end before the flood's last
             # status) says so in its own section; the CPU figures above are kept.
             if latency_s > 0.0:
@@ -173,6 +174,8 @@ def _cpu_dict(p: proccpu.ProcessCpu) -> dict[str, Any]:
         "process": p.label,
         "cores": p.cores,
         "threads": {t.name: t.cores for t in p.threads if t.cores >= 0.001},
+        "wakes_hz": p.wakes_hz,
+        "thread_wakes_hz": {t.name: t.wakes_hz for t in p.threads if t.cores >= 0.001},
     }
 
 

@@ -34,8 +34,16 @@ def lines(report: dict[str, Any], row: Row) -> Iterator[str]:
             _f(before.get(f"{label}_cores")),
             f"<= {target['daemon_cores']}" if label == "daemon" else "",
         )
+        wakes = proc.get("thread_wakes_hz", {})
         for name, cores in proc["threads"].items():
-            yield row(f"  {name}", _f(cores), "")
+            yield row(f"  {name}", _f(cores), "", f"{_f(wakes.get(name), digits=0)} wakes/s")
+    yield row(
+        "the job's wakes, at the host's bare wake",
+        _f(job.get("wake_floor_cores")),
+        "",
+        f"{_f(job.get('job_wakes_hz'), digits=0)} wakes/s x {_f(_host_wake_us(report), digits=0)}"
+        " us (host)",
+    )
     yield "Recording:"
     yield row(
         "bytes per tick (this run)",
@@ -112,6 +120,11 @@ def lines(report: dict[str, Any], row: Row) -> Iterator[str]:
     yield "The job's loop:"
     for key in ("mode", "loop_rate_hz", "lateness_p99_s", "compute_p99_s", "overruns"):
         yield row(key, str(summary.get(key)), "")
+
+
+def _host_wake_us(report: dict[str, Any]) -> float | None:
+    cost_s = report.get("host", {}).get("wake_cost_s")
+    return cost_s * 1e6 if isinstance(cost_s, float) else None
 
 
 def _generic(value: Any, row: Row, prefix: str = "") -> Iterator[str]:

@@ -149,6 +149,7 @@ def run_all(*, cpu_s: float, latency_s: float, flood_s: float, quick: bool) -> d
         lambda: (lambda c: {**asdict(c), "ratio": c.ratio})(tick_cost(100 if quick else 300)),
     )
     report["host"] = _section("the host: Python after a sleep", lambda: _host(quick))
+    _wake_floor(report)
     report["before"], report["target"] = dict(BEFORE), dict(TARGET)
     return report
 
@@ -157,7 +158,17 @@ def _host(quick: bool) -> dict[str, float]:
     from qbotd.bench.host import host_figures
 
     figures = host_figures(100 if quick else 300)
-    return {**asdict(figures), "cold_factor": figures.cold_factor}
+    return {**asdict(figures), "cold_factor": figures.cold_factor,
+            "wake_cost_s": figures.wake_cost_s}  # fmt: skip
+
+
+def _wake_floor(report: dict[str, Any]) -> None:
+    """The job's wakes a second at the host's price of a bare wake (cores): the part of the
+    job's CPU that waking alone costs here, whatever each wake runs."""
+    job, host = report.get("job", {}), report.get("host", {})
+    wakes_hz, cost_s = job.get("job_wakes_hz"), host.get("wake_cost_s")
+    if isinstance(wakes_hz, float) and isinstance(cost_s, float):
+        job["wake_floor_cores"] = wakes_hz * cost_s
 
 
 def _row(name: str, ours: str, other: str, note: str = "") -> str:

@@ -1,4 +1,5 @@
-"""qbotd.bench.proccpu: per-process and per-thread CPU of a real child process, by thread name."""
+"""qbotd.bench.proccpu: per-process and per-thread CPU and wakes of a real child process, by
+thread name."""
 
 from __future__ import annotations
 
@@ -24,6 +25,10 @@ NamedThread(target=burn, name="burner", daemon=True).start()
 def idle():
     time.sleep(20.0)
 NamedThread(target=idle, name="sleeper", daemon=True).start()
+def tick():
+    for _ in range(2000):
+        time.sleep(0.01)
+NamedThread(target=tick, name="ticker", daemon=True).start()
 print("up", flush=True)
 sys.stdin.read()
 """
@@ -43,11 +48,18 @@ def test_a_busy_named_thread_shows_up_by_name() -> None:
         child.kill()
         child.wait()
     by_name = {t.name: t.cores for t in cpu.threads}
+    wakes = {t.name: t.wakes_hz for t in cpu.threads}
     # Generous: one spinning thread holds the GIL nearly all the time; seen 0.93-1.0 alone,
     # 0.5 beside two parallel test workers on 2 cores.
     assert by_name["burner"] > 0.2
     assert by_name["sleeper"] < 0.05
     assert cpu.cores == pytest.approx(sum(by_name.values()))
+    # a voluntary switch a sleep (100 a second for the 10 ms sleeper, fewer when starved),
+    # and one more for each wait for the GIL the burner holds (seen 181 a second); none
+    # for the one long sleep
+    assert 30.0 < wakes["ticker"] < 300.0
+    assert wakes["sleeper"] < 5.0
+    assert cpu.wakes_hz == pytest.approx(sum(wakes.values()))
     assert cpu.label == "child" and cpu.pid == child.pid
 
 

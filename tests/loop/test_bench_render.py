@@ -1,0 +1,42 @@
+"""qbotd.bench.render: the text table shows each thread's wakes and the job's wake floor."""
+
+from __future__ import annotations
+
+from qbotd.bench.report import BEFORE, TARGET, render
+
+
+def _report() -> dict[str, object]:
+    return {
+        "job": {
+            "job_cores": 0.2,
+            "job_wakes_hz": 500.0,
+            "wake_floor_cores": 0.075,
+            "cpu": [
+                {"process": "daemon", "cores": 0.12, "wakes_hz": 350.0,
+                 "threads": {"main": 0.08, "natnet-client": 0.04},
+                 "thread_wakes_hz": {"main": 210.0, "natnet-client": 140.0}},
+            ],  # fmt: skip
+        },
+        "host": {"wake_cost_s": 0.00015, "idle_thread_cores": 0.015},
+        "before": dict(BEFORE),
+        "target": dict(TARGET),
+    }
+
+
+def test_the_table_gives_each_threads_wakes_and_the_floor() -> None:
+    text = render(_report())
+    natnet = next(line for line in text.splitlines() if "natnet-client" in line)
+    assert "0.040" in natnet and "140 wakes/s" in natnet
+    floor = next(line for line in text.splitlines() if "bare wake" in line)
+    assert "0.075" in floor and "500 wakes/s x 150 us" in floor
+
+
+def test_a_report_without_wakes_still_renders() -> None:
+    report = _report()
+    job = report["job"]
+    assert isinstance(job, dict)
+    for key in ("job_wakes_hz", "wake_floor_cores"):
+        del job[key]
+    del job["cpu"][0]["thread_wakes_hz"]
+    text = render(report)
+    assert "n/a wakes/s" in text
