@@ -38,11 +38,11 @@ def lines(report: dict[str, Any], row: Row) -> Iterator[str]:
         for name, cores in proc["threads"].items():
             yield row(f"  {name}", _f(cores), "", f"{_f(wakes.get(name), digits=0)} wakes/s")
     yield row(
-        "the job's wakes, at the host's bare wake",
-        _f(job.get("wake_floor_cores")),
+        "the job's wakes alone, at the host's",
+        f"{_f(job.get('event_wake_floor_cores'))}-{_f(job.get('wake_floor_cores'))}",
         "",
-        f"{_f(job.get('job_wakes_hz'), digits=0)} wakes/s x {_f(_host_wake_us(report), digits=0)}"
-        " us (host)",
+        f"{_f(job.get('job_wakes_hz'), digits=0)} wakes/s x {_host_wake_us(report)} us a wake"
+        " (by an event - by a timer)",
     )
     yield "Recording:"
     yield row(
@@ -106,8 +106,8 @@ def lines(report: dict[str, Any], row: Row) -> Iterator[str]:
     yield row(
         "a thread that only wakes at 100 Hz",
         _f(host.get("idle_thread_cores")),
-        "",
-        "cores: every periodic thread's floor here",
+        _f(host.get("woken_thread_cores")),
+        "cores: by its timer / by datagrams (host)",
     )
     yield "Details:"
     for section in ("recording", "natnet", "kobuki", "tick", "host"):
@@ -122,9 +122,10 @@ def lines(report: dict[str, Any], row: Row) -> Iterator[str]:
         yield row(key, str(summary.get(key)), "")
 
 
-def _host_wake_us(report: dict[str, Any]) -> float | None:
-    cost_s = report.get("host", {}).get("wake_cost_s")
-    return cost_s * 1e6 if isinstance(cost_s, float) else None
+def _host_wake_us(report: dict[str, Any]) -> str:
+    host = report.get("host", {})
+    event_s, timer_s = host.get("event_wake_cost_s"), host.get("wake_cost_s")
+    return f"{_f(event_s, scale=1e6, digits=0)}-{_f(timer_s, scale=1e6, digits=0)}"
 
 
 def _generic(value: Any, row: Row, prefix: str = "") -> Iterator[str]:

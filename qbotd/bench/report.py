@@ -159,16 +159,21 @@ def _host(quick: bool) -> dict[str, float]:
 
     figures = host_figures(100 if quick else 300)
     return {**asdict(figures), "cold_factor": figures.cold_factor,
-            "wake_cost_s": figures.wake_cost_s}  # fmt: skip
+            "wake_cost_s": figures.wake_cost_s,
+            "event_wake_cost_s": figures.event_wake_cost_s}  # fmt: skip
 
 
 def _wake_floor(report: dict[str, Any]) -> None:
-    """The job's wakes a second at the host's price of a bare wake (cores): the part of the
-    job's CPU that waking alone costs here, whatever each wake runs."""
+    """The job's wakes a second at the host's prices of a bare wake (cores): what waking
+    alone costs the job here, whatever each wake runs; between every wake priced as one by
+    an event (the cheaper) and every wake priced as one by a timer."""
     job, host = report.get("job", {}), report.get("host", {})
-    wakes_hz, cost_s = job.get("job_wakes_hz"), host.get("wake_cost_s")
-    if isinstance(wakes_hz, float) and isinstance(cost_s, float):
-        job["wake_floor_cores"] = wakes_hz * cost_s
+    wakes_hz = job.get("job_wakes_hz")
+    for key, price in (("wake_floor_cores", "wake_cost_s"),
+                       ("event_wake_floor_cores", "event_wake_cost_s")):  # fmt: skip
+        cost_s = host.get(price)
+        if isinstance(wakes_hz, float) and isinstance(cost_s, float):
+            job[key] = wakes_hz * cost_s
 
 
 def _row(name: str, ours: str, other: str, note: str = "") -> str:

@@ -11,13 +11,15 @@ def _report() -> dict[str, object]:
             "job_cores": 0.2,
             "job_wakes_hz": 500.0,
             "wake_floor_cores": 0.075,
+            "event_wake_floor_cores": 0.03,
             "cpu": [
                 {"process": "daemon", "cores": 0.12, "wakes_hz": 350.0,
                  "threads": {"main": 0.08, "natnet-client": 0.04},
                  "thread_wakes_hz": {"main": 210.0, "natnet-client": 140.0}},
             ],  # fmt: skip
         },
-        "host": {"wake_cost_s": 0.00015, "idle_thread_cores": 0.015},
+        "host": {"wake_cost_s": 0.00015, "event_wake_cost_s": 0.00006,
+                 "idle_thread_cores": 0.015, "woken_thread_cores": 0.006},  # fmt: skip
         "before": dict(BEFORE),
         "target": dict(TARGET),
     }
@@ -27,16 +29,18 @@ def test_the_table_gives_each_threads_wakes_and_the_floor() -> None:
     text = render(_report())
     natnet = next(line for line in text.splitlines() if "natnet-client" in line)
     assert "0.040" in natnet and "140 wakes/s" in natnet
-    floor = next(line for line in text.splitlines() if "bare wake" in line)
-    assert "0.075" in floor and "500 wakes/s x 150 us" in floor
+    floor = next(line for line in text.splitlines() if "wakes alone" in line)
+    assert "0.030-0.075" in floor and "500 wakes/s x 60-150 us a wake" in floor
+    idle = next(line for line in text.splitlines() if "only wakes at 100 Hz" in line)
+    assert "0.015" in idle and "0.006" in idle
 
 
 def test_a_report_without_wakes_still_renders() -> None:
     report = _report()
     job = report["job"]
     assert isinstance(job, dict)
-    for key in ("job_wakes_hz", "wake_floor_cores"):
+    for key in ("job_wakes_hz", "wake_floor_cores", "event_wake_floor_cores"):
         del job[key]
     del job["cpu"][0]["thread_wakes_hz"]
     text = render(report)
-    assert "n/a wakes/s" in text
+    assert "n/a wakes/s" in text and "n/a-n/a" in text

@@ -47,10 +47,14 @@ def test_one_short_run_reports_every_figure() -> None:
     assert host["cold_factor"] == host["work_after_sleep_s"] / host["work_back_to_back_s"]
     assert 0.0 < host["idle_thread_cores"] < 1.0
     assert host["wake_cost_s"] == pytest.approx(host["idle_thread_cores"] * 0.01)
+    assert host["event_wake_cost_s"] == pytest.approx(host["woken_thread_cores"] * 0.01)
+    assert 0.0 < host["woken_thread_cores"] < 1.0
     # wakes: the loop's thread wakes at least once a tick (100 Hz; twice with the warm-up)
     assert labels["daemon"]["thread_wakes_hz"]["main"] > 50.0
     assert job["job_wakes_hz"] == pytest.approx(sum(p["wakes_hz"] for p in job["cpu"]))
     assert job["wake_floor_cores"] == pytest.approx(job["job_wakes_hz"] * host["wake_cost_s"])
+    floor = job["event_wake_floor_cores"]
+    assert floor == pytest.approx(job["job_wakes_hz"] * host["event_wake_cost_s"])
     assert "error" not in job["latency"] and "error" not in job["flood"]
     assert doc["tick"]["back_to_back_p50_s"] > 0.0
     assert "CPU over 2 s" in proc.stderr  # progress on stderr
