@@ -4,7 +4,8 @@
 loopback port with a recording, lets it settle into steady state, then measures in turn:
 CPU per process and per named thread, state telemetry latency beside a plain zenoh
 publisher (``qbotd.telemetry.bench.state_latency``), and optionally the loop under a command
-flood (``command_flood``). At the end it reads the run summary and the recording's size.
+flood (``qbotd.telemetry.flood``, its window fitted into what the run has left). At the
+end it reads the run summary and the recording's size.
 """
 
 from __future__ import annotations
@@ -130,8 +131,11 @@ class SimJob:
                                                               latency_s))  # fmt: skip
             if flood_s > 0.0:
                 progress(f"command flood over {flood_s:g} s")
+                # fitted into what the run has left: on a starved machine the phases
+                # before it overrun their windows, and the status after it must still come
                 out["flood"] = _phase(lambda: command_flood(self.endpoint, self.robot_id,
-                                                            1000.0, flood_s))  # fmt: skip
+                                                            1000.0, flood_s,
+                                                            end_t_s=self.duration_s))  # fmt: skip
             stdout, _ = proc.communicate(timeout=self.duration_s + 30.0)
         finally:
             if proc.poll() is None:

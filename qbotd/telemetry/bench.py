@@ -5,10 +5,9 @@ publisher, and a command flood beside the loop's tick rate.
 plain publisher (:mod:`qbotd.telemetry.benchpub`, its own process, the same payload and
 rate, the stamp taken just before encode and put) and measures stamp-to-callback latency
 of both on CLOCK_MONOTONIC, which every process on the host shares.
-``command_flood`` sends commands at a fixed rate (valid starts, garbage payloads, unknown
-verbs, invalid loads) and reads the daemon's tick counter and overruns from its status
-before and after. ``python -m qbotd.telemetry.bench [--json]`` runs both against a
-``qbotd sim`` it starts on a free loopback port.
+``command_flood`` (:mod:`qbotd.telemetry.flood`) sends commands at a fixed rate and reads
+the daemon's loop from its status before and after. ``python -m qbotd.telemetry.bench
+[--json]`` runs both against a ``qbotd sim`` it starts on a free loopback port.
 """
 
 from __future__ import annotations
@@ -17,32 +16,21 @@ import dataclasses
 import json
 import subprocess
 import sys
-import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Final
+from typing import Final
 
 import msgpack
 import numpy as np
 import zenoh
 
-from qbotd.telemetry.commands import decode_reply
+from qbotd.telemetry.flood import CommandFlood, command_flood, session_to, status_of
 from qbotd.telemetry.keys import RobotKeys
 
 __all__ = ["CommandFlood", "LatencyBench", "command_flood", "state_latency"]
 
 WARMUP_S: Final = 0.5
-RATE_LIMITED: Final = "rate limited"
-# One flood cycle: a valid start, garbage bytes, a map with an unknown field, an unknown
-# verb, a load of a non-map. A stop would end a ``qbotd sim`` run, so it is opt-in.
-FLOOD_MIX: Final = (
-    ("start", msgpack.packb({}, use_bin_type=True)),
-    ("start", b"\xc1\xff garbage"),
-    ("start", msgpack.packb({"speed": 9}, use_bin_type=True)),
-    ("jump", b""),
-    ("load", msgpack.packb([1, 2], use_bin_type=True)),
-)
 
 
 @dataclass(frozen=True, slots=True)
@@ -58,40 +46,6 @@ class LatencyBench:
     plain_p99_s: float
     ratio_p50: float
     ratio_p99: float
-
-
-@dataclass(frozen=True, slots=True)
-class CommandFlood:
-    """sent: queries sent; answered: replies received; rate_limited: replies saying so;
-    refused_other: other refusals; accepted: ok replies; tick_rate_hz, overruns: the
-    daemon's loop over the flood (from its status), mode_after: its mode after."""
-
-    rate_hz: float
-    seconds: float
-    sent: int
-    answered: int
-    rate_limited: int
-    refused_other: int
-    accepted: int
-    tick_rate_hz: float
-    overruns: int
-    mode_after: str
-
-    @property
-    def refused(self) -> int:
-        """Every refusal: rate limited or not."""
-        return self.rate_limited + self.refused_other
-
-
-def session_to(*endpoints: str) -> zenoh.Session:
-    """A peer session connecting to ``endpoints`` (loopback), listening nowhere."""
-    config = {
-        "mode": "peer",
-        "listen": {"endpoints": []},
-        "connect": {"endpoints": list(endpoints)},
-        "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
-    }
-    return zenoh.open(zenoh.Config.from_json5(json.dumps(config)))
 
 
 class _Latencies:
@@ -153,86 +107,12 @@ def state_latency(endpoint: str, robot_id: str, seconds: float) -> LatencyBench:
     return LatencyBench(seconds, len(d), len(p), d50, d99, p50, p99, d50 / p50, d99 / p99)
 
 
-class _Replies:
-    def __init__(self) -> None:
-        self.answered = self.rate_limited = self.refused = self.accepted = 0
-        self._lock = threading.Lock()
-
-    def __call__(self, reply: zenoh.Reply) -> None:
-        if reply.ok is None:
-            return
-        answer = decode_reply(reply.ok.payload.to_bytes())
-        with self._lock:
-            self.answered += 1
-            if answer.ok:
-                self.accepted += 1
-            elif answer.error == RATE_LIMITED:
-                self.rate_limited += 1
-            else:
-                self.refused += 1
-
-
-def _status(session: zenoh.Session, robot_id: str, timeout_s: float = 5.0) -> dict[str, Any]:
-    """The status map, asked again until ``timeout_s``: a get sent before the session knows
-    the daemon's queryable (a busy machine) ends with no reply at all."""
-    deadline = time.monotonic() + timeout_s
-    while (left_s := deadline - time.monotonic()) > 0.0:
-        for reply in session.get(RobotKeys(robot_id).status, timeout=max(0.1, left_s)):
-            if reply.ok is not None:
-                status: dict[str, Any] = msgpack.unpackb(reply.ok.payload.to_bytes())
-                return status
-        time.sleep(0.05)
-    raise TimeoutError(f"no status from {robot_id} within {timeout_s:g} s")
-
-
-def command_flood(
-    endpoint: str,
-    robot_id: str,
-    rate_hz: float,
-    seconds: float,
-    *,
-    mix: Sequence[tuple[str, bytes]] = FLOOD_MIX,
-) -> CommandFlood:
-    """Send ``rate_hz`` commands a second for ``seconds`` (cycling through ``mix``, as
-    batches every 10 ms) and report the replies and the daemon's loop meanwhile."""
-    keys = RobotKeys(robot_id)
-    session = session_to(endpoint)
-    replies = _Replies()
-    try:
-        deadline_s = time.monotonic() + 10.0
-        while not session.info.peers_zid() and time.monotonic() < deadline_s:
-            time.sleep(0.02)
-        before, t0_s = _status(session, robot_id), time.monotonic()
-        slot_s = 0.01
-        per_slot = rate_hz * slot_s
-        sent = 0
-        slots = int(seconds / slot_s)
-        for k in range(slots):
-            remaining_s = t0_s + k * slot_s - time.monotonic()
-            if remaining_s > 0.0:
-                time.sleep(remaining_s)
-            while sent < (k + 1) * per_slot:
-                verb, payload = mix[sent % len(mix)]
-                session.get(keys.cmd(verb), replies, payload=payload, timeout=2.0)
-                sent += 1
-        after, t1_s = _status(session, robot_id), time.monotonic()
-        time.sleep(0.5)  # the last replies
-    finally:
-        session.close()  # type: ignore[no-untyped-call]
-    ticks = int(after["seq"]) - int(before["seq"])
-    overruns = int(after["loop"]["overruns"]) - int(before["loop"]["overruns"])
-    return CommandFlood(
-        rate_hz, seconds, sent, replies.answered, replies.rate_limited, replies.refused,
-        replies.accepted, ticks / (t1_s - t0_s), overruns, str(after["mode"]),
-    )  # fmt: skip
-
-
 def _wait_running(endpoint: str, robot_id: str, timeout_s: float) -> None:
     session = session_to(endpoint)
     try:
         deadline_s = time.monotonic() + timeout_s
         while (left_s := deadline_s - time.monotonic()) > 0.0:
-            if _status(session, robot_id, timeout_s=left_s)["mode"] == "running":
+            if status_of(session, robot_id, timeout_s=left_s)["mode"] == "running":
                 return
             time.sleep(0.2)
     except TimeoutError:

@@ -56,6 +56,7 @@ def test_one_short_run_reports_every_figure() -> None:
     floor = job["event_wake_floor_cores"]
     assert floor == pytest.approx(job["job_wakes_hz"] * host["event_wake_cost_s"])
     assert "error" not in job["latency"] and "error" not in job["flood"]
+    assert job["flood"]["requested_s"] == 1.0 and 0.5 <= job["flood"]["seconds"] <= 1.0
     assert doc["tick"]["back_to_back_p50_s"] > 0.0
     assert "CPU over 2 s" in proc.stderr  # progress on stderr
 

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from qbotd.telemetry.bench import FLOOD_MIX, CommandFlood, command_flood
 from qbotd.telemetry.commands import decode_reply
+from qbotd.telemetry.flood import FLOOD_MIX, CommandFlood, command_flood
 from tests.system.conftest import (
     ROBOT,
     Spawn,
