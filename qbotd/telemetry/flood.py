@@ -2,10 +2,11 @@
 and the status query the telemetry benchmarks share (``qbotd.telemetry.bench``).
 
 ``command_flood`` sends commands at a fixed rate (valid starts, garbage payloads, unknown
-verbs, invalid loads) and reads the daemon's tick counter and overruns from its status
-before and after. Given the trajectory time its run ends at (``end_t_s``), it fits its
-window into what is left of the run, so the status after the flood still finds the run
-going: on a starved machine the phases before it take longer than their windows.
+verbs, invalid loads), counts the daemon's ticks from its state messages meanwhile and
+reads its overruns from its status before and after. Given the trajectory time its run
+ends at (``end_t_s``), it fits its window into what is left of the run, so the status
+after the flood still finds the run going: on a starved machine the phases before it take
+longer than their windows, and that status waits behind the flood's own queries.
 """
 
 from __future__ import annotations
@@ -62,8 +63,11 @@ def session_to(*endpoints: str) -> zenoh.Session:
 @dataclass(frozen=True, slots=True)
 class CommandFlood:
     """sent: queries sent; answered: replies received; rate_limited: replies saying so;
-    refused_other: other refusals; accepted: ok replies; tick_rate_hz, overruns: the
-    daemon's loop over the flood (from its status), mode_after: its mode after;
+    refused_other: other refusals; accepted: ok replies; tick_rate_hz: the daemon's ticks
+    a second over the flood (its state messages' seq over their stamps); overruns: its
+    loop's overruns from its status before and after (None when no status came after: on
+    a starved daemon the query waits behind the flood's); mode_after: its mode after (the
+    last state's, without that status);
     seconds: the window flooded, requested_s: the one asked for (more, when the run had
     too little left, ``fitted_seconds``)."""
 
@@ -75,7 +79,7 @@ class CommandFlood:
     refused_other: int
     accepted: int
     tick_rate_hz: float
-    overruns: int
+    overruns: int | None
     mode_after: str
     requested_s: float
 
@@ -102,6 +106,32 @@ class _Replies:
                 self.rate_limited += 1
             else:
                 self.refused += 1
+
+
+class _States:
+    """The first and last state seen (seq, the daemon's stamp) and the last mode: the
+    loop's own tick rate over the flood on its own clock, whatever the status queries
+    wait behind. A zenoh thread writes; read after the subscriber is undeclared."""
+
+    def __init__(self) -> None:
+        self.first: tuple[int, float] | None = None
+        self.last: tuple[int, float] | None = None
+        self.mode: str | None = None
+
+    def __call__(self, sample: zenoh.Sample) -> None:
+        try:
+            state = msgpack.unpackb(sample.payload.to_bytes())
+            point, mode = (int(state["seq"]), float(state["stamp"])), str(state["mode"])
+        except (ValueError, TypeError, KeyError, msgpack.UnpackException):
+            return  # not the daemon's state message: not counted
+        if self.first is None:
+            self.first = point
+        self.last, self.mode = point, mode
+
+    def rate_hz(self) -> float | None:
+        if self.first is None or self.last is None or self.last[1] <= self.first[1]:
+            return None
+        return (self.last[0] - self.first[0]) / (self.last[1] - self.first[1])
 
 
 def status_of(session: zenoh.Session, robot_id: str, timeout_s: float = 5.0) -> dict[str, Any]:
@@ -153,13 +183,18 @@ def command_flood(
     requested_s = seconds
     keys = RobotKeys(robot_id)
     session = session_to(endpoint)
-    replies = _Replies()
+    replies, states = _Replies(), _States()
     try:
         deadline_s = time.monotonic() + 10.0
         while not session.info.peers_zid() and time.monotonic() < deadline_s:
             time.sleep(0.02)
-        before, t0_s = status_of(session, robot_id), time.monotonic()
+        try:
+            before = status_of(session, robot_id)
+        except TimeoutError as exc:
+            raise TimeoutError(f"before the flood: {exc}") from None
+        t0_s = time.monotonic()
         seconds = fitted_seconds(seconds, before, end_t_s)
+        state_sub = session.declare_subscriber(keys.state, states)
         slot_s = 0.01
         per_slot = rate_hz * slot_s
         sent = 0
@@ -172,13 +207,26 @@ def command_flood(
                 verb, payload = mix[sent % len(mix)]
                 session.get(keys.cmd(verb), replies, payload=payload, timeout=2.0)
                 sent += 1
-        after, t1_s = status_of(session, robot_id), time.monotonic()
+        state_sub.undeclare()  # type: ignore[no-untyped-call]
+        t1_s = time.monotonic()
+        try:  # queued behind the flood's queries on a starved daemon: may come late, or never
+            after: dict[str, Any] | None = status_of(session, robot_id)
+        except TimeoutError:
+            after = None
         time.sleep(0.5)  # the last replies
     finally:
         session.close()  # type: ignore[no-untyped-call]
-    ticks = int(after["seq"]) - int(before["seq"])
-    overruns = int(after["loop"]["overruns"]) - int(before["loop"]["overruns"])
+    if after is not None:
+        overruns: int | None = int(after["loop"]["overruns"]) - int(before["loop"]["overruns"])
+        mode_after = str(after["mode"])
+    else:
+        overruns, mode_after = None, states.mode or "unknown"
+    tick_rate_hz = states.rate_hz()
+    if tick_rate_hz is None:  # no state telemetry: the status counters over the window
+        if after is None:
+            raise TimeoutError("no state during the flood and no status after it")
+        tick_rate_hz = (int(after["seq"]) - int(before["seq"])) / (t1_s - t0_s)
     return CommandFlood(
         rate_hz, seconds, sent, replies.answered, replies.rate_limited, replies.refused,
-        replies.accepted, ticks / (t1_s - t0_s), overruns, str(after["mode"]), requested_s,
+        replies.accepted, tick_rate_hz, overruns, mode_after, requested_s,
     )  # fmt: skip

@@ -75,8 +75,9 @@ def test_a_flood_keeps_the_loop_rate_and_a_stop_in_it_takes_effect(
     assert status["telemetry"]["commands_rate_limited"] >= during.rate_limited
     for phase in (during, stops):
         assert phase.tick_rate_hz > 97.0, phase  # 100 Hz; a loop losing ticks shows here
-        assert phase.overruns <= 20 and phase.mode_after != "fault", phase  # no streak: a
+        assert phase.overruns is not None and phase.overruns <= 20, phase  # no streak: a
         # streak of 10 (daemon.overrun_streak) would have faulted the daemon
+        assert phase.mode_after != "fault", phase
     assert stop_s < 1.0, stop_s
 
 

@@ -1,6 +1,7 @@
 """The command flood fits its window into what the daemon's run has left, so the status
 after it still finds the run going (``qbotd bench`` beside CPU hogs lost its flood's
-figures to a run that ended first)."""
+figures to a run that ended first); and with no status after it, the loop's figures come
+from the state messages the daemon sent during the flood."""
 
 from __future__ import annotations
 
@@ -68,3 +69,21 @@ def test_a_flood_asked_for_longer_than_the_run_ends_with_the_run_going(
     assert MIN_FLOOD_S <= flood.seconds <= RUN_S - FLOOD_TAIL_S, flood
     assert flood.mode_after == "running", flood  # the status after it came before the end
     assert flood.sent == pytest.approx(200.0 * flood.seconds, abs=2)
+
+
+@pytest.mark.system
+@pytest.mark.timing  # a wall-clock window against a real run
+def test_without_a_status_after_the_flood_its_tick_rate_comes_from_the_states(
+    spawn: Spawn, tmp_path: Path
+) -> None:
+    port = free_port()  # qbotd sim ends its process with its run: nobody answers after
+    spawn("sim", "--duration", "2", "--no-record", "--zenoh-listen", endpoint_of(port),
+          name="sim")  # fmt: skip
+    with client(port, timeout_s=5.0) as c:
+        wait_status(c, lambda s: s["mode"] == "running", 30.0)
+    flood = command_flood(endpoint_of(port), ROBOT, 100.0, 4.0)  # no end_t_s: past the end
+    assert flood.overruns is None, flood  # no status after the flood
+    # the last state seen: the run's last tick, or one before it when the process ended
+    # before zenoh sent that one
+    assert flood.mode_after in ("running", "finished"), flood
+    assert 80.0 < flood.tick_rate_hz < 120.0, flood  # 100 Hz on the daemon's own stamps
