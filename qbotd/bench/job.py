@@ -25,7 +25,7 @@ from qbotd.bench import proccpu
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["BenchJobError", "SimJob", "free_port", "job_duration_s"]
+__all__ = ["BenchJobError", "SimJob", "free_port", "job_duration_s", "log_tail"]
 
 WARM_UP_S: Final = 4.0
 _RATE_HZ: Final = 100.0  # qbotd sim's default loop rate
@@ -34,6 +34,7 @@ _WORLD_ARGV: Final = b"\0drivers.sim\0"  # how qbotd sim starts its world: pytho
 _PACER_ARGV: Final = b"\0drivers.kobuki.pacer\0"  # and the world its firmware's pacer
 _TAIL_S: Final = 2.0
 MAX_JOB_S: Final = 27.0  # the default table's horizon
+LOG_TAIL_LINES: Final = 8
 
 
 class BenchJobError(ValueError):
@@ -145,6 +146,8 @@ class SimJob:
             stderr = log.read()
             log.close()
         out["summary"] = _summary(stdout, stderr)
+        if out["summary"].get("mode") != "finished":  # a fault: what the job said of it
+            out["log_tail"] = log_tail(stderr)
         size = self.record.stat().st_size if self.record.exists() else 0
         ticks = float(out["summary"].get("duration_s") or self.duration_s) * _RATE_HZ
         out["recording_bytes"] = size
@@ -181,6 +184,11 @@ def _cpu_dict(p: proccpu.ProcessCpu) -> dict[str, Any]:
         "wakes_hz": p.wakes_hz,
         "thread_wakes_hz": {t.name: t.wakes_hz for t in p.threads if t.cores >= 0.001},
     }
+
+
+def log_tail(stderr: bytes, lines: int = LOG_TAIL_LINES) -> list[str]:
+    """The job's last log lines (the world's warning of its base's gaps comes at its exit)."""
+    return stderr.decode(errors="replace").strip().splitlines()[-lines:]
 
 
 def _summary(stdout: bytes, stderr: bytes) -> dict[str, Any]:

@@ -120,6 +120,9 @@ def lines(report: dict[str, Any], row: Row) -> Iterator[str]:
     yield "The job's loop:"
     for key in ("mode", "loop_rate_hz", "lateness_p99_s", "compute_p99_s", "overruns"):
         yield row(key, str(summary.get(key)), "")
+    if job.get("log_tail"):
+        yield "The job's log, last lines (its run did not finish):"
+        yield from (f"  {line}" for line in job["log_tail"])
 
 
 def _host_wake_us(report: dict[str, Any]) -> str:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from qbotd.bench.job import _phase
+from qbotd.bench.job import LOG_TAIL_LINES, _phase, log_tail
 
 
 def test_a_phase_that_fails_is_reported_not_raised() -> None:
@@ -23,3 +23,11 @@ def test_a_bug_in_a_phase_is_not_hidden() -> None:
 
     with pytest.raises(KeyError):
         _phase(bug)
+
+
+def test_a_job_that_did_not_finish_keeps_its_logs_last_lines() -> None:
+    stderr = b"".join(f"line {i}\n".encode() for i in range(20))
+    stderr += b"WARNING:drivers.sim.world:simulated base of rigid body 1: 1 gap(s) ...\n"
+    tail = log_tail(stderr)
+    assert len(tail) == LOG_TAIL_LINES and tail[-1].startswith("WARNING:drivers.sim.world")
+    assert log_tail(b"\xff\xfe not utf-8\n") == ["\ufffd\ufffd not utf-8"]  # never raises

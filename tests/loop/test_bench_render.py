@@ -44,3 +44,13 @@ def test_a_report_without_wakes_still_renders() -> None:
     del job["cpu"][0]["thread_wakes_hz"]
     text = render(report)
     assert "n/a wakes/s" in text and "n/a-n/a" in text
+
+
+def test_a_job_that_did_not_finish_shows_its_log() -> None:
+    report = _report()
+    job = report["job"]
+    assert isinstance(job, dict)
+    job["summary"] = {"mode": "fault"}
+    job["log_tail"] = ["WARNING:drivers.sim.world:simulated base of rigid body 1: 1 gap(s)"]
+    text = render(report)
+    assert "did not finish" in text and "1 gap(s)" in text.splitlines()[-1]
