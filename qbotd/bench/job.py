@@ -17,7 +17,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, is_dataclass
 from pathlib import Path
 from typing import IO, Any, Final
 
@@ -66,12 +66,14 @@ def free_port() -> int:
 
 @dataclass
 class SimJob:
-    """One ``qbotd sim`` run to be measured (recording at ``record``, zenoh on ``port``)."""
+    """One ``qbotd sim`` run to be measured (recording at ``record``, zenoh on ``port``;
+    ``config``: its ``--config``, which must keep the robot's id and keys)."""
 
     record: Path
     port: int
     duration_s: float = 27.0
     robot_id: str = "qbot"
+    config: Path | None = None
 
     @property
     def endpoint(self) -> str:
@@ -90,6 +92,7 @@ class SimJob:
             self.endpoint,
             "--record",
             str(self.record),
+            *(["--config", str(self.config)] if self.config is not None else []),
         ]
         # The log goes to a file: a pipe nobody reads until the end could fill and stall it.
         return subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=log)
@@ -156,9 +159,10 @@ class SimJob:
 
 
 def _phase(measure: Callable[[], Any]) -> Any:
-    """``measure()``, or what stopped it as ``{"error": ...}``."""
+    """``measure()`` (a dataclass as a plain dict), or what stopped it as ``{"error": ...}``."""
     try:
-        return measure()
+        value = measure()
+        return asdict(value) if is_dataclass(value) and not isinstance(value, type) else value
     except (OSError, TimeoutError, RuntimeError, ValueError) as exc:
         logger.warning("bench phase failed: %s", exc)
         return {"error": f"{type(exc).__name__}: {exc}"}

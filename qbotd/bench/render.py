@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from typing import Any
 
-__all__ = ["lines"]
+__all__ = ["lines", "rounds_lines"]
 
 Row = Callable[..., str]
 
@@ -144,3 +144,32 @@ def _generic(value: Any, row: Row, prefix: str = "") -> Iterator[str]:
                 )
     elif value is not None:
         yield row(prefix or "value", str(value), "")
+
+
+def _spread(s: dict[str, Any] | None, digits: int) -> str:
+    if not s or s.get("median") is None:
+        return "n/a"
+    return (f"{_f(s['median'], digits=digits)} ({_f(s['min'], digits=digits)}-"
+            f"{_f(s['max'], digits=digits)})")  # fmt: skip
+
+
+def rounds_lines(result: dict[str, Any], row: Row) -> Iterator[str]:
+    """``qbotd bench --rounds``: each configuration's median (range), and B over A paired."""
+    from qbotd.bench.rounds import FIGURES
+
+    labels = result["configs"]
+    yield f"qbotd bench, {result['rounds']} rounds alternating: " + " | ".join(
+        f"{chr(65 + i)} = {label}" for i, label in enumerate(labels)
+    )
+    paired = result.get("paired_ratio")
+    yield row("figure: median (range)", *(chr(65 + i) for i in range(len(labels))),
+              *(["B / A, paired"] if paired else []))  # fmt: skip
+    for key, title in FIGURES:
+        digits = 0 if key.endswith("_hz") or key == "overruns" else 3
+        cells = [_spread(result["spread"][label].get(key), digits) for label in labels]
+        if paired:
+            cells.append(_spread(paired.get(key), 3))
+        yield row(title, *cells)
+    for run in result["runs"]:
+        if run.get("mode") != "finished":
+            yield f"  round {run['round']} ({run['config']}): the run ended {run.get('mode')}"

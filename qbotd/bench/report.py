@@ -122,8 +122,10 @@ def _section(name: str, fn: Callable[[], Any]) -> Any:
     return result
 
 
-def run_all(*, cpu_s: float, latency_s: float, flood_s: float, quick: bool) -> dict[str, Any]:
-    """Every figure, as one JSON-able dict."""
+def run_all(
+    *, cpu_s: float, latency_s: float, flood_s: float, quick: bool, config: Path | None = None
+) -> dict[str, Any]:
+    """Every figure, as one JSON-able dict (``config``: the job's ``--config``)."""
     from drivers.bench import DECODE_BENCHMARKS
     from qbotd.recording.bench import recording_bytes
 
@@ -133,6 +135,7 @@ def run_all(*, cpu_s: float, latency_s: float, flood_s: float, quick: bool) -> d
             Path(tmp) / "bench.rrd",
             free_port(),
             duration_s=job_duration_s(cpu_s, latency_s, flood_s),
+            config=config,
         )
         report["job"] = _section(
             "the main job (qbotd sim)",
@@ -180,6 +183,17 @@ def _row(name: str, ours: str, other: str, note: str = "") -> str:
     return f"  {name:<38} {ours:>14}   {other:>18}   {note}"
 
 
+def _rounds_row(name: str, *cells: str) -> str:
+    return f"  {name:<40}" + "".join(f" {cell:>22}" for cell in cells)
+
+
+def render_rounds(result: dict[str, Any]) -> str:
+    """``--rounds``: the spread of each figure per configuration, and B over A paired."""
+    from qbotd.bench.render import rounds_lines
+
+    return "\n".join(rounds_lines(result, _rounds_row))
+
+
 def render(report: dict[str, Any]) -> str:
     """The report as a table: ours, beside the simple way or the figure before."""
     from qbotd.bench.render import lines
@@ -200,7 +214,10 @@ def add_parser(sub: Any) -> None:
         "decoding, one tick back to back and inside the loop, and what the host charges for "
         "Python that sleeps (the same work back to back and after a 10 ms sleep; a thread "
         "that only wakes at 100 Hz). Prints a table beside the figures before issue 10 and "
-        "the targets, or one JSON object. Progress on stderr.",
+        "the targets, or one JSON object. With --rounds N (N > 1) or --against only the job "
+        "runs, N times, one at a time (with --against, two configs alternating): each "
+        "figure's median and range, and each B over the A just before it. Progress on "
+        "stderr.",
     )
     parser.add_argument(
         "--cpu-seconds", type=float, default=10.0, help="CPU window, s (default 10)"
@@ -214,6 +231,24 @@ def add_parser(sub: Any) -> None:
         default=4.0,
         help="command flood window, s (default 4; 0: skip)",
     )
+    parser.add_argument(
+        "--config", type=Path, help="the job's qbotd sim --config (keep the robot's id and keys)"
+    )
+    parser.add_argument(
+        "--rounds",
+        type=int,
+        default=1,
+        help="run the job this many times (one at a time) and print each figure's median and "
+        "range; the in-process parts are skipped (default 1: one job and every part)",
+    )
+    parser.add_argument(
+        "--against",
+        type=Path,
+        metavar="CONFIG",
+        help="alternate the job, --rounds times each, between the first config (--config, "
+        "else the defaults) and this one, and give each figure of this one over its "
+        "neighbour's (the in-process parts are skipped)",
+    )
     parser.add_argument("--quick", action="store_true", help="shorter in-process parts")
     parser.add_argument("--json", action="store_true", help="one JSON object on stdout")
     parser.set_defaults(func=_cmd)
@@ -225,11 +260,28 @@ def _cmd(args: argparse.Namespace) -> int:
     except BenchJobError as exc:
         print(f"qbotd bench: {exc}", file=sys.stderr)
         return 2
+    for path in (args.config, args.against):
+        if path is not None and not path.is_file():
+            print(f"qbotd bench: no such config file: {path}", file=sys.stderr)
+            return 2
+    if args.rounds < 1:
+        print("qbotd bench: --rounds must be >= 1", file=sys.stderr)
+        return 2
+    if args.rounds > 1 or args.against is not None:
+        from qbotd.bench.rounds import measure_rounds
+
+        configs = [args.config, *([args.against] if args.against is not None else [])]
+        result = measure_rounds(configs, args.rounds, cpu_s=args.cpu_seconds,
+                                latency_s=args.latency_seconds, flood_s=args.flood_seconds,
+                                progress=_progress)  # fmt: skip
+        print(json.dumps(result) if args.json else render_rounds(result))
+        return 0
     report = run_all(
         cpu_s=args.cpu_seconds,
         latency_s=args.latency_seconds,
         flood_s=args.flood_seconds,
         quick=args.quick,
+        config=args.config,
     )
     print(json.dumps(report) if args.json else render(report))
     return 0

@@ -31,3 +31,11 @@ def test_a_job_that_did_not_finish_keeps_its_logs_last_lines() -> None:
     tail = log_tail(stderr)
     assert len(tail) == LOG_TAIL_LINES and tail[-1].startswith("WARNING:drivers.sim.world")
     assert log_tail(b"\xff\xfe not utf-8\n") == ["\ufffd\ufffd not utf-8"]  # never raises
+
+
+def test_a_phases_dataclass_comes_back_as_a_plain_dict() -> None:
+    from qbotd.bench.host import HostFigures
+
+    figures = HostFigures(1e-5, 5e-5, 0.01, 0.005)
+    assert _phase(lambda: figures) == {"work_back_to_back_s": 1e-5, "work_after_sleep_s": 5e-5,
+                                       "idle_thread_cores": 0.01, "woken_thread_cores": 0.005}
