@@ -10,7 +10,12 @@ One command, in this order (about a minute; progress on stderr):
 2. in this process: the recording way against the old per-tick way, NatNet rigid-body
    extraction against the full decoder (1-body and 10-body frames), Kobuki feedback
    decoding against a plain struct decoder, and one control tick's cost back to back
-   against the same tick inside a 100 Hz loop (where the cache is cold after each sleep).
+   against the same tick inside a 100 Hz loop (where the cache is cold after each sleep),
+   and the host's yardstick (``qbotd.bench.host``), against which the job's wakes a second
+   (per thread, from ``/proc``) are priced.
+
+``--rounds N`` / ``--against CONFIG`` run only the job, again and again, one run at a time,
+two configurations alternating (``qbotd.bench.rounds``).
 
 Figures of the code before issue 10 (3be07c8) that cannot be rerun here are printed as
 "before" constants beside today's, with the target. A benchmark, not a test: it reports.
@@ -213,7 +218,8 @@ def add_parser(sub: Any) -> None:
         "per tick; then, in this process, the recording's old and new way, NatNet and Kobuki "
         "decoding, one tick back to back and inside the loop, and what the host charges for "
         "Python that sleeps (the same work back to back and after a 10 ms sleep; a thread "
-        "that only wakes at 100 Hz). Prints a table beside the figures before issue 10 and "
+        "that only wakes at 100 Hz, by its timer or by datagrams), with each thread's wakes a "
+        "second and what they alone cost at the host's prices. Prints a table beside the figures before issue 10 and "
         "the targets, or one JSON object. With --rounds N (N > 1) or --against only the job "
         "runs, N times, one at a time (with --against, two configs alternating): each "
         "figure's median and range, and each B over the A just before it. Progress on "
