@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from typing import Any
 
-__all__ = ["lines", "rounds_lines"]
+__all__ = ["lines", "render_rounds", "rounds_lines"]
 
 Row = Callable[..., str]
 
@@ -173,3 +173,12 @@ def rounds_lines(result: dict[str, Any], row: Row) -> Iterator[str]:
     for run in result["runs"]:
         if run.get("mode") != "finished":
             yield f"  round {run['round']} ({run['config']}): the run ended {run.get('mode')}"
+
+
+def _rounds_row(name: str, *cells: str) -> str:
+    return f"  {name:<40}" + "".join(f" {cell:>22}" for cell in cells)
+
+
+def render_rounds(result: dict[str, Any]) -> str:
+    """``--rounds``: the spread of each figure per configuration, and B over A paired."""
+    return "\n".join(rounds_lines(result, _rounds_row))

@@ -188,17 +188,6 @@ def _row(name: str, ours: str, other: str, note: str = "") -> str:
     return f"  {name:<38} {ours:>14}   {other:>18}   {note}"
 
 
-def _rounds_row(name: str, *cells: str) -> str:
-    return f"  {name:<40}" + "".join(f" {cell:>22}" for cell in cells)
-
-
-def render_rounds(result: dict[str, Any]) -> str:
-    """``--rounds``: the spread of each figure per configuration, and B over A paired."""
-    from qbotd.bench.render import rounds_lines
-
-    return "\n".join(rounds_lines(result, _rounds_row))
-
-
 def render(report: dict[str, Any]) -> str:
     """The report as a table: ours, beside the simple way or the figure before."""
     from qbotd.bench.render import lines
@@ -219,11 +208,11 @@ def add_parser(sub: Any) -> None:
         "decoding, one tick back to back and inside the loop, and what the host charges for "
         "Python that sleeps (the same work back to back and after a 10 ms sleep; a thread "
         "that only wakes at 100 Hz, by its timer or by datagrams), with each thread's wakes a "
-        "second and what they alone cost at the host's prices. Prints a table beside the figures before issue 10 and "
-        "the targets, or one JSON object. With --rounds N (N > 1) or --against only the job "
-        "runs, N times, one at a time (with --against, two configs alternating): each "
-        "figure's median and range, and each B over the A just before it. Progress on "
-        "stderr.",
+        "second and what they alone cost at the host's prices. Prints a table beside the "
+        "figures before issue 10 and the targets, or one JSON object. With --rounds N (N > 1) "
+        "or --against only the job runs, N times, one at a time (with --against, two configs "
+        "alternating): each figure's median and range, and each B over the A just before it. "
+        "Progress on stderr.",
     )
     parser.add_argument(
         "--cpu-seconds", type=float, default=10.0, help="CPU window, s (default 10)"
@@ -274,6 +263,7 @@ def _cmd(args: argparse.Namespace) -> int:
         print("qbotd bench: --rounds must be >= 1", file=sys.stderr)
         return 2
     if args.rounds > 1 or args.against is not None:
+        from qbotd.bench.render import render_rounds
         from qbotd.bench.rounds import measure_rounds
 
         configs = [args.config, *([args.against] if args.against is not None else [])]

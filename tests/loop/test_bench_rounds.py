@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from qbotd.bench.report import render_rounds
+from qbotd.bench.render import render_rounds
 from qbotd.bench.rounds import FIGURES, figures_of, spread, summarise
 
 
