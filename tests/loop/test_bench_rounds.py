@@ -73,7 +73,7 @@ def test_bad_rounds_or_configs_exit_2(args: list[str]) -> None:
 def test_a_config_against_the_defaults_reaches_its_job(tmp_path: Path) -> None:
     no_warm_up = tmp_path / "no-warm-up.toml"
     no_warm_up.write_text("[daemon]\nwarm_lead_s = 0.0\n")
-    proc = qbotd_bench("--against", str(no_warm_up), "--cpu-seconds", "3",
+    proc = qbotd_bench("--against", str(no_warm_up), "--cpu-seconds", "2",
                        "--latency-seconds", "0", "--flood-seconds", "0", "--json")  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-2000:]
     result = json.loads(proc.stdout)

@@ -27,7 +27,7 @@ from tests.system.conftest import (
 )
 from tests.system.conftest import spawn as spawn  # the fixture
 
-RUN_S = 8.0
+RUN_S = 6.0
 
 
 def running(t_s: float) -> dict[str, object]:
@@ -81,7 +81,7 @@ def test_without_a_status_after_the_flood_its_tick_rate_comes_from_the_states(
           name="sim")  # fmt: skip
     with client(port, timeout_s=5.0) as c:
         wait_status(c, lambda s: s["mode"] == "running", 30.0)
-    flood = command_flood(endpoint_of(port), ROBOT, 100.0, 4.0)  # no end_t_s: past the end
+    flood = command_flood(endpoint_of(port), ROBOT, 100.0, 3.0)  # no end_t_s: past the end
     assert flood.overruns is None, flood  # no status after the flood
     # the last state seen: the run's last tick, or one before it when the process ended
     # before zenoh sent that one
