@@ -209,10 +209,12 @@ def command_flood(
                 sent += 1
         state_sub.undeclare()  # type: ignore[no-untyped-call]
         t1_s = time.monotonic()
-        try:  # queued behind the flood's queries on a starved daemon: may come late, or never
-            after: dict[str, Any] | None = status_of(session, robot_id)
-        except TimeoutError:
-            after = None
+        after: dict[str, Any] | None = None
+        if session.info.peers_zid():  # else the daemon is gone (its process ended): no wait
+            try:  # queued behind the flood's queries on a starved daemon: late, or never
+                after = status_of(session, robot_id)
+            except TimeoutError:
+                pass
         time.sleep(0.5)  # the last replies
     finally:
         session.close()  # type: ignore[no-untyped-call]
