@@ -77,11 +77,12 @@ def test_without_a_status_after_the_flood_its_tick_rate_comes_from_the_states(
     spawn: Spawn, tmp_path: Path
 ) -> None:
     port = free_port()  # qbotd sim ends its process with its run: nobody answers after
-    spawn("sim", "--duration", "2", "--no-record", "--zenoh-listen", endpoint_of(port),
+    # a 3 s run: long enough for the flood's session to join it and ask its first status
+    spawn("sim", "--duration", "3", "--no-record", "--zenoh-listen", endpoint_of(port),
           name="sim")  # fmt: skip
     with client(port, timeout_s=5.0) as c:
         wait_status(c, lambda s: s["mode"] == "running", 30.0)
-    flood = command_flood(endpoint_of(port), ROBOT, 100.0, 3.0)  # no end_t_s: past the end
+    flood = command_flood(endpoint_of(port), ROBOT, 100.0, 5.0)  # no end_t_s: past the end
     assert flood.overruns is None, flood  # no status after the flood
     # the last state seen: the run's last tick, or one before it when the process ended
     # before zenoh sent that one
