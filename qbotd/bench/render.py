@@ -158,7 +158,8 @@ def rounds_lines(result: dict[str, Any], row: Row) -> Iterator[str]:
     from qbotd.bench.rounds import FIGURES
 
     labels = result["configs"]
-    yield f"qbotd bench, {result['rounds']} rounds alternating: " + " | ".join(
+    n = result["rounds"]
+    yield f"qbotd bench, {n} round{'' if n == 1 else 's'}: " + " | ".join(
         f"{chr(65 + i)} = {label}" for i, label in enumerate(labels)
     )
     paired = result.get("paired_ratio")

@@ -32,6 +32,7 @@ FIGURES: Final = (
     ("world_cores", "world simulator, cores"),
     ("daemon_over_world", "daemon over world (the host's yardstick)"),
     ("job_wakes_hz", "the job's wakes a second"),
+    ("loop_wakes_hz", "the loop thread's wakes a second"),
     ("latency_p50_ratio", "state latency p50, x plain publisher"),
     ("flood_tick_rate_hz", "ticks a second under the flood"),
     ("overruns", "overruns in the run"),
@@ -41,6 +42,7 @@ FIGURES: Final = (
 def figures_of(job: dict[str, Any]) -> dict[str, float | None]:
     """One round's figures from a job's report (None where a part failed)."""
     cores = {p["process"]: p["cores"] for p in job.get("cpu", [])}
+    loop = {p["process"]: p.get("thread_wakes_hz", {}) for p in job.get("cpu", [])}
     daemon, world = cores.get("daemon"), cores.get("world")
     latency, flood = job.get("latency", {}), job.get("flood", {})
     summary = job.get("summary", {})
@@ -50,6 +52,7 @@ def figures_of(job: dict[str, Any]) -> dict[str, float | None]:
         "world_cores": world,
         "daemon_over_world": daemon / world if daemon is not None and world else None,
         "job_wakes_hz": job.get("job_wakes_hz"),
+        "loop_wakes_hz": loop.get("daemon", {}).get("main"),  # the daemon's main thread
         "latency_p50_ratio": latency.get("ratio_p50"),
         "flood_tick_rate_hz": flood.get("tick_rate_hz"),
         "overruns": summary.get("overruns"),

@@ -16,7 +16,8 @@ from qbotd.bench.rounds import FIGURES, figures_of, spread, summarise
 
 def job(daemon: float, world: float, wakes: float) -> dict[str, object]:
     return {
-        "cpu": [{"process": "daemon", "cores": daemon}, {"process": "world", "cores": world}],
+        "cpu": [{"process": "daemon", "cores": daemon, "thread_wakes_hz": {"main": 200.0}},
+                {"process": "world", "cores": world}],  # fmt: skip
         "job_cores": daemon + world,
         "job_wakes_hz": wakes,
         "latency": {"ratio_p50": 1.2},
@@ -29,6 +30,7 @@ def test_one_jobs_figures_and_a_failed_part_left_out() -> None:
     f = figures_of(job(0.1, 0.05, 800.0))
     assert f["daemon_over_world"] == pytest.approx(2.0)
     assert f["latency_p50_ratio"] == 1.2 and f["flood_tick_rate_hz"] is None
+    assert f["loop_wakes_hz"] == 200.0
     assert set(f) == {key for key, _ in FIGURES}
     assert figures_of({})["daemon_over_world"] is None  # a job that measured nothing
 
@@ -51,7 +53,7 @@ def test_each_b_is_compared_with_the_a_just_before_it() -> None:
     assert result["paired_ratio"]["daemon_cores"]["median"] == pytest.approx(0.9)
     assert result["paired_ratio"]["daemon_cores"]["min"] == pytest.approx(0.5)
     text = render_rounds(result)
-    assert "A = defaults | B = b.toml" in text and "B / A, paired" in text
+    assert "3 rounds: A = defaults | B = b.toml" in text and "B / A, paired" in text
     assert "0.900 (0.500-0.900)" in text
 
 
@@ -80,7 +82,8 @@ def test_a_config_against_the_defaults_reaches_its_job(tmp_path: Path) -> None:
     assert result["configs"] == ["defaults", str(no_warm_up)]
     assert [run["config"] for run in result["runs"]] == result["configs"]
     assert all(run["mode"] == "finished" for run in result["runs"]), result["runs"]
-    # without the warm-up the loop wakes once a tick, not twice: 100 wakes a second fewer
-    # of the job's 700 to 900 (seen 0.77 to 0.85 of the defaults')
-    assert result["paired_ratio"]["job_wakes_hz"]["median"] < 0.95, result
+    # without the warm-up the loop wakes once a tick, not twice (and for the GIL): its
+    # thread's wakes about halve (0.56 seen). The job's as a whole are no test: beside
+    # two hogs one run's other threads woke more, and the job's ratio came out 1.10.
+    assert result["paired_ratio"]["loop_wakes_hz"]["median"] < 0.8, result
     assert "round 1 of 1: defaults" in proc.stderr
