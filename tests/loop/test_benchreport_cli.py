@@ -20,7 +20,11 @@ def qbotd_bench(*args: str, timeout_s: float = 180.0) -> subprocess.CompletedPro
 
 @pytest.mark.system
 @pytest.mark.slow
-@pytest.mark.timing  # beside another test worker the job's status query times out (not understood)
+# Timing: wall-clock windows. Beside another test worker the flood's last status query used
+# to time out; likely cause: it waited behind the flood's own queries. The flood now fits its
+# window and counts ticks from the state messages (qbotd.telemetry.flood); passed 3 of 3
+# beside two CPU hogs at issue 10's fourth stop.
+@pytest.mark.timing
 def test_one_short_run_reports_every_figure() -> None:
     proc = qbotd_bench(
         "--cpu-seconds", "2", "--latency-seconds", "2", "--flood-seconds", "1", "--quick",
