@@ -117,8 +117,10 @@ def test_slow_subscriber_does_not_change_overruns(spawn: Spawn, tmp_path: Path) 
     print(
         f"overruns with slow subscriber {s_on['overruns']}, without telemetry {s_off['overruns']}"
     )
-    # A subscriber that held the loop up would overrun every tick it blocked (tens over
-    # 8 s); a host stall gives one run an overrun or two the other did not see (a clean
-    # clone's CI once: 1 against 0).
-    allowed = s_off["overruns"] + HOST_STALL_OVERRUNS
+    # A subscriber that held the loop up would overrun nearly every tick it blocked (it
+    # sleeps 50 ms a sample: well over a hundred in 8 s); a host stall gives one run an
+    # overrun or two the other did not see (a clean clone's CI once: 1 against 0), and a
+    # bad minute of the host many in both (CI once: 15 against 12), so the allowance grows
+    # with what the run without telemetry saw.
+    allowed = 2 * s_off["overruns"] + HOST_STALL_OVERRUNS
     assert s_on["overruns"] <= allowed, (s_on["overruns"], s_off["overruns"])
