@@ -32,7 +32,10 @@ _RATE_HZ: Final = 100.0  # qbotd sim's default loop rate
 _WORLD_WAIT_S: Final = 10.0
 _WORLD_ARGV: Final = b"\0drivers.sim\0"  # how qbotd sim starts its world: python -m drivers.sim
 _PACER_ARGV: Final = b"\0drivers.kobuki.pacer\0"  # and the world its firmware's pacer
-_TAIL_S: Final = 2.0
+# After the windows: the phases' own set-up (the latency phase's publisher process and
+# sessions take 2 s or more) and the flood's status after it. With the default windows the
+# job is then the default table's whole horizon.
+_TAIL_S: Final = 3.0
 MAX_JOB_S: Final = 27.0  # the default table's horizon
 LOG_TAIL_LINES: Final = 8
 

@@ -27,9 +27,12 @@ from qbotd.telemetry.keys import RobotKeys
 __all__ = ["FLOOD_MIX", "RATE_LIMITED", "CommandFlood", "FloodError", "command_flood",
            "fitted_seconds", "session_to", "status_of"]  # fmt: skip
 
-# What the flood needs of the run after its window: the status query after it (an answer
-# within a second even on a starved machine) and the wait for the last replies (0.5 s).
-FLOOD_TAIL_S: Final = 1.5
+# What the flood needs of the run after its window: the status query after it, answered
+# within milliseconds on a quiet machine. On a starved one it may come later or never (then
+# the overruns are unknown; the tick rate comes from the states anyway), so a longer tail
+# would only take more of a short run from the flood (1.5 s left a bench test's 11 s job
+# too little for its 1 s flood).
+FLOOD_TAIL_S: Final = 1.0
 MIN_FLOOD_S: Final = 0.5
 _OVER: Final = frozenset({"finished", "stopped", "fault"})
 
