@@ -1,8 +1,8 @@
 """Four default ``qbotd sim`` runs at once beside two CPU hogs: all four finish, unless a
 base's feedback really stopped for the silence limit (less one feedback period); then at
 most one run of the four may stop on a base-silence fault, and only with evidence that is
-not the daemon's: its world reported its base's gap, or (no gap reported) a process that
-only sleeps saw the machine stop that long.
+not the daemon's: its world reported its base's gap, or a process that only sleeps saw
+the machine stop that long.
 
 The issue's headline: on a 2-core machine doing other work, runs faulted on "base feedback
 silent (limit 100 ms)" and of four started at once none finished. The causes found (by
@@ -141,12 +141,12 @@ def test_four_runs_beside_two_cpu_hogs_all_finish(
             continue
         assert mode == "fault" and "silent" in reason, (ends[i], stalls)
         # ... and only with evidence that is not the daemon's: its world saw its base go
-        # quiet (a gap of the limit less one feedback period, for the pty's delivery), or,
-        # with no such gap, a process that only sleeps saw the machine stop that long (the
-        # kernel's delivery of the base's bytes stopped with it).
+        # quiet (a gap of the limit less one feedback period, for the pty's delivery), or a
+        # process that only sleeps saw the machine stop that long (the kernel's delivery of
+        # the base's bytes, or a shorter gap's, can stop with a frozen vCPU).
         gap_ms = base_gap_ms(runs[i].stderr())
-        explained = (gap_ms is not None and gap_ms >= EVIDENCE_MS) or (
-            gap_ms is None and any(gap * 1000.0 >= EVIDENCE_MS for gap in stalls)
+        explained = (gap_ms is not None and gap_ms >= EVIDENCE_MS) or any(
+            gap * 1000.0 >= EVIDENCE_MS for gap in stalls
         )
         assert explained, (ends[i], gap_ms, stalls)
     for i in finished:
