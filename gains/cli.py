@@ -92,7 +92,9 @@ def cmd_build(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         dt_s=args.dt,
         limits=WheelLimits(max_wheel_speed_mps=args.max_wheel_speed),
         command=shlex.join(["python", "-m", "gains", *args.argv]),
-        progress=None if args.quiet else IntegrationProgress(args.duration, stream=sys.stderr),
+        progress=None
+        if args.quiet
+        else IntegrationProgress(args.duration, every_s=args.progress_every, stream=sys.stderr),
     )
     save_table(table, args.out)
     summary = {"out": str(args.out), **table.summary()}
@@ -167,7 +169,14 @@ def make_parser() -> argparse.ArgumentParser:
     build.add_argument(
         "--quiet",
         action="store_true",
-        help=f"no progress on stderr (else a line every {PROGRESS_EVERY_S:g} s of a long build)",
+        help="no progress on stderr (else a line every --progress-every seconds of a build)",
+    )
+    build.add_argument(
+        "--progress-every",
+        type=positive,
+        default=PROGRESS_EVERY_S,
+        metavar="S",
+        help=f"seconds of wall time between progress lines (default {PROGRESS_EVERY_S:g})",
     )
     build.set_defaults(func=cmd_build, parser=build)
 

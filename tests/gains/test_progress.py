@@ -17,10 +17,10 @@ from gains.progress import IntegrationProgress
 
 TABLES = Path(__file__).resolve().parents[2] / "gains" / "tables"
 
-# 1500 s at dt 0.01: about 2.5 s of integration alone, 6 s in all (measured unloaded), so
-# at least one progress line whatever the machine
+# 300 s at dt 0.01: about 0.5 s of integration (measured unloaded), a progress line every
+# 0.05 s: several lines whatever the machine, in a fifth of the default-period build's time
 LONG_BUILD = ["build", "--trajectory", "circle", "--radius", "0.5", "--period", "9",
-              "--duration", "1500", "--dt", "0.01", "--json"]  # fmt: skip
+              "--duration", "300", "--dt", "0.01", "--progress-every", "0.05", "--json"]  # fmt: skip
 
 
 def run(*args: str) -> subprocess.CompletedProcess[str]:
@@ -32,14 +32,14 @@ def run(*args: str) -> subprocess.CompletedProcess[str]:
 def test_a_long_build_shows_progress_on_stderr_not_in_json(tmp_path: Path) -> None:
     proc = run(*LONG_BUILD, "--out", str(tmp_path / "long.npz"))
     assert proc.returncode == 0, proc.stderr
-    assert json.loads(proc.stdout)["samples"] == 150_001  # stdout: the summary alone
+    assert json.loads(proc.stdout)["samples"] == 30_001  # stdout: the summary alone
     lines = proc.stderr.splitlines()
-    assert lines and all(
-        line.startswith("build: Riccati integrated from 1500 s back to ") for line in lines
+    assert len(lines) >= 2 and all(
+        line.startswith("build: Riccati integrated from 300 s back to ") for line in lines
     ), proc.stderr
     quiet = run(*LONG_BUILD, "--out", str(tmp_path / "quiet.npz"), "--quiet")
     assert quiet.returncode == 0 and quiet.stderr == ""
-    assert json.loads(quiet.stdout)["samples"] == 150_001
+    assert json.loads(quiet.stdout)["samples"] == 30_001
 
 
 def test_the_build_progress_prints_once_a_period() -> None:
