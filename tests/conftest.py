@@ -2,8 +2,9 @@
 
 The suite starts about 400 Python processes (daemons, world simulators, pacers, CLIs). A
 host that sets PYTHONDONTWRITEBYTECODE (some CI images do) makes each of them compile every
-project module it imports again: 0.2 s of CPU more for each ``qbotd`` process (0.82 against
-0.61 s, five runs each of ``qbotd simulate --help`` on the 2-core VM), and pytest rewrites
+project module it imports again: a quarter of a second of CPU more for each ``qbotd``
+process (``qbotd simulate --help``, eight alternating pairs on the 2-core VM: 0.67-0.99 s
+uncached against 0.49-0.76 s cached), and pytest rewrites
 every test module's asserts again at each collection (9 of its 11 s). The cache is written
 next to the sources (``__pycache__/``, ignored by git); nothing else changes.
 """
