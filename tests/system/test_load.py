@@ -134,7 +134,8 @@ def test_four_runs_beside_two_cpu_hogs_all_finish(
     for i in range(RUNS):  # the world's own account of its base (gaps, the pacer's packets)
         print(f"run {i}:", *world_lines(runs[i].stderr()), sep="\n  ")
     # Every run finishes, unless its base's feedback really could not arrive for the limit:
-    # then (at most one run of the four) it faults on base silence, which stops the base.
+    # then (at most one run of the four) it faults on base silence (what such a fault
+    # commands the base: tests/hil/test_base_stop.py).
     assert len(finished) >= RUNS - 1, (ends, stalls)
     for i, (mode, reason, _) in enumerate(ends):
         if i in finished:
