@@ -4,9 +4,9 @@ The suite starts about 400 Python processes (daemons, world simulators, pacers, 
 host that sets PYTHONDONTWRITEBYTECODE (some CI images do) makes each of them compile every
 project module it imports again: a quarter of a second of CPU more for each ``qbotd``
 process (``qbotd simulate --help``, eight alternating pairs on the 2-core VM: 0.67-0.99 s
-uncached against 0.49-0.76 s cached), and pytest rewrites
-every test module's asserts again at each collection (9 of its 11 s). The cache is written
-next to the sources (``__pycache__/``, ignored by git); nothing else changes.
+uncached against 0.49-0.76 s cached), and pytest rewrites every test module's asserts
+again at each collection (9 of its 11 s). The cache is written next to the sources
+(``__pycache__/``, ignored by git); nothing else changes.
 """
 
 from __future__ import annotations

@@ -17,8 +17,9 @@ from gains.progress import IntegrationProgress
 
 TABLES = Path(__file__).resolve().parents[2] / "gains" / "tables"
 
-# 300 s at dt 0.01: about 0.5 s of integration (measured unloaded), a progress line every
-# 0.05 s: several lines whatever the machine, in a fifth of the default-period build's time
+# 300 s at dt 0.01 takes about 2 s (measured unloaded) and prints a progress line every
+# 0.05 s: two lines need only 0.1 s, so any machine shows them; the 1500 s build this
+# replaced needed the default 2 s period and took four times as long
 LONG_BUILD = ["build", "--trajectory", "circle", "--radius", "0.5", "--period", "9",
               "--duration", "300", "--dt", "0.01", "--progress-every", "0.05", "--json"]  # fmt: skip
 
