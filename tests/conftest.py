@@ -14,5 +14,15 @@ from __future__ import annotations
 import os
 import sys
 
+import pytest
+
 sys.dont_write_bytecode = False  # this process: pytest's rewritten test modules, the imports
 os.environ.pop("PYTHONDONTWRITEBYTECODE", None)  # every process the tests start
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """An ``alone`` test must also be ``timing``: the parallel part selects "not timing",
+    so an ``alone`` test without it would run there, beside the workers, and again at the end."""
+    stray = [item.nodeid for item in items if item.get_closest_marker("alone") and not item.get_closest_marker("timing")]
+    if stray:
+        raise pytest.UsageError(f"marked alone but not timing: {', '.join(stray)}")

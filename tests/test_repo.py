@@ -27,14 +27,17 @@ def test_ci_runs_the_readme_test_command() -> None:
     assert readme_commands()[1] in ci.splitlines()
 
 
-def test_timing_tests_run_on_their_own_after_the_parallel_run() -> None:
+def test_timing_tests_run_after_the_parallel_run_and_alone_ones_last() -> None:
     """Tests marked timing depend on wall-clock timing: beside the parallel workers they
-    fail at random on a 2-core machine, so the test command runs them alone, afterwards."""
+    fail at random on a 2-core machine, so the test command runs them afterwards. They idle
+    most of the time (0.6 of a core on average), so two run at once; the ones marked alone
+    (a tight bound, or load of their own) run last, one at a time."""
     steps = [step.strip() for step in readme_commands()[1].split("&&")]
     pytest_steps = [step for step in steps if " -m pytest" in step]
     assert pytest_steps == [
         '.venv/bin/python -m pytest -n 2 -m "not timing"',
-        ".venv/bin/python -m pytest -m timing",
+        '.venv/bin/python -m pytest -n 2 --dist worksteal -m "timing and not alone"',
+        ".venv/bin/python -m pytest -m alone",
     ]
 
 

@@ -20,6 +20,7 @@ def running(rig: Hil) -> bool:
     return rig.mode() == "running"
 
 
+@pytest.mark.alone
 @pytest.mark.timing
 def test_bumper_zero_command_within_40_ms(hil: Callable[..., Hil]) -> None:
     rig = hil()
@@ -96,6 +97,7 @@ def test_start_outside_the_gate_is_refused(hil: Callable[..., Hil]) -> None:
     assert all(rx.command == BaseControl(0, 0) for rx in rig.world.firmware.received() if isinstance(rx.command, BaseControl))
 
 
+@pytest.mark.alone
 @pytest.mark.timing
 def test_silent_base_faults_after_100_ms(hil: Callable[..., Hil]) -> None:
     rig = hil(safety__feedback_timeout_s=0.1)

@@ -21,6 +21,7 @@ from qbotd.sim.world_job import WorldProcess, world_process
 pytestmark = [pytest.mark.system, pytest.mark.timing]
 
 
+@pytest.mark.alone
 def test_main_job_default_case_converges_and_exits_cleanly(tmp_path: Path) -> None:
     # Only the base-silence limit is relaxed (0.1 -> 0.3 s) for shared CI machines; the
     # case, the drivers and the simulators are the defaults.

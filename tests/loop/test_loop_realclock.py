@@ -13,7 +13,7 @@ from qbotd.config import Config, load_config
 from qbotd.runtime.loop import FixedRateLoop, MonotonicClock, TickTiming
 from qbotd.runtime.loop_stats import LoopStats
 
-pytestmark = pytest.mark.timing
+pytestmark = [pytest.mark.timing, pytest.mark.alone]
 
 DEPLOY = Path(__file__).resolve().parents[2] / "deploy"
 

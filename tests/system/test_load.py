@@ -48,7 +48,7 @@ import pytest
 
 from tests.system.conftest import Spawn, endpoint_of, free_port
 
-pytestmark = [pytest.mark.system, pytest.mark.slow, pytest.mark.timing]
+pytestmark = [pytest.mark.system, pytest.mark.slow, pytest.mark.timing, pytest.mark.alone]
 
 RUNS = 4
 HOGS = 2

@@ -16,7 +16,7 @@ import pytest
 from tests.system.conftest import Spawn, StateLog, finite3, free_port, sim_args
 
 # Rates, live delivery and lateness ratios are wall-clock properties.
-pytestmark = [pytest.mark.system, pytest.mark.timing]
+pytestmark = [pytest.mark.system, pytest.mark.timing, pytest.mark.alone]
 
 DURATION_S = 8.0
 PAIRS = 2  # the best of two pairs: CI's time is near its 15-minute limit

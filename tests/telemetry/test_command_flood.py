@@ -41,6 +41,7 @@ def running_daemon(spawn: Spawn, directory: Path, limit: tuple[float, int] | Non
     return port
 
 
+@pytest.mark.alone
 @pytest.mark.timing
 def test_a_flood_keeps_the_loop_rate_and_a_stop_in_it_takes_effect(
     spawn: Spawn, tmp_path: Path

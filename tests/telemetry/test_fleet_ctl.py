@@ -86,6 +86,7 @@ def test_several_client_mode_endpoints_all_count(
     assert every.stat().st_size > 0
 
 
+@pytest.mark.alone
 @pytest.mark.timing
 def test_start_all_at_one_instant_and_stop_all_within_one_period(
     fleet: list[LiveDaemon],

@@ -54,6 +54,7 @@ def run_ticks(telemetry: Telemetry, *, count: int, rate_hz: float) -> list[float
     return durations
 
 
+@pytest.mark.alone
 @pytest.mark.timing
 @pytest.mark.parametrize("mode", ["loop", "thread"])
 def test_slow_subscriber_never_blocks_publish_tick(port: int, mode: StatePublish) -> None:
@@ -119,6 +120,7 @@ def test_liveliness_token_goes_with_close(port: int) -> None:
         assert "DELETE" in changes[0]
 
 
+@pytest.mark.alone
 @pytest.mark.timing
 def test_subscriber_gets_every_tick_at_the_loop_rate(
     daemon: LiveDaemon, client: QbotClient
