@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from drivers import _blas  # noqa: F401  (first: before numpy loads)
 from drivers.errors import DeviceTimeoutError, DriverError, FrameError, NotConnectedError
 from drivers.hal import (
     Base,

@@ -5,6 +5,7 @@ The daemon needs only :func:`load_table` and :class:`GainTable`; the rest builds
 
 from __future__ import annotations
 
+from gains import _blas  # noqa: F401  (first: before numpy loads)
 from gains.build import build_table
 from gains.errors import GainsError, SolverError, TableError, TrajectoryError, WeightsError
 from gains.reference import Reference, WheelLimits
