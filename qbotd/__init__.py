@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
-from qbotd import _blas  # noqa: F401  (first: before numpy loads)
+import os
+
+# One BLAS thread unless the environment chose, set before anything loads numpy: the
+# reasons and the figures are in drivers/_blas.py, which does the same for drivers.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 __all__ = ["__version__"]
 
