@@ -242,6 +242,7 @@ print(sent)
 """
 
 
+@pytest.mark.alone  # its flooders load the machine, and the race is for CPU
 @pytest.mark.timing
 def test_a_flood_of_foreign_datagrams_does_not_starve_the_pose(setup: MakeSetup) -> None:
     """Processes flood spoofed frames as fast as they can (2e5 to 5e5 a second here).
@@ -251,7 +252,7 @@ def test_a_flood_of_foreign_datagrams_does_not_starve_the_pose(setup: MakeSetup)
     past the 0.5 s mocap timeout. With 3 flooders this test failed 2 runs of 3 without the
     batches (0.59, 0.79 s) and passed 3 of 3 with them; beside the other test workers one
     run with them reached 0.43 s. Whether a flood outpaces the reader depends on the CPU
-    each gets: this is a CPU race, run it on its own (timing)."""
+    each gets: this is a CPU race, run it on its own (timing, alone)."""
     server, client, recorder, _ = setup()
     host, port = client.command_address
     flooders = [

@@ -75,7 +75,7 @@ def test_settle_times_agree_on_a_perfect_robot(perfect: tuple[Path, dict[str, An
     # them, at load 2 to 4, a stall that held the mocap pose back for up to 0.12 s put the
     # measured error over 1 cm late in the run and the experiment's settle at 4.4 to 8.9 s
     # in 4 runs of 5 (the mean errors of both stayed within 1 mm of each other). Up to 3
-    # runs, one within 0.2 s passes: to be run on its own, as timing is.
+    # runs, one within 0.2 s passes: to be run apart from the bulk, as timing is.
     seen = []
     rrd = perfect[0]
     for attempt in range(ATTEMPTS):
