@@ -40,8 +40,9 @@ def test_main_job_default_case_converges_and_exits_cleanly(tmp_path: Path) -> No
     ex, ey, etheta = summary["final_error"]
     assert (ex**2 + ey**2) ** 0.5 < 0.02 and abs(etheta) < 0.05
     assert summary["loop_rate_hz"] == pytest.approx(100.0, rel=0.01)
-    # an isolated overrun can happen when the other test worker loads the machine; a
-    # streak would have faulted the run, which the mode check above rules out
+    # an isolated overrun can happen on a shared machine (this test runs alone, but the
+    # host may not be idle); a streak would have faulted the run, which the mode check
+    # above rules out
     assert summary["overruns"] <= 5
     assert not [p for p in tmp_path.iterdir() if p.name != "relaxed.toml"]  # no pty link left
 
