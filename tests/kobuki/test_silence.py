@@ -25,11 +25,18 @@ pytestmark = pytest.mark.system
 
 def _hold_the_gil(seconds: float) -> float:
     """Run one C-level loop that never releases the GIL for about ``seconds``; returns
-    how long it held it (a stand-in for a busy thread or a descheduled process)."""
-    n = 1_000_000
-    t0 = time.monotonic()
-    sum(range(n))
-    per_item = (time.monotonic() - t0) / n
+    how long it held it (a stand-in for a busy thread or a descheduled process).
+
+    The speed is the fastest of five short samples: one sample taken while the process was
+    descheduled (a busy CI machine) overstates the time per item and made the hold short
+    (0.21 s for 0.5 s asked, in one CI run with three test workers)."""
+    n = 200_000
+    samples = []
+    for _ in range(5):
+        t0 = time.monotonic()
+        sum(range(n))
+        samples.append((time.monotonic() - t0) / n)
+    per_item = min(samples)
     t0 = time.monotonic()
     sum(range(int(seconds / per_item)))
     return time.monotonic() - t0
