@@ -29,15 +29,13 @@ def test_ci_runs_the_readme_test_command() -> None:
 
 def test_timing_tests_run_after_the_parallel_run_and_alone_ones_last() -> None:
     """Tests marked timing depend on wall-clock timing: beside the parallel workers they
-    fail at random on a 2-core machine, so the test command runs them afterwards (the bulk
-    runs on three workers: its tests wait on real-time processes a quarter of the time,
-    which a third worker fills; README "Under load and under attack"). They idle
+    fail at random on a 2-core machine, so the test command runs them afterwards. They idle
     most of the time (0.6 of a core on average), so two run at once; the ones marked alone
     (a tight bound, or load of their own) run last, one at a time."""
     steps = [step.strip() for step in readme_commands()[1].split("&&")]
     pytest_steps = [step for step in steps if " -m pytest" in step]
     assert pytest_steps == [
-        '.venv/bin/python -m pytest -n 3 -m "not timing"',
+        '.venv/bin/python -m pytest -n 2 -m "not timing"',
         '.venv/bin/python -m pytest -n 2 --dist worksteal -m "timing and not alone"',
         ".venv/bin/python -m pytest -m alone",
     ]
