@@ -5,7 +5,9 @@ robots are recorded as they appear, and hands each sample to a
 :class:`qbotd.recording.fleet.FleetRecorder`. Ends on SIGINT, SIGTERM or ``--duration``:
 the subscriptions go first, then the recorder writes what waits and closes the file, and
 one line per robot says what was received, written, missed (seq gaps), bad and dropped
-(``--json``: one object, ``{"out", "duration_s", "robots": [...], "bad_keys", "dropped"}``).
+(``--json``: one object, ``{"out", "duration_s", "robots": [...], "bad_keys", "dropped",
+"failure", "after_close"}``; ``after_close``: samples zenoh delivered after the
+subscriptions ended, not recorded).
 """
 
 from __future__ import annotations
@@ -77,7 +79,8 @@ def _report(counters: FleetCounters, out: Path, duration_s: float, *, as_json: b
     if as_json:
         body = {"out": str(out), "duration_s": round(duration_s, 3),
                 "robots": [asdict(r) for r in counters.robots], "bad_keys": counters.bad_keys,
-                "dropped": counters.dropped, "failure": counters.failure}  # fmt: skip
+                "dropped": counters.dropped, "failure": counters.failure,
+                "after_close": counters.after_close}  # fmt: skip
         print(to_json(body))
         return
     print(f"recorded {len(counters.robots)} robot(s) to {out} in {duration_s:.1f} s")
@@ -87,6 +90,8 @@ def _report(counters: FleetCounters, out: Path, duration_s: float, *, as_json: b
               f"dropped {r.dropped}")  # fmt: skip
     if counters.bad_keys:
         print(f"  samples on keys of no robot: {counters.bad_keys}")
+    if counters.after_close:
+        print(f"  samples after the end, not recorded: {counters.after_close}")
 
 
 def wait_for_stop(duration_s: float | None) -> None:

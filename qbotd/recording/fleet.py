@@ -15,6 +15,12 @@ the writer. Once closed (the queue drained), what was received and neither writt
 bad was dropped: ``dropped = received - written - bad``, per robot, and the sum equals
 the queue's own count. Samples on keys that are not a robot's state or event are
 ``bad_keys``. A write failure (a full disk) ends writing; the rest is only counted.
+
+The end: ``close`` stops the feed (under the lock that the feed counts under) before it
+closes the queue, so every sample counted as received is in the queue ahead of the close
+mark and is written. zenoh goes on calling a subscriber's callback for samples already on
+their way after ``undeclare`` returns (seen: a lagging receive thread delivered them for
+seconds); those are not part of the recording and are counted as ``after_close`` only.
 """
 
 from __future__ import annotations
@@ -65,12 +71,14 @@ class RobotCounters:
 @dataclass(frozen=True, slots=True)
 class FleetCounters:
     """Every robot's counters (in the order they appeared), the samples on keys of no robot,
-    the queue's own drop count and the write failure, if any."""
+    the queue's own drop count, the write failure, if any, and the samples that came after
+    ``close`` (not recorded, not received)."""
 
     robots: tuple[RobotCounters, ...]
     bad_keys: int
     dropped: int
     failure: str | None
+    after_close: int = 0
 
 
 class _Tally:
@@ -113,6 +121,8 @@ class FleetRecorder:
         self._lock = threading.Lock()  # guards _tallies' membership, the received counts
         self._tallies: dict[str, _Tally] = {}
         self._bad_keys = 0  # under _lock
+        self._feeding = True  # under _lock: set False once, by close()
+        self._after_close = 0  # under _lock
         self._shown: list[str] = []  # robots in the layout: the writer's
         self._stream: rr.RecordingStream | None = None
         self._stop = threading.Event()
@@ -146,7 +156,10 @@ class FleetRecorder:
 
     def close(self, *, timeout_s: float = DISCONNECT_TIMEOUT_S) -> FleetCounters:
         """Stop taking samples, write what waits, flush and close the file; the counters.
-        Stop the subscriptions first: samples fed after this are only counted as dropped."""
+        Stop the subscriptions first: samples fed after this are only counted as
+        ``after_close``."""
+        with self._lock:  # no feed is between its count and its put now
+            self._feeding = False
         self._queue.close()
         self._stop.set()
         if self._thread is not None:
@@ -180,7 +193,10 @@ class FleetRecorder:
             return
         if self._robots is not None and robot not in self._robots:
             return
-        with self._lock:
+        with self._lock:  # the count and the put, atomic against close()
+            if not self._feeding:
+                self._after_close += 1
+                return
             tally = self._tallies.get(robot)
             if tally is None:
                 tally = self._tallies[robot] = _Tally(len(self._tallies))
@@ -188,7 +204,7 @@ class FleetRecorder:
                 tally.states += 1
             else:
                 tally.events += 1
-        self._queue.put((robot, kind, payload))
+            self._queue.put((robot, kind, payload))  # never blocks
 
     # -- counters --------------------------------------------------------------------------
 
@@ -196,7 +212,7 @@ class FleetRecorder:
         """The counters now (``dropped`` per robot is exact once closed)."""
         with self._lock:
             tallies = list(self._tallies.items())
-            bad_keys = self._bad_keys
+            bad_keys, after_close = self._bad_keys, self._after_close
         robots = tuple(
             RobotCounters(robot, t.states, t.events, t.written_states, t.written_events, t.bad,
                           t.missed, dropped=t.states + t.events - t.written_states
@@ -204,7 +220,7 @@ class FleetRecorder:
             for robot, t in tallies
         )  # fmt: skip
         failure = None if self.failure is None else str(self.failure)
-        return FleetCounters(robots, bad_keys, self._queue.dropped, failure)
+        return FleetCounters(robots, bad_keys, self._queue.dropped, failure, after_close)
 
     # -- the writer ------------------------------------------------------------------------
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 import random
+import threading
+import time
 from pathlib import Path
 from typing import Any
 
@@ -116,3 +118,35 @@ def test_garbage_is_counted_as_bad_and_the_recording_goes_on(tmp_path: Path) -> 
     (a,) = counters.robots
     assert counters.failure is None and a.dropped == 0 and a.written_states >= 1
     assert a.bad + a.written_states + a.written_events == 401
+
+
+def test_samples_racing_the_close_are_written_or_counted_as_after_close(tmp_path: Path) -> None:
+    """zenoh calls a callback after its subscription is undeclared: every sample counted as
+    received is written, and those that come after close are only counted (this race once
+    left ``qbotctl record`` a state "dropped" under load)."""
+    recorder = FleetRecorder(tmp_path / "race.rrd", flush_period_s=0.01)
+    recorder.start()
+    payload, stop = _state(0), threading.Event()
+    fed = [0] * 4
+
+    def feed(i: int) -> None:  # one of zenoh's threads, until after the close
+        robot = f"qbot/r{i}/state"
+        while not stop.is_set() and fed[i] < 200_000:
+            recorder.feed(robot, payload)
+            fed[i] += 1
+
+    feeders = [threading.Thread(target=feed, args=(i,)) for i in range(4)]
+    for t in feeders:
+        t.start()
+    time.sleep(0.2)
+    counters = recorder.close()
+    time.sleep(0.05)  # the feeders go on past the close, as zenoh's late callbacks do
+    stop.set()
+    for t in feeders:
+        t.join(10.0)
+    assert len(counters.robots) == 4 and counters.failure is None
+    assert counters.dropped == 0 and all(r.dropped == 0 for r in counters.robots), counters
+    received = sum(r.states for r in counters.robots)
+    assert received == sum(r.written_states for r in counters.robots) > 0
+    late = recorder.counters().after_close
+    assert late > 0 and received + late == sum(fed)  # nothing fed is unaccounted for

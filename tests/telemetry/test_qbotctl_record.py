@@ -54,9 +54,10 @@ def test_record_three_robots_in_one_file(
 
     report = json.loads(stdout)
     by_id = {r["robot_id"]: r for r in report["robots"]}
-    # dropped: 0 on a quiet machine; under the parallel tests' load a sample or two that
-    # arrived as SIGTERM closed the file were counted as dropped (seen once in CI)
-    assert sorted(by_id) == ["qbot1", "qbot2", "qbot3"] and report["dropped"] <= 5, report
+    # dropped: 0, loaded or not; samples zenoh hands over after the subscriptions closed
+    # (a lagging receive thread) are after_close, not dropped (they once were, in CI)
+    assert sorted(by_id) == ["qbot1", "qbot2", "qbot3"] and report["dropped"] == 0, report
+    assert report["after_close"] >= 0 and report["failure"] is None
     assert report["dropped"] == sum(r["dropped"] for r in by_id.values())
     rrd = read_fleet(every)
     for robot, r in by_id.items():
