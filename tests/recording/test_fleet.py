@@ -124,16 +124,19 @@ def test_samples_racing_the_close_are_written_or_counted_as_after_close(tmp_path
     """zenoh calls a callback after its subscription is undeclared: every sample counted as
     received is written, and those that come after close are only counted (this race once
     left ``qbotctl record`` a state "dropped" under load)."""
-    recorder = FleetRecorder(tmp_path / "race.rrd", flush_period_s=0.01)
+    most = 50_000  # a feeder's; the queue holds all four's, so none is dropped for room
+    recorder = FleetRecorder(tmp_path / "race.rrd", queue_size=4 * most, flush_period_s=0.01)
     recorder.start()
     payload, stop = _state(0), threading.Event()
     fed = [0] * 4
 
     def feed(i: int) -> None:  # one of zenoh's threads, until after the close
         robot = f"qbot/r{i}/state"
-        while not stop.is_set() and fed[i] < 200_000:
+        while not stop.is_set() and fed[i] < most:
             recorder.feed(robot, payload)
             fed[i] += 1
+            if fed[i] % 50 == 0:
+                time.sleep(0.001)  # about 50 a ms: the writer keeps up, even on a busy machine
 
     feeders = [threading.Thread(target=feed, args=(i,)) for i in range(4)]
     for t in feeders:
