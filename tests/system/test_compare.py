@@ -111,9 +111,9 @@ def test_the_ideal_model_misses_a_fast_robot_and_the_calibration_closes_it(
     exp, sim = closed["experiment"], closed["simulation"]
     # Measured, five runs (three beside three CPU hogs): simulated over experiment's path
     # 0.915-0.917 ideal, 0.995-0.998 calibrated; final errors 51 mm apart ideal, 0.01-0.7 mm
-    # calibrated. (The largest error, about 110 mm, is the start's (0.1 m off the reference): 6.5-7.7 mm apart
-    # ideal, 0.7-2.2 mm calibrated, and 5.7 mm once on a loaded CI machine whose stall held
-    # the start's pose back; it tells the models apart too little to be checked.)
+    # calibrated. The largest error (about 110 mm, at the start, 0.1 m off the reference)
+    # was 6.5-7.7 mm apart ideal, 0.7-2.2 mm calibrated, and 5.7 mm once on a loaded CI
+    # machine whose stall held the start's pose back: too close to tell the models apart.
     assert sim["path_length_m"] == pytest.approx(exp["path_length_m"], rel=0.01)
     assert abs(final_m(sim) - final_m(exp)) < 0.005, (sim, exp)
 
