@@ -263,14 +263,17 @@ class KobukiFirmware:
                 payload = standby.before_write(payload, now, self._gaps, state,
                                                self._synth.rate_cdeg_s)  # fmt: skip
                 self._synth.restamp(payload)
-                # a reply is answered once, never carried on
-                standby.offer(None if replies else payload, state, self._synth.rate_cdeg_s)
+                carried = None if replies else payload  # a reply is answered once, never again
                 if replies:  # now and then: the full encoder puts them in the firmware's order
                     payload = encode_feedback(with_replies(decode_feedback(payload), **replies))
                 chunks = self._faults.chunks(frame(self._faults.payload(payload)))
+                if len(chunks) == 1 and standby.overtaken():  # stopped here: the pacer's is newer
+                    return
                 self._packets_sent += 1
                 if len(chunks) == 1:
                     self._link.write(chunks[0])
+                    # after the write: a pacer standing in between carries on the one before
+                    standby.offer(carried, state, self._synth.rate_cdeg_s)
                     self._gaps.on_write(now, time.monotonic())
                     return
                 self._gaps.reset()  # a split write is a fault injected on purpose

@@ -5,7 +5,8 @@ One watcher thread per CPU (at most two), each pinned to its CPU, so one frozen 
 cannot stop the pacer either. Each wakes every two firmware periods, the two a period
 apart (so the slot is looked at every period while both CPUs run, every two while one is
 frozen), looks at the slot without locking it (a few reads of shared memory) and, only
-when the firmware is late, takes it and writes the carried-on packet to the pty. Wakes
+when the firmware is late, takes it and writes the carried-on packet to the pty (past a
+firmware thread stopped while holding it: without it, ``StandbySlot.serve``). Wakes
 are what it costs: a Python thread waking 50 times a second costs 0.006 core on the
 2-core machine, whatever it does (measured: sleep, getppid, nothing else). It exits when
 its parent goes (checked at every wake), so it never keeps a pty open on its own.

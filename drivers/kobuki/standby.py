@@ -69,6 +69,8 @@ class FirmwareStandby:
         self._pacer: StandbyPacer | None = None
         self._sent_at_close: int | None = None
         self._seen = 0  # the pacer's packets at the tick's start (the ticking thread's)
+        self._stolen = 0  # the pacer's lockless sends as before_write saw them (the same)
+        self.dropped = 0  # the firmware's packets dropped as older than the pacer's (the same)
 
     def attach(self, pty_fd: int) -> None:
         """A new pty is open: a pacer for it (the old one, if any, is stopped first)."""
@@ -111,6 +113,7 @@ class FirmwareStandby:
         to go out: the pacer's packets since the previous one go into the gap log, and if
         the pacer wrote after the tick began (the firmware stalled inside it), the packet
         is carried on to just after the pacer's latest, so that none goes back in time."""
+        self._stolen = self.slot.stolen_bare
         _, taken = self.slot.taken()
         if not taken:
             return payload
@@ -124,8 +127,22 @@ class FirmwareStandby:
         # the clocks of both are rounded to the millisecond: never equal, never back
         return after_timestamp(payload, self.slot.pacer_timestamp_ms() + 1)
 
+    def overtaken(self) -> bool:
+        """Under ``locked()``, just before the write: whether the pacer sent without the lock
+        since ``before_write`` (this thread stopped in its hold), so that the packet about
+        to go out is older than the pacer's and must be dropped (counted in ``dropped``)."""
+        if self.slot.stolen_bare == self._stolen:
+            return False
+        self.dropped += 1
+        return True
+
+    @property
+    def stolen(self) -> int:
+        """Packets the pacer sent past a stopped holder of the slot (read bare)."""
+        return self.slot.stolen_bare if self._sent_at_close is None else self._stolen
+
     def offer(self, payload: bytes | None, state: PlantState, rate_cdeg_s: float) -> None:
-        """Under ``slot.locked()``, just before the firmware writes ``payload`` (None: a
+        """Under ``slot.locked()``, just after the firmware wrote ``payload`` (None: a
         packet that must not be carried on): the pacer's starting point."""
         if payload is None:
             self.slot.disable()
@@ -153,6 +170,7 @@ class FirmwareStandby:
         if self._sent_at_close is None:
             self.detach()
             self._sent_at_close = self.slot.total_sent
+            self._stolen = self.slot.stolen_bare
             self.slot.close()
 
 
@@ -161,6 +179,7 @@ class NoStandby(FirmwareStandby):
 
     def __init__(self) -> None:  # noqa: D107 - no slot, no process
         self.period_s = 0.0
+        self.dropped = 0
 
     def attach(self, pty_fd: int) -> None:
         pass
@@ -180,6 +199,13 @@ class NoStandby(FirmwareStandby):
     def before_write(self, payload: bytes, now_s: float, gaps: GapLog, state: PlantState,
                      rate_cdeg_s: float) -> bytes:  # fmt: skip
         return payload
+
+    def overtaken(self) -> bool:
+        return False
+
+    @property
+    def stolen(self) -> int:
+        return 0
 
     def offer(self, payload: bytes | None, state: PlantState, rate_cdeg_s: float) -> None:
         pass

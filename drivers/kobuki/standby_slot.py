@@ -16,6 +16,16 @@ packet is never sent twice and never out of order: the firmware, resuming, sees 
 pacer sent (``taken``) and stamps its next packet with the time really passed, later
 than the last of them. At each tick's start the firmware reads the pacer's count bare
 (``sent_bare``) and takes the lock only when the pacer did send.
+
+A holder that stopped: the firmware writes when it took the lock (``held_s``, cleared as
+it lets go). A hold older than a period and a half is a firmware thread stopped inside
+it (a frozen vCPU: the thread is pinned and cannot move); the pacer then sends without
+the lock (``stolen`` counts those sends). The firmware, resuming in its hold, checks the
+count just before it writes and drops its packet if the pacer went first (it would be
+older than the pacer's); it publishes only after its write, so a pacer that stands in
+between the two carries on from the packet before, which is older than neither. What is
+left: a firmware stopped in the few bytecodes between that check and its write, or in
+the middle of its publish (a torn slot), sends one packet out of order.
 """
 
 from __future__ import annotations
@@ -26,6 +36,7 @@ import mmap
 import os
 import struct
 import tempfile
+import time
 from collections.abc import Callable, Iterator
 from typing import Any, Final
 
@@ -37,10 +48,16 @@ MAX_STANDBY: Final = 32  # packets one publish may be carried on for (their time
 # enabled, sent (since the latest publish), n_payload, ready (the pacer runs), total_sent;
 # base_s (the publish),
 # last_s (the latest packet, either side's), period_s, grace_s, cover_s, left and right
-# wheel ticks/s, heading rate (centi-degrees/s); then MAX_STANDBY send times, the payload.
-_HEAD: Final = struct.Struct("<iiiiQdddddddd")
+# wheel ticks/s, heading rate (centi-degrees/s); held_s (when the firmware took the lock, 0
+# when free), stolen (the pacer's sends without the lock, under a stopped holder); then
+# MAX_STANDBY send times, the payload.
+_HEAD: Final = struct.Struct("<iiiiQdddddddddQ")
 _ENABLED, _SENT, _N, _READY, _TOTAL, _BASE, _LAST, _PERIOD, _GRACE, _COVER = range(10)
 _RATES: Final = slice(10, 13)
+_HELD_S, _STOLEN = 13, 14
+_HELD_AT: Final = struct.calcsize("<iiiiQdddddddd")
+_STOLEN_AT: Final = _HELD_AT + 8
+_U64: Final = struct.Struct("<Q")
 _SENT_FIELD: Final = struct.Struct("<i")
 _SENT_AT: Final = struct.calcsize("<" + "i" * _SENT)  # the ints before it
 _TIMES: Final = struct.Struct(f"<{MAX_STANDBY}d")
@@ -108,7 +125,7 @@ class StandbySlot:
         os.ftruncate(fd, SIZE)
         slot = cls(fd)
         _HEAD.pack_into(slot._map, 0, 0, 0, 0, 0, 0, 0.0, 0.0, period_s, grace_s, cover_s,
-                        0.0, 0.0, 0.0)  # fmt: skip
+                        0.0, 0.0, 0.0, 0.0, 0)  # fmt: skip
         return slot
 
     def close(self) -> None:
@@ -118,11 +135,14 @@ class StandbySlot:
 
     @contextlib.contextmanager
     def locked(self) -> Iterator[None]:
-        """Hold the slot (the firmware's side: waits for the pacer's few microseconds)."""
+        """Hold the slot (the firmware's side: waits for the pacer's few microseconds), with
+        the time it was taken in ``held_s`` meanwhile."""
         fcntl.lockf(self.fd, fcntl.LOCK_EX)
         try:
+            _TIME.pack_into(self._map, _HELD_AT, time.monotonic())
             yield
         finally:
+            _TIME.pack_into(self._map, _HELD_AT, 0.0)
             fcntl.lockf(self.fd, fcntl.LOCK_UN)
 
     def _head(self) -> list[Any]:
@@ -181,6 +201,11 @@ class StandbySlot:
         return int(_SENT_FIELD.unpack_from(self._map, _SENT_AT)[0])
 
     @property
+    def stolen_bare(self) -> int:
+        """The pacer's sends without the lock so far (read bare: an 8-byte counter)."""
+        return int(_U64.unpack_from(self._map, _STOLEN_AT)[0])
+
+    @property
     def total_sent(self) -> int:
         """Packets the pacer has sent in all (read bare: an 8-byte counter)."""
         return int(_HEAD.unpack_from(self._map, 0)[_TOTAL])
@@ -201,24 +226,33 @@ class StandbySlot:
 
     def serve(self, now_s: float, write: Callable[[bytes], object]) -> bool:
         """If the firmware is late, write its latest packet carried on to now; True if one
-        went out."""
+        went out. A lock held for a period and a half is a stopped holder: then without it."""
         try:
             fcntl.lockf(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            return False  # the firmware holds it: it is not late
-        try:
+        except OSError:  # the firmware holds it: it is not late, unless it stopped there
             head = self._head()
-            if not self._due(head, now_s):
-                return False
-            payload = bytes(self._map[_PAYLOAD_AT : _PAYLOAD_AT + head[_N]])
-            left, right, rate = head[_RATES]
-            write(frame(carried_on(payload, now_s - head[_BASE], left_tps=left,
-                                   right_tps=right, rate_cdeg_s=rate)))  # fmt: skip
-            _TIME.pack_into(self._map, _HEAD.size + _TIME.size * head[_SENT], now_s)
-            head[_SENT] += 1
-            head[_TOTAL] += 1
-            head[_LAST] = now_s
-            _HEAD.pack_into(self._map, 0, *head)
-            return True
+            stopped = head[_HELD_S] > 0.0 and now_s - head[_HELD_S] >= head[_PERIOD] + head[
+                _GRACE]  # fmt: skip
+            return stopped and self._send(head, now_s, write, stolen=True)
+        try:
+            return self._send(self._head(), now_s, write, stolen=False)
         finally:
             fcntl.lockf(self.fd, fcntl.LOCK_UN)
+
+    def _send(self, head: list[Any], now_s: float, write: Callable[[bytes], object], *,
+              stolen: bool) -> bool:  # fmt: skip
+        if not self._due(head, now_s):
+            return False
+        payload = bytes(self._map[_PAYLOAD_AT : _PAYLOAD_AT + head[_N]])
+        left, right, rate = head[_RATES]
+        write(frame(carried_on(payload, now_s - head[_BASE], left_tps=left,
+                               right_tps=right, rate_cdeg_s=rate)))  # fmt: skip
+        _TIME.pack_into(self._map, _HEAD.size + _TIME.size * head[_SENT], now_s)
+        head[_SENT] += 1
+        head[_TOTAL] += 1
+        head[_STOLEN] += int(stolen)
+        head[_LAST] = now_s
+        if stolen:  # the holder's held_s stays as it is: only it clears it
+            head[_HELD_S] = _TIME.unpack_from(self._map, _HELD_AT)[0]
+        _HEAD.pack_into(self._map, 0, *head)
+        return True

@@ -162,11 +162,13 @@ class WorldSim:
         """Say so when the simulated base itself went quiet (its process was stalled), so a
         daemon's "feedback silent" fault is put down to the simulator, not the daemon."""
         gaps = self.firmware.packet_gaps()
-        covered = self.firmware.standby.sent
+        covered, past = self.firmware.standby.sent, self.firmware.standby.stolen
         if covered:
             logger.info(
                 "simulated base of rigid body %d: its standby pacer sent %d packet(s) while"
-                " the simulator's process was stalled", self.params.rigid_body_id, covered,
+                " the simulator's process was stalled (%d past a firmware thread stopped in"
+                " the slot's hold, %d of the firmware's own dropped as older)",
+                self.params.rigid_body_id, covered, past, self.firmware.standby.dropped,
             )  # fmt: skip
         if gaps.over:
             logger.warning(

@@ -97,9 +97,15 @@ def standby_firmware(tmp_path: Path) -> Iterator[KobukiFirmware]:
 
 def stall(firmware: KobukiFirmware, seconds: float, where: str) -> None:
     """Stop the firmware's packets for ``seconds`` (as a stalled process would): before a
-    tick (its lock held: no thread of it can begin one) or inside one (its plant stalls)."""
+    tick (its lock held: no thread of it can begin one), inside one (its plant stalls), or
+    in the slot's hold (a ticker thread whose vCPU froze while it held the slot: the slot's
+    lock is the process's, so this thread holding it is that thread)."""
     if where == "before a tick":
         with firmware._lock:
+            time.sleep(seconds)
+        return
+    if where == "in the slot's hold":
+        with firmware._lock, firmware.standby.locked():
             time.sleep(seconds)
         return
     plant = firmware.plant
@@ -120,7 +126,7 @@ def pid_alive(pid: int) -> bool:
 # timing: the pacer must get a CPU within tens of ms; beside two hogs and the parallel
 # test workers it did not always (a 114 ms gap once), which is load, not the pacer.
 @pytest.mark.timing
-@pytest.mark.parametrize("where", ["before a tick", "inside a tick"])
+@pytest.mark.parametrize("where", ["before a tick", "inside a tick", "in the slot's hold"])
 def test_a_stalled_firmware_keeps_the_driver_fed_in_order(
     standby_firmware: KobukiFirmware, tmp_path: Path, where: str
 ) -> None:
@@ -159,6 +165,8 @@ def test_a_stalled_firmware_keeps_the_driver_fed_in_order(
     with lock:
         window = seen[start:]
     assert fw.standby.sent >= 4, fw.standby.sent  # 0.25 s: one after 30 ms, then every ~40
+    if where == "in the slot's hold":  # the pacer went past the stopped holder
+        assert fw.standby.stolen >= 4, fw.standby.stolen
     assert health.online, health
     gaps = [b[0] - a[0] for a, b in zip(window, window[1:], strict=False)]
     assert max(gaps) < 0.1, max(gaps)  # the daemon's default limit is 0.1 s
