@@ -272,9 +272,9 @@ class KobukiFirmware:
                 self._packets_sent += 1
                 if len(chunks) == 1:
                     self._link.write(chunks[0])
+                    self._gaps.on_write(now, written_s := time.monotonic())
                     # after the write: a pacer standing in between carries on the one before
-                    standby.offer(carried, state, self._synth.rate_cdeg_s)
-                    self._gaps.on_write(now, time.monotonic())
+                    standby.offer(carried, state, self._synth.rate_cdeg_s, self._gaps, written_s)
                     return
                 self._gaps.reset()  # a split write is a fault injected on purpose
                 standby.disable()

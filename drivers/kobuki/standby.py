@@ -141,9 +141,19 @@ class FirmwareStandby:
         """Packets the pacer sent past a stopped holder of the slot (read bare)."""
         return self.slot.stolen_bare if self._sent_at_close is None else self._stolen
 
-    def offer(self, payload: bytes | None, state: PlantState, rate_cdeg_s: float) -> None:
-        """Under ``slot.locked()``, just after the firmware wrote ``payload`` (None: a
-        packet that must not be carried on): the pacer's starting point."""
+    def offer(self, payload: bytes | None, state: PlantState, rate_cdeg_s: float,
+              gaps: GapLog | None = None, written_s: float = 0.0) -> None:  # fmt: skip
+        """Under ``slot.locked()``, just after the firmware wrote ``payload`` at ``written_s``
+        (None: a packet that must not be carried on): the pacer's starting point. Unless the
+        pacer stood in after the write (this thread stopped there): then its packets since
+        go into ``gaps`` and the slot stays as the pacer left it, so that the next tick goes
+        after them (a publish now would carry on from a packet older than theirs)."""
+        if self.slot.stolen_bare != self._stolen:
+            if gaps is not None:
+                for sent_s in self.slot.taken()[1]:
+                    if sent_s > written_s:
+                        gaps.on_write(sent_s, sent_s)
+            return
         if payload is None:
             self.slot.disable()
             return
@@ -207,7 +217,8 @@ class NoStandby(FirmwareStandby):
     def stolen(self) -> int:
         return 0
 
-    def offer(self, payload: bytes | None, state: PlantState, rate_cdeg_s: float) -> None:
+    def offer(self, payload: bytes | None, state: PlantState, rate_cdeg_s: float,
+              gaps: GapLog | None = None, written_s: float = 0.0) -> None:  # fmt: skip
         pass
 
     @property

@@ -75,3 +75,29 @@ def test_a_stopped_holder_is_passed_and_its_packet_dropped() -> None:
     finally:
         standby.close()
 
+
+
+def test_a_holder_stopped_after_its_write_leaves_the_slot_to_the_pacer() -> None:
+    plant = DiffDrivePlant(PlantParams())
+    payload = SensorSynth(plant.state(), seed=4, plant_wheel_base_m=0.23).payload(
+        plant.state(), SensorState(), 20)  # fmt: skip
+    standby = FirmwareStandby(FEEDBACK_PERIOD_S, 0.3)
+    gaps = GapLog(FEEDBACK_PERIOD_S, over_s=3 * FEEDBACK_PERIOD_S)
+    try:
+        slot = standby.slot
+        with standby.locked():
+            slot.publish(time.monotonic() - 0.04, payload, 500.0, 500.0, 0.0)
+        with standby.locked():
+            tick_s = time.monotonic()
+            standby.before_write(payload, tick_s, gaps, plant.state(), 0.0)
+            assert not standby.overtaken()
+            gaps.on_write(tick_s, tick_s)  # written; the thread stops before it publishes
+            seen = pacer_serves(slot, tick_s + 0.05)
+            assert seen["served"] == [True] and seen["stolen"] == 1, seen
+            standby.offer(payload, plant.state(), 0.0, gaps, tick_s)
+            # not published: the pacer's packet stays the latest, for the next tick to follow
+            base_s, taken = slot.taken()
+            assert base_s < tick_s and len(taken) == 1 and taken[0] == tick_s + 0.05
+        assert gaps.summary().longest_s == pytest.approx(0.05)  # the pacer's, logged
+    finally:
+        standby.close()
