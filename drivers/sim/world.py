@@ -39,6 +39,9 @@ logger = logging.getLogger(__name__)
 
 # Stalls of one vCPU seen on the shared 2-core machine beside two hogs: 100-150 ms.
 DEFAULT_STANDBY_S: Final = 0.3
+# How long start() waits for the standby pacers (a Python start-up, 0.2 s of CPU; the
+# READY line's limit, qbotd.sim.world_job.READY_TIMEOUT_S, is 15 s)
+PACER_START_S: Final = 5.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -143,12 +146,26 @@ class WorldSim:
         self._track = TrackLog() if params.truth_log else None
 
     def start(self) -> None:
-        """Start the firmware's pty and the Motive server (the plant's clock already runs)."""
+        """Start the firmware's pty and the Motive server (the plant's clock already runs),
+        and wait, at most PACER_START_S, for every base's standby pacer to serve: a run
+        that began before would have its base uncovered while the pacer's Python starts
+        (seen: two runs of four faulted in their first 1.5 s beside CPU hogs)."""
         self._start_s = time.monotonic()
-        for robot in (self, *self.others):
+        robots = (self, *self.others)
+        for robot in robots:
             robot._start_s = self._start_s
             robot.firmware.start()
         self.motive.start()
+        deadline = time.monotonic() + PACER_START_S
+        for robot in robots:
+            standby = robot.firmware.standby
+            while standby.pacer_pid is not None and not standby.ready:
+                if time.monotonic() > deadline:
+                    logger.warning("simulated base of rigid body %d: its standby pacer did"
+                                   " not start within %.0f s", robot.params.rigid_body_id,
+                                   PACER_START_S)  # fmt: skip
+                    return
+                time.sleep(0.01)
 
     def stop(self) -> None:
         """Stop everything, remove the pty link, and write the logs asked for."""

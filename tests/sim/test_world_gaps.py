@@ -37,9 +37,10 @@ def test_a_silence_on_purpose_is_not_a_gap() -> None:
     assert log.summary().over == 0 and abs(log.summary().longest_s - 0.02) < 1e-9
 
 
-def stopped_world(tmp_path: Path, stop_s: float, *args: str) -> str:
-    """Run a world simulator, stop its process with SIGSTOP for ``stop_s`` (the whole
-    simulator stalls, as a host can make it), then silence its base on purpose; its stderr."""
+def stopped_world(tmp_path: Path, stop_s: float, *args: str, settle_s: float = 0.3) -> str:
+    """Run a world simulator, stop its process with SIGSTOP for ``stop_s``, ``settle_s``
+    after it said READY (the whole simulator stalls, as a host can make it), then silence
+    its base on purpose; its stderr."""
     proc = subprocess.Popen(
         [sys.executable, "-m", "drivers.sim", "--link", str(tmp_path / "k"),
          "--command-port", "0", *args],
@@ -48,7 +49,7 @@ def stopped_world(tmp_path: Path, stop_s: float, *args: str) -> str:
     try:
         assert proc.stdout is not None and proc.stdin is not None
         assert proc.stdout.readline().startswith("READY ")
-        time.sleep(0.3)
+        time.sleep(settle_s)
         proc.send_signal(signal.SIGSTOP)
         time.sleep(stop_s)
         proc.send_signal(signal.SIGCONT)
@@ -75,10 +76,12 @@ def test_a_stopped_world_process_says_its_base_went_quiet(tmp_path: Path) -> Non
 
 
 @pytest.mark.timing  # the pacer must get a CPU in time: beside hogs it did not always
-def test_the_standby_pacer_covers_a_stopped_world_process(tmp_path: Path) -> None:
+@pytest.mark.parametrize("settle_s", [0.3, 0.0], ids=["settled", "right after READY"])
+def test_the_standby_pacer_covers_a_stopped_world_process(tmp_path: Path, settle_s: float) -> None:
     """The pacer is a process of its own: a stop of the simulator's process shorter than
-    --standby leaves no gap, and the simulator says how many packets the pacer sent."""
-    err = stopped_world(tmp_path, 0.2, "--standby", "0.3", "-v")
+    --standby leaves no gap, and the simulator says how many packets the pacer sent. READY
+    comes once the pacer serves, so a stop right after it is covered too."""
+    err = stopped_world(tmp_path, 0.2, "--standby", "0.3", "-v", settle_s=settle_s)
     assert "gap(s) longer than" not in err, err
     match = re.search(r"its standby pacer sent (\d+) packet\(s\)", err)
     assert match is not None, err
