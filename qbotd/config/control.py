@@ -82,6 +82,9 @@ class RunSection:
     motion_threshold_m: float = 0.002
     motion_timeout_s: float = 5.0
     autostart: bool = False
+    # an autostart refused for want of a fresh pose (a stall as the first poses came) is
+    # tried again, every 0.1 s, for this long after the first try (qbotd.runtime.autostart)
+    autostart_retry_s: float = 2.0
     max_duration_s: float = 0.0
     max_wheel_speed_mps: float = 0.7
     wheel_base_m: float = 0.235
@@ -97,6 +100,8 @@ class RunSection:
         require_word(self.start_on, f"{key}.start_on", words.StartOn)
         _require(self.motion_threshold_m > 0.0, f"{key}.motion_threshold_m", "must be > 0")
         _require(self.motion_timeout_s > 0.0, f"{key}.motion_timeout_s", "must be > 0")
+        _require(0.0 <= self.autostart_retry_s <= 60.0, f"{key}.autostart_retry_s",
+                 "must be in [0, 60] s (0: one try)")  # fmt: skip
         _require(
             self.max_duration_s >= 0.0, f"{key}.max_duration_s", "must be >= 0 (0: whole table)"
         )

@@ -27,6 +27,7 @@ from qbotd.control.modes import ACTIVE_MODES, Mode
 from qbotd.recording.errors import RecordingError
 from qbotd.recording.run import RunRecordings
 from qbotd.recording.runmeta import run_metadata
+from qbotd.runtime.autostart import AutostartTries
 from qbotd.runtime.daemon import Daemon, Request
 from qbotd.runtime.driver_factory import Drivers, StartupError, make_drivers
 from qbotd.runtime.event_log import EventLog, forward_event
@@ -107,7 +108,8 @@ class Service:
         self.board: StatusBoard | None = None
         self._stop = threading.Event()
         self._ready_sent = False
-        self._autostart_pending = self.autostart
+        self._autostart = AutostartTries(config.run.autostart_retry_s)  # the loop thread's
+        self._autostart.pending = self.autostart
         self._events = EventLog()
         self._run_timing = RunTiming()
         self._skipped_seen = 0
@@ -278,12 +280,11 @@ class Service:
             self.notifier.ready(f"ready: {daemon.mode.value}, table {self.table_name}")
         if self._ready_sent:
             self.notifier.kick(now)  # fed by the loop itself: a stuck loop starves it
-        if self._autostart_pending and valid:
-            self._autostart_pending = False
-            refusal = daemon.apply_now(Request("start"), now)
+        if self._autostart.pending and valid:
+            refusal = self._autostart.attempt(now, lambda: daemon.apply_now(Request("start"), now))
             if refusal is not None:
                 self.refusal = refusal
-                logger.error("autostart %s", refusal)
+                logger.error("autostart %s (%d tries)", refusal, self._autostart.tries)
                 return not self.exit_after_run
         if daemon.mode is not self._mode_seen:
             self._mode_seen = daemon.mode
