@@ -13,10 +13,13 @@ Owner: the service's loop thread (``qbotd.runtime.service``), which alone calls 
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable
 from typing import Final
 
 __all__ = ["RETRY_PERIOD_S", "AutostartTries"]
+
+logger = logging.getLogger(__name__)
 
 RETRY_PERIOD_S: Final = 0.1
 _NO_POSE: Final = "refused: no valid pose"
@@ -46,6 +49,9 @@ class AutostartTries:
             self.pending = False
             return None
         if refusal.startswith(_NO_POSE) and now_s - self._first_s < self.window_s:
+            if self.tries == 1:  # once: the tries after it are start_refused events
+                logger.warning("autostart %s; trying again for up to %g s", refusal,
+                               self.window_s)  # fmt: skip
             self._next_s = now_s + RETRY_PERIOD_S
             return None
         self.pending = False
