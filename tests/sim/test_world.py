@@ -55,8 +55,10 @@ def test_the_world_logs_its_truth_and_the_firmwares_pickups(tmp_path: Path) -> N
         _wait_rows(world, 1)
         fd = os.open(world.device_path, os.O_RDWR | os.O_NOCTTY)
         try:
+            # 30 frames after the command (start() waits for the pacer: frames came meanwhile)
+            sent_at = len(world._track) if world._track is not None else 0
             os.write(fd, encode_packet(BaseControl(0, 0), BaseControl(120, -450)))  # read at once
-            _wait_rows(world, 30)
+            _wait_rows(world, sent_at + 30)
         finally:
             os.close(fd)
     finally:
