@@ -68,6 +68,7 @@ class FirmwareStandby:
                                        0.5 * period_s if grace_s is None else grace_s)  # fmt: skip
         self._pacer: StandbyPacer | None = None
         self._sent_at_close: int | None = None
+        self._stolen_at_close = 0
         self._seen = 0  # the pacer's packets at the tick's start (the ticking thread's)
         self._stolen = 0  # the pacer's lockless sends as before_write saw them (the same)
         self.dropped = 0  # the firmware's packets dropped as older than the pacer's (the same)
@@ -139,7 +140,7 @@ class FirmwareStandby:
     @property
     def stolen(self) -> int:
         """Packets the pacer sent past a stopped holder of the slot (read bare)."""
-        return self.slot.stolen_bare if self._sent_at_close is None else self._stolen
+        return self.slot.stolen_bare if self._sent_at_close is None else self._stolen_at_close
 
     def offer(self, payload: bytes | None, state: PlantState, rate_cdeg_s: float,
               gaps: GapLog | None = None, written_s: float = 0.0) -> None:  # fmt: skip
@@ -180,7 +181,7 @@ class FirmwareStandby:
         if self._sent_at_close is None:
             self.detach()
             self._sent_at_close = self.slot.total_sent
-            self._stolen = self.slot.stolen_bare
+            self._stolen_at_close = self.slot.stolen_bare
             self.slot.close()
 
 

@@ -22,10 +22,10 @@ it lets go). A hold older than a period and a half is a firmware thread stopped 
 it (a frozen vCPU: the thread is pinned and cannot move); the pacer then sends without
 the lock (``stolen`` counts those sends). The firmware, resuming in its hold, checks the
 count just before it writes and drops its packet if the pacer went first (it would be
-older than the pacer's); it publishes only after its write, so a pacer that stands in
-between the two carries on from the packet before, which is older than neither. What is
-left: a firmware stopped in the few bytecodes between that check and its write, or in
-the middle of its publish (a torn slot), sends one packet out of order.
+older than the pacer's); it publishes only after its write, and not at all if the pacer
+stood in between (``FirmwareStandby.offer``), so that what goes out next goes after the
+pacer's. What is left: a firmware stopped in the few bytecodes between that check and its
+write, or in the middle of its publish (a torn slot), sends one packet out of order.
 """
 
 from __future__ import annotations
