@@ -26,9 +26,13 @@ from qbotd.config import StartGateSection
 from qbotd.control.start_region import Criterion, RegionError, cached_region, table_fingerprint
 
 __all__ = [
-    "gate_ellipse", "region_refusal", "start_mismatch", "start_refusal", "untracked_reason",
+    "NO_VALID_POSE", "gate_ellipse", "region_refusal", "start_mismatch", "start_refusal",
+    "untracked_reason",
 ]  # fmt: skip
 
+# how every refusal for want of a pose begins (after "refused: "): qbotd.runtime.autostart
+# tries those again
+NO_VALID_POSE = "no valid pose"
 _NON_CIRCLE_RADIUS_M = 0.3
 _UNTRACKED = "the robot is not tracked"
 
@@ -64,7 +68,7 @@ def start_refusal(
     """Why a run may not start from ``pose`` (None: it may); ``untracked`` says why there is
     no pose (see ``untracked_reason``)."""
     if pose is None or not all(math.isfinite(v) for v in pose):
-        return f"no valid pose: {untracked}"
+        return f"{NO_VALID_POSE}: {untracked}"
     if gate.kind == "none":
         return None
     if gate.kind == "region":

@@ -17,12 +17,14 @@ import logging
 from collections.abc import Callable
 from typing import Final
 
+from qbotd.control.start_gate import NO_VALID_POSE
+
 __all__ = ["RETRY_PERIOD_S", "AutostartTries"]
 
 logger = logging.getLogger(__name__)
 
 RETRY_PERIOD_S: Final = 0.1
-_NO_POSE: Final = "refused: no valid pose"
+_NO_POSE: Final = f"refused: {NO_VALID_POSE}"
 
 
 class AutostartTries:

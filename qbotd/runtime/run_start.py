@@ -11,7 +11,12 @@ from drivers.hal import Base, Pose2D, PoseSource
 from gains import GainTable
 from qbotd.config import Config, RunSection
 from qbotd.control.safety import base_health_reason
-from qbotd.control.start_gate import start_mismatch, start_refusal, untracked_reason
+from qbotd.control.start_gate import (
+    NO_VALID_POSE,
+    start_mismatch,
+    start_refusal,
+    untracked_reason,
+)
 from qbotd.runtime.command_queue import Request
 from qbotd.runtime.start_at import TimedStart
 
@@ -43,7 +48,7 @@ def start_verdict(
         if reason is not None:
             return f"refused: {reason}", True
     elif xyt is None:
-        return f"refused: no valid pose: {untracked}", False
+        return f"refused: {NO_VALID_POSE}: {untracked}", False
     if request.expected_x0 is not None and xyt is not None:
         reason = start_mismatch(xyt, request.expected_x0, config.start_gate)
         if reason is not None:

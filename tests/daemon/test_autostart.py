@@ -9,11 +9,15 @@ from collections.abc import Callable
 import pytest
 
 from qbotd.config import Config, ConfigError
+from qbotd.control.start_gate import start_refusal
 from qbotd.control.table_source import open_table
 from qbotd.runtime.autostart import RETRY_PERIOD_S, AutostartTries
 from qbotd.runtime.service import Service
 
-STALE = "refused: no valid pose: rigid body 1 is not tracked: its pose is stale (gated)"
+# the start's own refusal with no pose, as the daemon words it (qbotd.runtime.daemon._start)
+STALE = "refused: " + str(start_refusal(
+    None, open_table("builtin:circle_r0.5_T9"), Config().start_gate,
+    untracked="rigid body 1 is not tracked: its pose is stale or implausible (gated)"))
 
 
 def starts(*answers: str | None) -> tuple[list[int], Callable[[], str | None]]:
