@@ -29,11 +29,12 @@ _NO_POSE: Final = f"refused: {NO_VALID_POSE}"
 
 class AutostartTries:
     """Whether to try a start now, and what a refusal means. window_s: how long after the
-    first try a "no valid pose" refusal is tried again (0: never)."""
+    first try a "no valid pose" refusal is tried again (0: never); pending: whether an
+    autostart was asked for at all."""
 
-    def __init__(self, window_s: float) -> None:
+    def __init__(self, window_s: float, *, pending: bool = True) -> None:
         self.window_s = window_s
-        self.pending = True
+        self.pending = pending
         self.tries = 0
         self._first_s: float | None = None
         self._next_s = -float("inf")

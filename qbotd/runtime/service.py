@@ -108,8 +108,8 @@ class Service:
         self.board: StatusBoard | None = None
         self._stop = threading.Event()
         self._ready_sent = False
-        self._autostart = AutostartTries(config.run.autostart_retry_s)  # the loop thread's
-        self._autostart.pending = self.autostart
+        # the loop thread's
+        self._autostart = AutostartTries(config.run.autostart_retry_s, pending=self.autostart)
         self._events = EventLog()
         self._run_timing = RunTiming()
         self._skipped_seen = 0
