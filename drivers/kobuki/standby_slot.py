@@ -17,15 +17,19 @@ pacer sent (``taken``) and stamps its next packet with the time really passed, l
 than the last of them. At each tick's start the firmware reads the pacer's count bare
 (``sent_bare``) and takes the lock only when the pacer did send.
 
-A holder that stopped: the firmware writes when it took the lock (``held_s``, cleared as
-it lets go). A hold older than a period and a half is a firmware thread stopped inside
-it (a frozen vCPU: the thread is pinned and cannot move); the pacer then sends without
-the lock (``stolen`` counts those sends). The firmware, resuming in its hold, checks the
-count just before it writes and drops its packet if the pacer went first (it would be
-older than the pacer's); it publishes only after its write, and not at all if the pacer
-stood in between (``FirmwareStandby.offer``), so that what goes out next goes after the
-pacer's. What is left: a firmware stopped in the few bytecodes between that check and its
-write, or in the middle of its publish (a torn slot), sends one packet out of order.
+A holder that stopped: the firmware writes when it asked for the lock (``held_s``, before
+the request, cleared as it lets go). A hold older than a period and a half is a firmware
+thread stopped inside it (a frozen vCPU: the thread is pinned and cannot move; or the
+lock came back to a thread that then waits for its process's GIL, held by a thread that
+froze, which is why the time is written before the request, not after the lock came);
+the pacer then sends without the lock (``stolen`` counts those sends). A pacer's send
+never writes ``held_s``: it writes back only the fields it owns. The firmware, resuming in its
+hold, checks the count just before it writes and drops its packet if the pacer went
+first (it would be older than the pacer's); it publishes only after its write, and not
+at all if the pacer stood in between (``FirmwareStandby.offer``), so that what goes out
+next goes after the pacer's. What is left: a firmware stopped in the few bytecodes
+between that check and its write, or in the middle of its publish (a torn slot), sends
+one packet out of order.
 """
 
 from __future__ import annotations
@@ -48,8 +52,8 @@ MAX_STANDBY: Final = 32  # packets one publish may be carried on for (their time
 # enabled, sent (since the latest publish), n_payload, ready (the pacer runs), total_sent;
 # base_s (the publish),
 # last_s (the latest packet, either side's), period_s, grace_s, cover_s, left and right
-# wheel ticks/s, heading rate (centi-degrees/s); held_s (when the firmware took the lock, 0
-# when free), stolen (the pacer's sends without the lock, under a stopped holder); then
+# wheel ticks/s, heading rate (centi-degrees/s); held_s (when the firmware asked for the
+# lock, 0 when free), stolen (the pacer's sends without the lock, under a stopped holder); then
 # MAX_STANDBY send times, the payload.
 _HEAD: Final = struct.Struct("<iiiiQdddddddddQ")
 _ENABLED, _SENT, _N, _READY, _TOTAL, _BASE, _LAST, _PERIOD, _GRACE, _COVER = range(10)
@@ -57,6 +61,8 @@ _RATES: Final = slice(10, 13)
 _HELD_S, _STOLEN = 13, 14
 _HELD_AT: Final = struct.calcsize("<iiiiQdddddddd")
 _STOLEN_AT: Final = _HELD_AT + 8
+_TOTAL_AT: Final = struct.calcsize("<iiii")
+_LAST_AT: Final = struct.calcsize("<iiiiQd")
 _U64: Final = struct.Struct("<Q")
 _SENT_FIELD: Final = struct.Struct("<i")
 _SENT_AT: Final = struct.calcsize("<" + "i" * _SENT)  # the ints before it
@@ -136,10 +142,14 @@ class StandbySlot:
     @contextlib.contextmanager
     def locked(self) -> Iterator[None]:
         """Hold the slot (the firmware's side: waits for the pacer's few microseconds), with
-        the time it was taken in ``held_s`` meanwhile."""
-        fcntl.lockf(self.fd, fcntl.LOCK_EX)
+        the time it was asked for in ``held_s`` from before the request to the release."""
+        _TIME.pack_into(self._map, _HELD_AT, time.monotonic())
         try:
-            _TIME.pack_into(self._map, _HELD_AT, time.monotonic())
+            fcntl.lockf(self.fd, fcntl.LOCK_EX)
+        except BaseException:
+            _TIME.pack_into(self._map, _HELD_AT, 0.0)
+            raise
+        try:
             yield
         finally:
             _TIME.pack_into(self._map, _HELD_AT, 0.0)
@@ -248,11 +258,10 @@ class StandbySlot:
         write(frame(carried_on(payload, now_s - head[_BASE], left_tps=left,
                                right_tps=right, rate_cdeg_s=rate)))  # fmt: skip
         _TIME.pack_into(self._map, _HEAD.size + _TIME.size * head[_SENT], now_s)
-        head[_SENT] += 1
-        head[_TOTAL] += 1
-        head[_STOLEN] += int(stolen)
-        head[_LAST] = now_s
-        if stolen:  # the holder's held_s stays as it is: only it clears it
-            head[_HELD_S] = _TIME.unpack_from(self._map, _HELD_AT)[0]
-        _HEAD.pack_into(self._map, 0, *head)
+        # Only the fields the pacer owns: held_s is the firmware's, written without the lock.
+        _TIME.pack_into(self._map, _LAST_AT, now_s)
+        _U64.pack_into(self._map, _TOTAL_AT, head[_TOTAL] + 1)
+        _SENT_FIELD.pack_into(self._map, _SENT_AT, head[_SENT] + 1)
+        if stolen:  # after the count: a holder that sees it has the send's time in taken()
+            _U64.pack_into(self._map, _STOLEN_AT, head[_STOLEN] + 1)
         return True
