@@ -95,9 +95,8 @@ class KobukiFirmware:
             versions=(hardware_version, firmware_version, udid), now_s=time.monotonic(),
         )  # fmt: skip
         self._rng = random.Random(seed)
-        self._synth = SensorSynth(
-            plant.state(), seed=seed, plant_wheel_base_m=plant.params.wheel_base_m
-        )
+        self._synth = SensorSynth(plant.state(), seed=seed,
+                                  plant_wheel_base_m=plant.params.wheel_base_m)  # fmt: skip
         self._sensors = SensorState(battery_v=battery_v, charger=charger)
         self._lock = threading.Lock()
         self._ticker: SpreadTicker | None = None
@@ -270,9 +269,10 @@ class KobukiFirmware:
                 if len(chunks) == 1 and standby.overtaken():  # stopped here: the pacer's is newer
                     return
                 self._packets_sent += 1
-                if len(chunks) == 1:
+                if len(chunks) == 1:  # timed as issued: a thread stopped at its return wrote
+                    written_s = time.monotonic()
                     self._link.write(chunks[0])
-                    self._gaps.on_write(now, written_s := time.monotonic())
+                    self._gaps.on_write(now, written_s)
                     # after the write: a pacer standing in between carries on the one before
                     standby.offer(carried, state, self._synth.rate_cdeg_s, self._gaps, written_s)
                     return

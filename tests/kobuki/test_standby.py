@@ -99,7 +99,9 @@ def stall(firmware: KobukiFirmware, seconds: float, where: str) -> None:
     """Stop the firmware's packets for ``seconds`` (as a stalled process would): before a
     tick (its lock held: no thread of it can begin one), inside one (its plant stalls), or
     in the slot's hold (a ticker thread whose vCPU froze while it held the slot: the slot's
-    lock is the process's, so this thread holding it is that thread)."""
+    lock is the process's, so this thread holding it is that thread), or as its write
+    returns (a frozen vCPU preempts a thread as its system call returns: the packet went
+    out on time, the thread then stopped in its hold)."""
     if where == "before a tick":
         with firmware._lock:
             time.sleep(seconds)
@@ -107,6 +109,18 @@ def stall(firmware: KobukiFirmware, seconds: float, where: str) -> None:
     if where == "in the slot's hold":
         with firmware._lock, firmware.standby.locked():
             time.sleep(seconds)
+        return
+    if where == "as its write returns":
+        link = firmware._link
+        write = link.write
+
+        def write_then_stop(data: bytes) -> None:
+            write(data)
+            vars(link).pop("write")  # once
+            time.sleep(seconds)
+
+        vars(link)["write"] = write_then_stop
+        time.sleep(seconds + 0.05)
         return
     plant = firmware.plant
     assert isinstance(plant, StallingPlant)
@@ -126,7 +140,9 @@ def pid_alive(pid: int) -> bool:
 # timing: the pacer must get a CPU within tens of ms; beside two hogs and the parallel
 # test workers it did not always (a 114 ms gap once), which is load, not the pacer.
 @pytest.mark.timing
-@pytest.mark.parametrize("where", ["before a tick", "inside a tick", "in the slot's hold"])
+@pytest.mark.parametrize(
+    "where", ["before a tick", "inside a tick", "in the slot's hold", "as its write returns"]
+)
 def test_a_stalled_firmware_keeps_the_driver_fed_in_order(
     standby_firmware: KobukiFirmware, tmp_path: Path, where: str
 ) -> None:
@@ -165,7 +181,7 @@ def test_a_stalled_firmware_keeps_the_driver_fed_in_order(
     with lock:
         window = seen[start:]
     assert fw.standby.sent >= 4, fw.standby.sent  # 0.25 s: one after 30 ms, then every ~40
-    if where == "in the slot's hold":  # the pacer went past the stopped holder
+    if where != "before a tick" and where != "inside a tick":  # past the stopped holder
         assert fw.standby.stolen >= 4, fw.standby.stolen
     assert health.online, health
     gaps = [b[0] - a[0] for a, b in zip(window, window[1:], strict=False)]
@@ -177,7 +193,9 @@ def test_a_stalled_firmware_keeps_the_driver_fed_in_order(
     # carried-on packet against the plant's own (one tick seen)
     signed = [(m + 0x8000 & 0xFFFF) - 0x8000 for m in moved]
     assert all(-2 <= m < 1000 for m in signed), [m for m in signed if not -2 <= m < 1000]
-    assert fw.packet_gaps().longest_s < 0.1  # the gap log counts the pacer's packets
+    # the gap log counts the pacer's packets, and a write as issued (before the fix of the
+    # last mode, it timed the write when the thread came back: a 0.25 s gap, "0 ms late")
+    assert fw.packet_gaps().longest_s < 0.1, fw.packet_gaps()
 
 
 @pytest.mark.timing
