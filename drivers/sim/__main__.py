@@ -24,7 +24,13 @@ from drivers import cliargs
 from drivers.hal import Pose2D
 from drivers.kobuki.mock.control import ControlError, apply_line
 from drivers.kobuki.standby import MAX_STANDBY_S
-from drivers.sim.world import DEFAULT_STANDBY_S, WorldParams, WorldSim
+from drivers.sim.world import (
+    DEFAULT_STANDBY_S,
+    MAX_PACER_START_S,
+    PACER_START_S,
+    WorldParams,
+    WorldSim,
+)
 from drivers.threads import NamedThread
 
 COMMANDS = """\
@@ -103,6 +109,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         f"seconds, as a real base never stops streaming (default {DEFAULT_STANDBY_S}; 0: none; "
         f"at most {MAX_STANDBY_S})",
     )
+    p.add_argument(
+        "--pacer-start-timeout", type=cliargs.bounded(0.0, MAX_PACER_START_S, "s"),
+        default=PACER_START_S, metavar="S",
+        help="READY waits at most S seconds for every base's standby pacer to serve, then "
+        f"warns and goes on (default {PACER_START_S:g}; 0: do not wait; at most "
+        f"{MAX_PACER_START_S:g}, below the READY line's limit)",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("-v", "--verbose", action="store_true", help="log to stderr")
     args = p.parse_args(cliargs.pose_argv(argv, (*cliargs.POSE_FLAGS, "--robot")))
@@ -171,6 +184,7 @@ def _world(args: argparse.Namespace) -> WorldSim:
         truth_log=args.truth_log,
         pickup_log=args.pickup_log,
         standby_s=args.standby,
+        pacer_start_s=args.pacer_start_timeout,
     )
     if not args.robot:
         return WorldSim(params)

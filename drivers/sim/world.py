@@ -39,9 +39,11 @@ logger = logging.getLogger(__name__)
 
 # Stalls of one vCPU seen on the shared 2-core machine beside two hogs: 100-150 ms.
 DEFAULT_STANDBY_S: Final = 0.3
-# How long start() waits for the standby pacers (a Python start-up, 0.2 s of CPU; the
-# READY line's limit, qbotd.sim.world_job.READY_TIMEOUT_S, is 15 s)
+# How long start() waits for the standby pacers by default (a Python start-up, 0.2 s of
+# CPU; the READY line's limit, qbotd.sim.world_job.READY_TIMEOUT_S, is 15 s)
 PACER_START_S: Final = 5.0
+# Its bound: the world's own start and the pacers' must end before the READY line's limit.
+MAX_PACER_START_S: Final = 10.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -62,6 +64,8 @@ class WorldParams:
     wobble). seed: for every random choice. truth_log, pickup_log: files written on stop
     (see the module docstring), or None. standby_s: how long the firmware's standby pacer
     may stand in for a stalled simulator process (drivers.kobuki.standby_slot; 0: none).
+    pacer_start_s: how long ``start`` waits for every pacer to serve, then warns and goes
+    on (0: it does not wait).
     """
 
     link_path: str
@@ -91,6 +95,7 @@ class WorldParams:
     truth_log: str | None = None
     pickup_log: str | None = None
     standby_s: float = DEFAULT_STANDBY_S
+    pacer_start_s: float = PACER_START_S
 
 
 class WorldSim:
@@ -147,7 +152,7 @@ class WorldSim:
 
     def start(self) -> None:
         """Start the firmware's pty and the Motive server (the plant's clock already runs),
-        and wait, at most PACER_START_S, for every base's standby pacer to serve: a run
+        and wait, at most ``pacer_start_s``, for every base's standby pacer to serve: a run
         that began before would have its base uncovered while the pacer's Python starts
         (seen: two runs of four faulted in their first 1.5 s beside CPU hogs)."""
         self._start_s = time.monotonic()
@@ -156,14 +161,15 @@ class WorldSim:
             robot._start_s = self._start_s
             robot.firmware.start()
         self.motive.start()
-        deadline = time.monotonic() + PACER_START_S
-        for robot in robots:
+        limit_s = self.params.pacer_start_s
+        deadline = time.monotonic() + limit_s
+        for robot in robots if limit_s > 0.0 else ():
             standby = robot.firmware.standby
             while standby.pacer_pid is not None and not standby.ready:
                 if time.monotonic() > deadline:
                     logger.warning("simulated base of rigid body %d: its standby pacer did"
-                                   " not start within %.0f s", robot.params.rigid_body_id,
-                                   PACER_START_S)  # fmt: skip
+                                   " not serve within %g s", robot.params.rigid_body_id,
+                                   limit_s)  # fmt: skip
                     return
                 time.sleep(0.01)
 

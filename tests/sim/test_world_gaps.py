@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from drivers.kobuki.firmware_gaps import GapLog
+from drivers.sim.world import WorldParams, WorldSim
 
 
 def test_the_gap_log_keeps_the_longest_gap_and_counts_the_long_ones() -> None:
@@ -93,3 +94,36 @@ def test_a_standby_beyond_its_bound_is_refused() -> None:
     proc = subprocess.run([sys.executable, "-m", "drivers.sim", "--link", "k", "--standby", "0.7"],
                           capture_output=True, text=True, timeout=60)  # fmt: skip
     assert proc.returncode == 2 and "--standby: must be in [0, 0.6] s" in proc.stderr, proc.stderr
+
+
+@pytest.mark.parametrize(("limit_s", "ready_at_start"), [(5.0, True), (0.0, False)])
+def test_start_waits_for_the_pacer_as_long_as_it_is_told(
+    tmp_path: Path, limit_s: float, ready_at_start: bool, caplog: pytest.LogCaptureFixture
+) -> None:
+    """The default waits until the pacer serves; 0 does not wait (the pacer's Python takes
+    a tenth of a second or more to start, so it cannot serve yet)."""
+    world = WorldSim(WorldParams(link_path=str(tmp_path / "k"), pacer_start_s=limit_s))
+    try:
+        world.start()
+        assert world.firmware.standby.ready is ready_at_start
+    finally:
+        world.stop()
+    assert "did not serve within" not in caplog.text
+
+
+def test_a_pacer_slower_than_the_limit_is_warned_of_and_ready_comes(tmp_path: Path) -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "drivers.sim", "--link", str(tmp_path / "k"), "--command-port",
+         "0", "--pacer-start-timeout", "0.001", "-v"],
+        input="quit\n", capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert proc.returncode == 0 and proc.stdout.startswith("READY "), proc.stderr
+    assert "its standby pacer did not serve within 0.001 s" in proc.stderr, proc.stderr
+
+
+def test_a_pacer_wait_beyond_its_bound_is_refused() -> None:
+    proc = subprocess.run([sys.executable, "-m", "drivers.sim", "--link", "k",
+                           "--pacer-start-timeout", "11"],
+                          capture_output=True, text=True, timeout=60)  # fmt: skip
+    assert proc.returncode == 2, proc.stderr
+    assert "--pacer-start-timeout: must be in [0, 10] s" in proc.stderr, proc.stderr
