@@ -15,9 +15,11 @@ import logging
 import select
 import socket
 import threading
+import time
 from collections.abc import Callable, Sequence
 from typing import Final
 
+from drivers.natnet.arrival import ANCILLARY_BYTES, arrival_s
 from drivers.natnet.protocol import MAX_PACKET_BYTES
 from drivers.natnet.receiver import Receiver
 from drivers.natnet.rigidbodies import BodyFrame
@@ -80,15 +82,17 @@ class ReceiveLoop:
         newest: BodyFrame | None = None
         newest_s = 0.0
         rx, clock = self._rx, self._clock
+        buffers = [buffer]
         for _ in range(batch):
             try:
-                length, source = sock.recvfrom_into(buffer)
+                length, ancillary, _, source = sock.recvmsg_into(buffers, ANCILLARY_BYTES)
             except (BlockingIOError, InterruptedError):
                 break
             except OSError as exc:  # e.g. ICMP port unreachable surfaced as ECONNREFUSED
                 logger.debug("receive failed: %s", exc)
                 break
-            received_s = clock()
+            # when it arrived, not when this thread got to read it (drivers.natnet.arrival)
+            received_s = arrival_s(ancillary, clock(), time.time()) if ancillary else clock()
             frame = rx.datagram(buffer, length, source, received_s)
             if frame is not None:
                 newest, newest_s = frame, received_s

@@ -37,7 +37,8 @@ class LatencySource(Enum):
 class RigidBodySample:
     """The newest observation of one rigid body, in Motive's frame (metres, quaternion xyzw).
 
-    received_s: ``time.monotonic()`` when the datagram was read.
+    received_s: ``time.monotonic()`` when the datagram arrived (the kernel's stamp,
+    ``drivers.natnet.arrival``; when it was read where there is none).
     latency_s: estimated time from mid-exposure to ``received_s``; the pose was true at
     ``stamp_s = received_s - latency_s``.
     """

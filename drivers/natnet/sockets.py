@@ -6,6 +6,8 @@ import logging
 import socket
 from typing import Final
 
+from drivers.natnet.arrival import enable_arrival_stamps
+
 __all__ = ["open_command_socket", "open_data_socket"]
 
 logger = logging.getLogger(__name__)
@@ -19,6 +21,7 @@ def _udp(rcvbuf_bytes: int) -> socket.socket:
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, rcvbuf_bytes)
     except OSError as exc:  # a small net.core.rmem_max is not fatal
         logger.warning("could not set SO_RCVBUF to %d: %s", rcvbuf_bytes, exc)
+    enable_arrival_stamps(sock)  # frames are timed by their arrival (drivers.natnet.arrival)
     sock.setblocking(False)
     return sock
 

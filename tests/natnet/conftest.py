@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ctypes
 import json
 import random
 import socket
@@ -167,6 +168,25 @@ def wait_until(predicate: Callable[[], object], timeout_s: float = 5.0, period_s
             return True
         time.sleep(period_s)
     return bool(predicate())
+
+
+def send_holding_the_gil(sock: socket.socket, packet: bytes, to: tuple[str, int], n: int,
+                         *, then_keep_s: float = 0.0) -> None:  # fmt: skip
+    """``n`` datagrams through libc with the GIL held (``ctypes.PyDLL``, switch interval
+    1 s): the client's receive thread cannot read before all of them are queued, nor for
+    ``then_keep_s`` after (a sleep in C, the GIL still held)."""
+    libc = ctypes.PyDLL(None)
+    address = (struct.pack("=H", socket.AF_INET) + struct.pack(">H", to[1])
+               + socket.inet_aton(to[0]) + bytes(8))  # fmt: skip
+    previous = sys.getswitchinterval()
+    sys.setswitchinterval(1.0)
+    try:
+        for _ in range(n):
+            libc.sendto(sock.fileno(), packet, len(packet), 0, address, len(address))
+        if then_keep_s > 0.0:
+            libc.usleep(int(then_keep_s * 1e6))
+    finally:
+        sys.setswitchinterval(previous)
 
 
 class SimProcess:

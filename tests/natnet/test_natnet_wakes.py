@@ -4,10 +4,7 @@
 from __future__ import annotations
 
 import contextlib
-import ctypes
 import socket
-import struct
-import sys
 import time
 from collections.abc import Iterator
 
@@ -16,7 +13,7 @@ from drivers.natnet.messages import encode_packet
 from drivers.natnet.protocol import MessageId
 from drivers.natnet.sim import CircleTruth, MotiveServer
 from drivers.natnet.sim.server import MAX_WAIT_S
-from tests.natnet.conftest import free_udp_port, wait_until
+from tests.natnet.conftest import free_udp_port, send_holding_the_gil, wait_until
 
 WINDOW_S = 1.0
 BURST = 1000  # queued whole: well under the client's 1 MiB receive buffer
@@ -51,21 +48,6 @@ def test_server_and_client_wake_once_per_frame() -> None:
     assert s1 - s0 <= frames + requests + elapsed_s / MAX_WAIT_S + 2, (s1 - s0, frames)
     # the client: one wake per datagram, or one per poll period without one
     assert c1.wakes - c0.wakes <= (c1.packets - c0.packets) + elapsed_s / POLL_S + 2
-
-
-def send_holding_the_gil(sock: socket.socket, packet: bytes, to: tuple[str, int], n: int) -> None:
-    """``n`` datagrams through libc with the GIL held (``ctypes.PyDLL``, switch interval
-    1 s): the client's receive thread cannot read before all of them are queued."""
-    libc = ctypes.PyDLL(None)
-    address = (struct.pack("=H", socket.AF_INET) + struct.pack(">H", to[1])
-               + socket.inet_aton(to[0]) + bytes(8))  # fmt: skip
-    previous = sys.getswitchinterval()
-    sys.setswitchinterval(1.0)
-    try:
-        for _ in range(n):
-            libc.sendto(sock.fileno(), packet, len(packet), 0, address, len(address))
-    finally:
-        sys.setswitchinterval(previous)
 
 
 def test_a_queue_of_datagrams_is_read_in_batches() -> None:
