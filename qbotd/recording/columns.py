@@ -13,6 +13,7 @@ from typing import Final
 import numpy as np
 import rerun as rr
 
+from qbotd.recording import fastcols
 from qbotd.recording.blueprint import TIMELINE
 from qbotd.recording.runmeta import state_columns
 from qbotd.runtime.records import Event, TickRecord
@@ -86,18 +87,17 @@ def send_ticks(stream: rr.RecordingStream, ticks: list[TickRecord]) -> None:
     xy = rows[:, pose : pose + 2]
     # the exact stamp, pose and mode ride in the same chunk (qbotd.recording.runmeta)
     state = state_columns(ticks)
-    stream.send_columns(
-        "xy/actual", indexes=indexes, columns=[*rr.Points2D.columns(positions=xy), *state]
-    )
+    # columns built straight from the arrays (qbotd.recording.fastcols: rerun's archetype
+    # helpers cost 40-240 us a call, and this sends 17 chunks a batch)
+    stream.send_columns("xy/actual", indexes=indexes, columns=[fastcols.points2d(xy), *state])
     theta = rows[:, pose + 2]
     heading = 0.08 * np.column_stack((np.cos(theta), np.sin(theta)))
-    stream.send_columns(
-        "xy/robot", indexes=indexes, columns=rr.Arrows2D.columns(origins=xy, vectors=heading)
-    )
+    stream.send_columns("xy/robot", indexes=indexes, columns=fastcols.arrows2d(xy, heading))
+    by_column = rows.T.copy()  # each scalar column contiguous, in one copy
     for entity, i in _SCALAR_COLUMNS:
-        stream.send_columns(entity, indexes=indexes, columns=rr.Scalars.columns(scalars=rows[:, i]))
+        stream.send_columns(entity, indexes=indexes, columns=[fastcols.scalars(by_column[i])])
     stream.send_columns(
-        "pose_measured", indexes=indexes, columns=rr.Scalars.columns(scalars=rows[:, _MEASURED])
+        "pose_measured", indexes=indexes, columns=[fastcols.scalars(rows[:, _MEASURED])]
     )
 
 

@@ -28,6 +28,7 @@ import pyarrow as pa
 import rerun as rr
 
 from qbotd.control.modes import Mode
+from qbotd.recording import fastcols
 from qbotd.runtime.records import TickRecord
 
 __all__ = [
@@ -84,4 +85,4 @@ def state_columns(ticks: Sequence[TickRecord]) -> list[Any]:
     values = np.array([r.pose for r in ticks], dtype=np.float64)
     codes = np.array([_CODES.get(r.mode, UNKNOWN_MODE) for r in ticks], dtype=np.uint8)
     state = pa.FixedSizeListArray.from_arrays(pa.array(values.ravel()), len(STATE_NAMES))
-    return [*rr.AnyValues.columns(**{STATE_COMPONENT: state, MODE_COMPONENT: codes})]
+    return fastcols.any_values(**{STATE_COMPONENT: state, MODE_COMPONENT: pa.array(codes)})
