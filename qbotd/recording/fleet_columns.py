@@ -14,8 +14,10 @@ from collections.abc import Sequence
 from typing import Final
 
 import numpy as np
+import pyarrow as pa
 import rerun as rr
 
+from qbotd.recording import fastcols
 from qbotd.recording.blueprint import TIMELINE as RUN_TIMELINE
 from qbotd.runtime.records import Event, TickState
 
@@ -68,17 +70,18 @@ def send_states(stream: rr.RecordingStream, robot_id: str, states: Sequence[Tick
         rr.TimeColumn(FLEET_TIMELINE, duration=rows[:, 0]),
         rr.TimeColumn(RUN_TIMELINE, duration=rows[:, 1]),
     ]
-    extra = rr.AnyValues.columns(
-        seq=np.array([s.seq for s in states], dtype=np.int64), mode=[s.mode for s in states]
+    # columns built straight from the arrays (qbotd.recording.fastcols)
+    extra = fastcols.any_values(
+        seq=pa.array([s.seq for s in states], pa.int64()), mode=pa.array([s.mode for s in states])
     )
     stream.send_columns(f"{base}/pose", indexes=indexes,
-                        columns=[*rr.Points2D.columns(positions=rows[:, 2:4]), *extra])  # fmt: skip
+                        columns=[fastcols.points2d(rows[:, 2:4]), *extra])  # fmt: skip
     stream.send_columns(f"{base}/reference", indexes=indexes,
-                        columns=rr.Points2D.columns(positions=rows[:, 5:7]))  # fmt: skip
+                        columns=[fastcols.points2d(rows[:, 5:7])])  # fmt: skip
     stream.send_columns(f"{base}/error", indexes=indexes,
-                        columns=rr.Scalars.columns(scalars=rows[:, 8:11]))  # fmt: skip
+                        columns=[fastcols.scalars(rows[:, 8:11])])  # fmt: skip
     stream.send_columns(f"{base}/u", indexes=indexes,
-                        columns=rr.Scalars.columns(scalars=rows[:, 11:13]))  # fmt: skip
+                        columns=[fastcols.scalars(rows[:, 11:13])])  # fmt: skip
 
 
 def send_events(stream: rr.RecordingStream, robot_id: str, events: Sequence[Event]) -> None:

@@ -66,3 +66,12 @@ def test_any_values(rows: int) -> None:
         fastcols.any_values(run_state=state, run_mode=pa.array(codes)),
         rr.AnyValues.columns(run_state=state, run_mode=codes),
     )
+
+
+def test_the_fleets_any_values(rows: int) -> None:
+    seq = np.arange(rows, dtype=np.int64) + 2**40
+    mode = [("running", "idle", "fault")[i % 3] for i in range(rows)]
+    _assert_same(
+        fastcols.any_values(seq=pa.array(seq, pa.int64()), mode=pa.array(mode)),
+        rr.AnyValues.columns(seq=seq, mode=mode),
+    )
