@@ -2,7 +2,8 @@
 
 Rerun's archetype helpers (``rr.Scalars.columns`` and the like) check and convert their
 input through the archetype's machinery: 40 to 240 us a call on the 2-core VM, and one
-batch of ticks made 18 such calls, for one scalar column each (README, "Performance").
+batch of ticks made 18 such calls, 15 of them for a single scalar column (README,
+"Performance").
 This module builds the same ``rr.ComponentColumn`` (the same descriptor, the same arrow
 type, the same partitions) with one pyarrow call each, through rerun's public
 ``ComponentColumn`` constructor. The descriptor and the arrow type of each kind are taken
