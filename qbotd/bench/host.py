@@ -11,6 +11,12 @@ Three figures, measured on this process's calling thread (the third with a sendi
   built on it was 6 to 7 (35 to 53 us back to back, 234 to 325 us after a sleep), and the
   daemon's tick 20 times (30 us against 600 us): the same code, run at 100 Hz, costs
   several times its back-to-back price.
+- **after a spin**: the same work after spinning (not sleeping) to each 10 ms deadline, so
+  the thread never leaves its CPU. Where it costs as much as after a sleep, the cold cost
+  is the host's alone, a matter of time passing: no way of waiting (spinning, pinning,
+  idle states, fewer context switches) can spare a 100 Hz loop from it. On that VM, at
+  issue 10's tenth stop: 165 to 206 us after the spin, 198 to 202 after the sleep, 76 to
+  85 back to back (deploy/PERFORMANCE.md, "Tenth stop").
 - **idle thread**: the CPU of a thread that only sleeps to 100 Hz deadlines (no work): the
   floor every periodic thread pays. 0.013 to 0.016 core on that VM (C: about 0.007).
 - **woken thread**: the CPU of a thread blocked in ``recv`` that another process's
@@ -59,6 +65,7 @@ class HostFigures:
     work_after_sleep_s: float
     idle_thread_cores: float
     woken_thread_cores: float
+    work_after_spin_s: float
 
     @property
     def wake_cost_s(self) -> float:
@@ -76,14 +83,16 @@ class HostFigures:
         return self.work_after_sleep_s / self.work_back_to_back_s
 
 
-def _after_sleeps(count: int, work: bool) -> tuple[list[float], float]:
+def _after_sleeps(count: int, work: bool, *, spin: bool = False) -> tuple[list[float], float]:
     costs: list[float] = []
     deadline_s = time.monotonic()
     cpu0_s = time.thread_time()
     for _ in range(count):
         deadline_s += PERIOD_S
-        remaining_s = deadline_s - time.monotonic()
-        if remaining_s > 0.0:
+        if spin:
+            while time.monotonic() < deadline_s:
+                pass
+        elif (remaining_s := deadline_s - time.monotonic()) > 0.0:
             time.sleep(remaining_s)
         if work:
             c0_s = time.thread_time()
@@ -128,7 +137,8 @@ def _woken_cpu_s(count: int) -> float:
 
 
 def host_figures(wakes: int = 200) -> HostFigures:
-    """Measure (about ``3 * wakes * 10 ms`` of wall time)."""
+    """Measure (about ``3 * wakes * 10 ms`` of wall time, and a CPU spun for a quarter of
+    ``wakes`` periods)."""
     for _ in range(50):  # imports, caches, the specialising interpreter
         _work()
     hot: list[float] = []
@@ -139,9 +149,11 @@ def host_figures(wakes: int = 200) -> HostFigures:
     cold, _ = _after_sleeps(wakes, work=True)
     _, idle_cpu_s = _after_sleeps(wakes, work=False)
     woken_cpu_s = _woken_cpu_s(wakes)
+    spun, _ = _after_sleeps(max(1, wakes // 4), work=True, spin=True)
     return HostFigures(
         work_back_to_back_s=statistics.median(hot),
         work_after_sleep_s=statistics.median(cold),
         idle_thread_cores=idle_cpu_s / (wakes * PERIOD_S),
         woken_thread_cores=woken_cpu_s / (wakes * PERIOD_S),
+        work_after_spin_s=statistics.median(spun),
     )

@@ -104,6 +104,12 @@ def lines(report: dict[str, Any], row: Row) -> Iterator[str]:
         f"x{_f(host.get('cold_factor'), digits=1)} (the host's, not qbotd's)",
     )
     yield row(
+        "the same, after 10 ms of spinning",
+        _f(host.get("work_after_spin_s"), scale=1e6, digits=0),
+        _f(host.get("work_back_to_back_s"), scale=1e6, digits=0),
+        "as dear: the host's, however the loop waits",
+    )
+    yield row(
         "a thread that only wakes at 100 Hz",
         _f(host.get("idle_thread_cores")),
         _f(host.get("woken_thread_cores")),

@@ -1,13 +1,13 @@
 """How ticks and events reach zenoh: put from the caller's thread, or through a queue and a thread.
 
-``DirectPublisher`` (``[telemetry] state_publish = "loop"``) encodes and puts on the thread
-that calls ``publish_tick`` (the control loop). With congestion control DROP a put is an
-enqueue into zenoh's own transmission pipeline: it never waits for the network or a
-subscriber, only, when the link's queue is full (a dead peer, before its lease expires),
+``DirectPublisher`` (``[telemetry] state_publish = "loop"``, the default) encodes and puts
+on the thread that calls ``publish_tick`` (the control loop). With congestion control DROP
+a put is an enqueue into zenoh's own transmission pipeline: it never waits for the network
+or a subscriber, only, when the link's queue is full (a dead peer, before its lease expires),
 up to zenoh's ``wait_before_drop`` (1 ms by default) before the sample is dropped. The
 binding releases the GIL inside the put, so the caller can lose up to one switch interval
 to another runnable Python thread there.
-``QueuedPublisher`` (``"thread"``, the default) hands the tick to its own thread
+``QueuedPublisher`` (``"thread"``) hands the tick to its own thread
 (``qbotd-telemetry``) through a bounded drop-oldest queue (``qbotd.runtime.dropqueue``);
 the thread encodes and puts: one thread wake per tick, but the loop thread never releases
 the GIL for telemetry.

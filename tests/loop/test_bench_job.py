@@ -36,6 +36,7 @@ def test_a_job_that_did_not_finish_keeps_its_logs_last_lines() -> None:
 def test_a_phases_dataclass_comes_back_as_a_plain_dict() -> None:
     from qbotd.bench.host import HostFigures
 
-    figures = HostFigures(1e-5, 5e-5, 0.01, 0.005)
+    figures = HostFigures(1e-5, 5e-5, 0.01, 0.005, 4e-5)
     assert _phase(lambda: figures) == {"work_back_to_back_s": 1e-5, "work_after_sleep_s": 5e-5,
-                                       "idle_thread_cores": 0.01, "woken_thread_cores": 0.005}
+                                       "idle_thread_cores": 0.01, "woken_thread_cores": 0.005,
+                                       "work_after_spin_s": 4e-5}

@@ -48,6 +48,7 @@ def test_one_short_run_reports_every_figure() -> None:
         assert "error" not in doc[part], (part, doc[part])
     host = doc["host"]  # the yardstick: the same work after a sleep costs more, never less
     assert host["work_after_sleep_s"] > 0.0 and host["work_back_to_back_s"] > 0.0
+    assert host["work_after_spin_s"] > 0.0
     assert host["cold_factor"] == host["work_after_sleep_s"] / host["work_back_to_back_s"]
     assert 0.0 < host["idle_thread_cores"] < 1.0
     assert host["wake_cost_s"] == pytest.approx(host["idle_thread_cores"] * 0.01)
