@@ -1,7 +1,8 @@
 """What this machine charges for Python that sleeps between its work: the yardstick that
 the job's CPU figures are read against (``qbotd bench``, section "host").
 
-Three figures, measured on this process's calling thread (the third with a sending child):
+Four figures, measured on this process's calling thread (the woken thread's with a sending
+child):
 
 - **cold factor**: one fixed piece of pure-Python work (a few hundred bytecodes over
   dicts, floats and ``struct``), timed on the thread's CPU clock back to back, and once
@@ -83,7 +84,7 @@ class HostFigures:
         return self.work_after_sleep_s / self.work_back_to_back_s
 
 
-def _after_sleeps(count: int, work: bool, *, spin: bool = False) -> tuple[list[float], float]:
+def _after_waits(count: int, work: bool, *, spin: bool = False) -> tuple[list[float], float]:
     costs: list[float] = []
     deadline_s = time.monotonic()
     cpu0_s = time.thread_time()
@@ -146,10 +147,10 @@ def host_figures(wakes: int = 200) -> HostFigures:
         c0_s = time.thread_time()
         _work()
         hot.append(time.thread_time() - c0_s)
-    cold, _ = _after_sleeps(wakes, work=True)
-    _, idle_cpu_s = _after_sleeps(wakes, work=False)
+    cold, _ = _after_waits(wakes, work=True)
+    _, idle_cpu_s = _after_waits(wakes, work=False)
     woken_cpu_s = _woken_cpu_s(wakes)
-    spun, _ = _after_sleeps(max(1, wakes // 4), work=True, spin=True)
+    spun, _ = _after_waits(max(1, wakes // 4), work=True, spin=True)
     return HostFigures(
         work_back_to_back_s=statistics.median(hot),
         work_after_sleep_s=statistics.median(cold),

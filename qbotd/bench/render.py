@@ -107,7 +107,7 @@ def lines(report: dict[str, Any], row: Row) -> Iterator[str]:
         "the same, after 10 ms of spinning",
         _f(host.get("work_after_spin_s"), scale=1e6, digits=0),
         _f(host.get("work_back_to_back_s"), scale=1e6, digits=0),
-        "as dear: the host's, however the loop waits",
+        "as dear as after the sleep: the host's cost",
     )
     yield row(
         "a thread that only wakes at 100 Hz",
