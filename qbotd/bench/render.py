@@ -16,6 +16,11 @@ def _f(value: Any, unit: str = "", scale: float = 1.0, digits: int = 3) -> str:
     return f"{value * scale:.{digits}f}{unit}"
 
 
+def _ratio(num: Any, den: Any) -> str:
+    ok = isinstance(num, (int, float)) and isinstance(den, (int, float)) and den > 0
+    return f"{num / den:.2f}" if ok else "n/a"
+
+
 def lines(report: dict[str, Any], row: Row) -> Iterator[str]:
     """The report, one line per figure."""
     before, target = report["before"], report["target"]
@@ -107,7 +112,8 @@ def lines(report: dict[str, Any], row: Row) -> Iterator[str]:
         "the same, after 10 ms of spinning",
         _f(host.get("work_after_spin_s"), scale=1e6, digits=0),
         _f(host.get("work_back_to_back_s"), scale=1e6, digits=0),
-        "as dear as after the sleep: the host's cost",
+        f"{_ratio(host.get('work_after_spin_s'), host.get('work_after_sleep_s'))} of the "
+        "sleep's (near 1: the host's, not the waiting)",
     )
     yield row(
         "a thread that only wakes at 100 Hz",

@@ -19,7 +19,9 @@ def _report() -> dict[str, object]:
             ],  # fmt: skip
         },
         "host": {"wake_cost_s": 0.00015, "event_wake_cost_s": 0.00006,
-                 "idle_thread_cores": 0.015, "woken_thread_cores": 0.006},  # fmt: skip
+                 "idle_thread_cores": 0.015, "woken_thread_cores": 0.006,
+                 "work_back_to_back_s": 8e-05, "work_after_sleep_s": 0.0002,
+                 "work_after_spin_s": 0.00019},  # fmt: skip
         "before": dict(BEFORE),
         "target": dict(TARGET),
     }
@@ -33,6 +35,8 @@ def test_the_table_gives_each_threads_wakes_and_the_floor() -> None:
     assert "0.030-0.075" in floor and "500 wakes/s x 60-150 us a wake" in floor
     idle = next(line for line in text.splitlines() if "only wakes at 100 Hz" in line)
     assert "0.015" in idle and "0.006" in idle
+    spin = next(line for line in text.splitlines() if "after 10 ms of spinning" in line)
+    assert "190" in spin and "80" in spin and "0.95 of the sleep's" in spin
 
 
 def test_a_report_without_wakes_still_renders() -> None:
@@ -42,8 +46,11 @@ def test_a_report_without_wakes_still_renders() -> None:
     for key in ("job_wakes_hz", "wake_floor_cores", "event_wake_floor_cores"):
         del job[key]
     del job["cpu"][0]["thread_wakes_hz"]
+    host = report["host"]
+    assert isinstance(host, dict)
+    del host["work_after_spin_s"]
     text = render(report)
-    assert "n/a wakes/s" in text and "n/a-n/a" in text
+    assert "n/a wakes/s" in text and "n/a-n/a" in text and "n/a of the sleep's" in text
 
 
 def test_a_job_that_did_not_finish_shows_its_log() -> None:
