@@ -35,7 +35,7 @@ def test_timing_tests_run_after_the_parallel_run_and_alone_ones_last() -> None:
     steps = [step.strip() for step in readme_commands()[1].split("&&")]
     pytest_steps = [step for step in steps if " -m pytest" in step]
     assert pytest_steps == [
-        '.venv/bin/python -m pytest -n 3 -m "not timing"',
+        '.venv/bin/python -m pytest -n 3 --dist worksteal -m "not timing"',
         '.venv/bin/python -m pytest -n 2 --dist worksteal -m "timing and not alone"',
         ".venv/bin/python -m pytest -m alone",
     ]
