@@ -183,13 +183,21 @@ def _wait_for_child(pid: int, argv: bytes, timeout_s: float) -> int | None:
     return None
 
 
+def _ran(t: proccpu.ThreadCpu) -> bool:
+    """A thread that ran in the window: by its CPU, or by its wakes, since a short window's
+    CPU counts whole clock ticks (10 ms: 0.005 core over 2 s), which a thread that wakes
+    ten times a second for a few hundred microseconds can miss."""
+    return t.cores >= 0.001 or t.wakes_hz >= 1.0
+
+
 def _cpu_dict(p: proccpu.ProcessCpu) -> dict[str, Any]:
+    ran = [t for t in p.threads if _ran(t)]
     return {
         "process": p.label,
         "cores": p.cores,
-        "threads": {t.name: t.cores for t in p.threads if t.cores >= 0.001},
+        "threads": {t.name: t.cores for t in ran},
         "wakes_hz": p.wakes_hz,
-        "thread_wakes_hz": {t.name: t.wakes_hz for t in p.threads if t.cores >= 0.001},
+        "thread_wakes_hz": {t.name: t.wakes_hz for t in ran},
     }
 
 

@@ -1,5 +1,5 @@
 """``qbotd bench``'s job: a phase that fails is reported in its own section, so the figures
-measured before it (the CPU) are kept."""
+measured before it (the CPU) are kept; every thread that ran in the window is listed."""
 
 from __future__ import annotations
 
@@ -40,3 +40,17 @@ def test_a_phases_dataclass_comes_back_as_a_plain_dict() -> None:
     assert _phase(lambda: figures) == {"work_back_to_back_s": 1e-5, "work_after_sleep_s": 5e-5,
                                        "idle_thread_cores": 0.01, "woken_thread_cores": 0.005,
                                        "work_after_spin_s": 4e-5}
+
+
+def test_a_thread_that_woke_is_listed_though_its_cpu_read_zero() -> None:
+    from qbotd.bench.job import _cpu_dict
+    from qbotd.bench.proccpu import ProcessCpu, ThreadCpu
+
+    threads = (
+        ThreadCpu("main", 0.07, 1, 210.0),
+        ThreadCpu("qbotd-recording", 0.0, 1, 9.5),  # no clock tick in a short window
+        ThreadCpu("tokio-rt-worker", 0.0, 2, 0.0),  # never ran: left out
+    )
+    doc = _cpu_dict(ProcessCpu("daemon", 1, 0.07, threads, 219.5))
+    assert doc["threads"] == {"main": 0.07, "qbotd-recording": 0.0}
+    assert doc["thread_wakes_hz"] == {"main": 210.0, "qbotd-recording": 9.5}
