@@ -244,6 +244,7 @@ class KobukiBase(KobukiReception):
                 port_reads=self._link.reads,
                 port_writes=self._link.writes,
                 transmit_wakes=self._tx.wakes,
+                unheard_s=self._clock.unheard_s,
             )
 
     def wait_online(self, timeout_s: float) -> bool:

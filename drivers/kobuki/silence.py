@@ -57,6 +57,10 @@ class ListeningClock:
         self.packet_s = 0.0  # end of the read that brought the newest valid packet
         self.listened_s = 0.0  # listening credited since then (the silence)
         self.polled_s = 0.0  # end of the newest read (the reader was alive then)
+        # Wall time since construction not credited as listening (paused reads, long gaps
+        # between reads, lateness): the base's silence by the wall clock is the listened
+        # silence plus what this grew by since the newest packet.
+        self.unheard_s = 0.0
 
     def on_connect(self, now: float) -> None:
         """A new link: silence counts from now."""
@@ -66,7 +70,8 @@ class ListeningClock:
     def on_read(self, started_s: float, ended_s: float, *, got_bytes: bool,
                 timeout_s: float) -> None:
         """A read returned (with or without bytes) at ``ended_s``."""
-        gap_s = min(max(0.0, started_s - self.polled_s), _GAP_CREDIT_S)
+        idle_s = max(0.0, started_s - self.polled_s)
+        gap_s = min(idle_s, _GAP_CREDIT_S)
         waited_s = max(0.0, ended_s - started_s)
         if timeout_s <= 0.0:
             credit_s = waited_s
@@ -75,6 +80,7 @@ class ListeningClock:
         else:
             credit_s = min(waited_s, timeout_s)
         self.listened_s += gap_s + credit_s
+        self.unheard_s += (idle_s - gap_s) + (waited_s - credit_s)
         self.polled_s = max(self.polled_s, ended_s)
 
     def on_packet(self, read_ended_s: float) -> None:

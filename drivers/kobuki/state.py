@@ -58,6 +58,9 @@ class KobukiHealth(BaseHealth):
     fatal); stopped: feedback read after the last stop shows both wheels at rest.
     port_reads / port_writes: reads and writes that reached a port; transmit_wakes: passes
     of the transmission thread (what the threads cost, see deploy/KOBUKI.md).
+    unheard_s: wall time since the driver started that the reception thread was not
+    provably listening (it was paused, by load or the GIL, so the time did not count as
+    the base's silence); a base that goes quiet goes offline later by what this grows.
     """
 
     packets_ok: int
@@ -76,6 +79,7 @@ class KobukiHealth(BaseHealth):
     port_reads: int = 0
     port_writes: int = 0
     transmit_wakes: int = 0
+    unheard_s: float = 0.0
 
 
 def gyro_in_robot_radps(gyro: RawGyro) -> tuple[tuple[float, float, float], ...]:

@@ -109,3 +109,19 @@ def test_a_dead_base_behind_late_reads_is_silent_by_the_wall_clock_after_the_sta
             break
     assert clock.silence_s(0.99) < 0.1
     assert clock.silence_s(t) == pytest.approx(t)
+
+
+def test_wall_time_not_credited_as_listening_is_counted_as_unheard() -> None:
+    clock = ListeningClock(stall_s=1.0)
+    clock.on_connect(0.0)
+    clock.on_read(0.0, 0.01, got_bytes=False, timeout_s=0.01)  # listened in full
+    assert clock.unheard_s == 0.0
+    clock.on_read(0.01, 0.31, got_bytes=False, timeout_s=0.01)  # paused: none of it
+    assert clock.unheard_s == pytest.approx(0.3)
+    clock.on_read(0.33, 0.34, got_bytes=False, timeout_s=0.01)  # a 20 ms gap, 5 credited
+    assert clock.unheard_s == pytest.approx(0.315)
+    # Listened and unheard add up to the wall clock since the packet.
+    assert clock.silence_s(0.34) + clock.unheard_s == pytest.approx(0.34)
+    clock.on_packet(0.34)
+    assert clock.silence_s(0.34) == 0.0
+    assert clock.unheard_s == pytest.approx(0.315)  # a total, not reset by a packet

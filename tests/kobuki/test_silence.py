@@ -78,6 +78,7 @@ def test_a_quiet_base_goes_offline_within_the_limit_plus_one_period(
         assert base.wait_online(3.0)
         time.sleep(0.2)
         base.events()
+        unheard_before_s = base.health().unheard_s
         getattr(firmware, fault)(1.0)
         log: list[KobukiEvent] = []
 
@@ -87,10 +88,15 @@ def test_a_quiet_base_goes_offline_within_the_limit_plus_one_period(
 
         assert wait_for(offline, 1.0)
         event = next(e for e in log if e.kind == "offline")
+        paused_s = base.health().unheard_s - unheard_before_s
         last_s = max(s for s in list(received) if s <= event.stamp_s)
         silent_s = event.stamp_s - last_s
-        # Measured at load 5 (2 cores, 16 runs): 2 to 10 ms over the limit; an unplug is
-        # seen at once (the read fails).
-        assert silent_s <= limit_s + FEEDBACK_PERIOD_S + 0.005, silent_s
+        # A listening reader sees the limit pass at once: measured at load 5 (2 cores, 16
+        # runs) 2 to 10 ms over it; an unplug is seen at once (the read fails). Time the
+        # reader was paused is not silence, and delays the fault by as much (CI, two test
+        # workers on two cores: 132 ms for a 100 ms limit), so it is added to the bound.
+        assert silent_s <= limit_s + FEEDBACK_PERIOD_S + 0.005 + paused_s, (silent_s, paused_s)
+        # However paused, the wall clock's bound holds (the reopen limit, 1 s by default).
+        assert silent_s <= 1.0 + FEEDBACK_PERIOD_S + 0.05, silent_s
         if fault == "silence":
             assert silent_s > limit_s
