@@ -58,7 +58,7 @@ class KobukiHealth(BaseHealth):
     fatal); stopped: feedback read after the last stop shows both wheels at rest.
     port_reads / port_writes: reads and writes that reached a port; transmit_wakes: passes
     of the transmission thread (what the threads cost, see deploy/KOBUKI.md).
-    unheard_s: wall time since the driver started that the reception thread was not
+    unheard_s: wall time, while a port was open, that the reception thread was not
     provably listening (it was paused, by load or the GIL, so the time did not count as
     the base's silence); a base that goes quiet goes offline later by what this grows.
     """
