@@ -10,10 +10,11 @@ from drivers.driver_url import DriverUrl
 from drivers.hal import Base, Pose2D, PoseSource
 from drivers.odometry_pose import OdometryPoseSource, start_from_url
 from drivers.options import build_options
-from drivers.plant import DiffDrivePlant
-from drivers.plant_driver import PlantBase, plant_params, plant_pose_source
 from drivers.plant_options import PlantOptions
 from drivers.registry import DriverContext, DriverSpec
+
+# The plant itself (and numpy with it) is imported when a plant is opened, so checking a
+# config or running qbotctl does not pay for it.
 
 __all__ = ["ODOMETRY", "PLANT"]
 
@@ -30,6 +31,9 @@ def _check(url: DriverUrl, table: Mapping[str, Any]) -> None:
 
 
 def _open_base(url: DriverUrl, table: Mapping[str, Any], context: DriverContext) -> Base:
+    from drivers.plant import DiffDrivePlant
+    from drivers.plant_driver import PlantBase, plant_params
+
     p = _options(url, table)
     plant = DiffDrivePlant(plant_params(p, context.wheel_base_m), pose=Pose2D(*p.start_pose))
     return PlantBase(plant, context.clock, advance=True)
@@ -38,6 +42,8 @@ def _open_base(url: DriverUrl, table: Mapping[str, Any], context: DriverContext)
 def _open_pose(
     url: DriverUrl, table: Mapping[str, Any], context: DriverContext, base: Base
 ) -> PoseSource:
+    from drivers.plant_driver import PlantBase, plant_pose_source
+
     if not isinstance(base, PlantBase):
         raise url.error("the plant's pose needs the plant as the base (plant:)")
     return plant_pose_source(base.plant, _options(url, table), context.clock)

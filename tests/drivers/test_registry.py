@@ -4,6 +4,8 @@ what the registry opens (the in-process plant, a scheme registered by hand)."""
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -143,3 +145,13 @@ def test_stop_base_of_an_in_process_plant_has_nothing_to_stop(tmp_path: Path) ->
     from qbotd.cli.stop_base import EXIT_STOPPED, stop_base
 
     assert stop_base(parse_config({})) == EXIT_STOPPED
+
+
+def test_listing_the_builtin_schemes_imports_no_driver() -> None:
+    # qbotctl and the config check list the schemes; the plant (and numpy) load on open.
+    probe = ("import sys, drivers.builtin; "
+             "print(sorted(m for m in ('drivers.plant', 'drivers.plant_driver',"
+             " 'drivers.kobuki.driver', 'drivers.natnet.client', 'serial') if m in sys.modules))")  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                         timeout=60, check=True).stdout  # fmt: skip
+    assert out.strip() == "[]"
