@@ -3,10 +3,33 @@
     from qbotd.config import Config, ConfigError, load_config, parse_config
 
 The loader (``qbotd.config.loader``) assembles the sections defined beside it; this package
-exports exactly the loader's public names.
+exports exactly the loader's public names. They load on first use, so a module that needs
+only one of the package's small modules (``qbotd.config.words``, as the telemetry does) does
+not pay for the loader, the drivers' option checks and the gains it imports (``qbotctl``
+starts in about half the time).
 """
 
-from qbotd.config import loader as _loader
-from qbotd.config.loader import *  # noqa: F403  (the loader's __all__, kept in one place)
+from __future__ import annotations
 
-__all__ = _loader.__all__
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from qbotd.config.loader import *  # noqa: F403  (the loader's __all__, kept in one place)
+
+
+def _loader() -> Any:
+    # import_module, not ``from qbotd.config import loader``: that would ask this module's
+    # __getattr__ for "loader" before the submodule is imported.
+    return importlib.import_module("qbotd.config.loader")
+
+
+def __getattr__(name: str) -> Any:
+    loader = _loader()
+    if name == "__all__" or name in loader.__all__:
+        return getattr(loader, name)
+    raise AttributeError(f"module 'qbotd.config' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_loader().__all__])

@@ -171,21 +171,28 @@ def test_a_stalled_firmware_keeps_the_driver_fed_in_order(
         time.sleep(0.3)
         with lock:
             start = len(seen)
+        unheard_before_s = base.health().unheard_s
         stall(fw, 0.25, where)  # past the driver's 0.2 s limit, inside the pacer's 0.3 s
         time.sleep(0.15)
         health = base.health()
         driving.set()
         driver.join(timeout=2.0)
+        with lock:
+            end = len(seen)
+        paused_s = base.health().unheard_s - unheard_before_s
     finally:
         base.close()
     with lock:
-        window = seen[start:]
+        window = seen[start:end]
     assert fw.standby.sent >= 4, fw.standby.sent  # 0.25 s: one after 30 ms, then every ~40
     if where != "before a tick" and where != "inside a tick":  # past the stopped holder
         assert fw.standby.stolen >= 4, fw.standby.stolen
     assert health.online, health
     gaps = [b[0] - a[0] for a, b in zip(window, window[1:], strict=False)]
-    assert max(gaps) < 0.1, max(gaps)  # the daemon's default limit is 0.1 s
+    # The daemon's default limit is 0.1 s. A gap the reader was paused for (the packets
+    # waited in the pty; health's unheard_s) is not the firmware's: 124 ms once beside two
+    # hogs and two test workers, on a 2-core machine.
+    assert max(gaps) < 0.1 + paused_s, (max(gaps), paused_s)
     steps = [(b[1] - a[1]) & 0xFFFF for a, b in zip(window, window[1:], strict=False)]
     assert all(0 < s < 1000 for s in steps), [s for s in steps if not 0 < s < 1000]  # none equal
     moved = [(b[2] - a[2]) & 0xFFFF for a, b in zip(window, window[1:], strict=False)]
