@@ -4,8 +4,6 @@ what the registry opens (the in-process plant, a scheme registered by hand)."""
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -18,6 +16,7 @@ from drivers.plant_driver import PlantBase
 from drivers.registry import DriverContext, DriverKind, DriverSpec, Registry, default_registry
 from qbotd.config import ConfigError, SafetySection, parse_config
 from qbotd.control.safety import base_event_reason
+from tests.lazy_imports import modules_loaded_by
 
 
 def test_urls_parse_into_their_parts() -> None:
@@ -149,9 +148,6 @@ def test_stop_base_of_an_in_process_plant_has_nothing_to_stop(tmp_path: Path) ->
 
 def test_listing_the_builtin_schemes_imports_no_driver() -> None:
     # qbotctl and the config check list the schemes; the plant (and numpy) load on open.
-    probe = ("import sys, drivers.builtin; "
-             "print(sorted(m for m in ('drivers.plant', 'drivers.plant_driver',"
-             " 'drivers.kobuki.driver', 'drivers.natnet.client', 'serial') if m in sys.modules))")  # fmt: skip
-    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
-                         timeout=60, check=True).stdout  # fmt: skip
-    assert out.strip() == "[]"
+    heavy = ("drivers.plant", "drivers.plant_driver", "drivers.kobuki.driver",
+             "drivers.natnet.client", "serial")  # fmt: skip
+    assert modules_loaded_by("import drivers.builtin", heavy) == []

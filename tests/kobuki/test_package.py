@@ -5,11 +5,10 @@ does not load the driver or the firmware."""
 from __future__ import annotations
 
 import ast
-import subprocess
-import sys
 from pathlib import Path
 
 import drivers.kobuki as package
+from tests.lazy_imports import assert_unknown_name_is_an_attribute_error, modules_loaded_by
 
 
 def test_every_name_resolves_to_its_home_modules_object() -> None:
@@ -34,18 +33,9 @@ def test_the_type_checkers_imports_name_the_same_homes() -> None:
 
 
 def test_an_unknown_name_is_an_attribute_error() -> None:
-    try:
-        package.NoSuchThing  # noqa: B018
-    except AttributeError as exc:
-        assert "NoSuchThing" in str(exc)
-    else:
-        raise AssertionError("an unknown name resolved")
+    assert_unknown_name_is_an_attribute_error(package)
 
 
 def test_the_standby_pacer_loads_neither_the_driver_nor_the_firmware() -> None:
-    probe = ("import sys, drivers.kobuki.pacer; "
-             "print(sorted(m for m in ('drivers.kobuki.driver', 'drivers.kobuki.firmware',"
-             " 'numpy') if m in sys.modules))")  # fmt: skip
-    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
-                         timeout=60, check=True).stdout  # fmt: skip
-    assert out.strip() == "[]"
+    heavy = ("drivers.kobuki.driver", "drivers.kobuki.firmware", "numpy")
+    assert modules_loaded_by("import drivers.kobuki.pacer", heavy) == []
