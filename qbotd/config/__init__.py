@@ -12,6 +12,7 @@ starts in about half the time).
 from __future__ import annotations
 
 import importlib
+import importlib.util
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -21,10 +22,16 @@ if TYPE_CHECKING:
 def _loader() -> Any:
     # import_module, not ``from qbotd.config import loader``: that would ask this module's
     # __getattr__ for "loader" before the submodule is imported.
-    return importlib.import_module("qbotd.config.loader")
+    loader = importlib.import_module("qbotd.config.loader")
+    globals().update({name: getattr(loader, name) for name in loader.__all__})
+    return loader
 
 
 def __getattr__(name: str) -> Any:
+    # ``from qbotd.config import words`` asks for the submodule here first; it must fall
+    # through to importing it (loading the loader then would import it half-initialised).
+    if not name.startswith("__") and importlib.util.find_spec(f"{__name__}.{name}") is not None:
+        raise AttributeError(name)
     loader = _loader()
     if name == "__all__" or name in loader.__all__:
         return getattr(loader, name)
