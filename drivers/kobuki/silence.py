@@ -57,9 +57,9 @@ class ListeningClock:
         self.packet_s = 0.0  # end of the read that brought the newest valid packet
         self.listened_s = 0.0  # listening credited since then (the silence)
         self.polled_s = 0.0  # end of the newest read (the reader was alive then)
-        # Wall time between reads and in reads not credited as listening (paused reads, long gaps
-        # between reads, lateness): the base's silence by the wall clock is the listened
-        # silence plus what this grew by since the newest packet.
+        # Wall time not credited as listening (paused reads, long gaps between reads,
+        # lateness): the base's silence by the wall clock is the listened silence plus
+        # what this grew by since the newest packet.
         self.unheard_s = 0.0
 
     def on_connect(self, now: float) -> None:

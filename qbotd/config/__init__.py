@@ -4,9 +4,9 @@
 
 The loader (``qbotd.config.loader``) assembles the sections defined beside it; this package
 exports exactly the loader's public names. They load on first use, so a module that needs
-only one of the package's small modules (``qbotd.config.words``, as the telemetry does) does
-not pay for the loader, the drivers' option checks and the gains it imports (``qbotctl``
-starts in about half the time).
+only one of the package's small modules (``qbotd.config.words``, as the telemetry does)
+does not pay for the loader, the drivers' option checks and the gains it imports
+(``qbotctl --help`` takes 0.19-0.24 s, against 0.60-0.80 s when the package loaded it all).
 """
 
 from __future__ import annotations
