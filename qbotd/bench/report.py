@@ -209,11 +209,10 @@ def add_parser(sub: Any) -> None:
         "Python that sleeps (the same work back to back, after a 10 ms sleep and after 10 ms of "
         "spinning; a thread that only wakes at 100 Hz, by its timer or by datagrams), with "
         "each thread's wakes a second and what they alone cost at the host's prices. Prints "
-        "a table beside the "
-        "figures before issue 10 and the targets, or one JSON object. With --rounds N (N > 1) "
-        "or --against only the job runs, N times, one at a time (with --against, two configs "
-        "alternating): each figure's median and range, and each B over the A just before it. "
-        "Progress on stderr.",
+        "a table beside the figures before issue 10 and the targets, or one JSON object. "
+        "With --rounds N (N > 1) or --against only the job runs, N times, one at a time "
+        "(with --against, two configs alternating): each figure's median and range, and "
+        "each B over the A just before it. Progress on stderr.",
     )
     parser.add_argument(
         "--cpu-seconds", type=float, default=10.0, help="CPU window, s (default 10)"
